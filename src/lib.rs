@@ -1,0 +1,7 @@
+//! qcar: the nonlinear quarter car of the seed paper with service-life degradation, as a pure
+//! model core ([`model`]), one variable table ([`variables`]), parameter files ([`paramfile`]) and
+//! the FMI 2.0 / 3.0 adapters (`fmi`, exported from the cdylib).
+
+pub mod model;
+pub mod paramfile;
+pub mod variables;

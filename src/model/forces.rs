@@ -1,0 +1,151 @@
+//! Element forces and the equations of motion (model.md, eqs. 4 to 8 in the up-positive frame).
+//!
+//! Everything here is generic over the scalar so that the same code gives values (`f64`) and exact
+//! directional derivatives (`num_dual::Dual64`, forward-mode automatic differentiation) for the
+//! FMI Jacobian calls: one set of equations, never a second hand-derived copy.
+
+use num_dual::DualNum;
+
+use super::params::{Params, TanhMode};
+
+/// Scalars the equations are written over: `f64` and dual numbers.
+pub trait Scalar: DualNum<Primitive = f64> + Copy {}
+impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
+
+/// Continuous state `[z1, v1, z2, v2]`: wheel position and velocity, body position and velocity,
+/// from the static equilibrium, up positive.
+pub type State<T = f64> = [T; 4];
+
+/// Index of each state in [`State`].
+pub const WHEEL_POS: usize = 0;
+pub const WHEEL_VEL: usize = 1;
+pub const BODY_POS: usize = 2;
+pub const BODY_VEL: usize = 3;
+
+/// The model inputs of model.md at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Inputs<T = f64> {
+    /// `road_height` q [m].
+    pub road_height: T,
+    /// `road_velocity` qdot [m/s] (feeds tire damping only).
+    pub road_velocity: T,
+    /// `actuator_force` Fa [N], positive pushing body and wheel apart.
+    pub actuator_force: T,
+}
+
+impl Inputs<f64> {
+    pub fn road(road_height: f64) -> Self {
+        Self { road_height, ..Self::default() }
+    }
+
+    pub fn lift<T: Scalar>(self) -> Inputs<T> {
+        Inputs {
+            road_height: T::from(self.road_height),
+            road_velocity: T::from(self.road_velocity),
+            actuator_force: T::from(self.actuator_force),
+        }
+    }
+}
+
+/// Static compressions found at initialization (model.md "Static equilibrium").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Equilibrium {
+    /// Static suspension compression s0 [m].
+    pub s0: f64,
+    /// Static tire compression D0 [m].
+    pub d0: f64,
+}
+
+/// Every force and kinematic quantity at one instant; the outputs of model.md are read from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evaluation<T = f64> {
+    /// Spring force Fs (eq. 4).
+    pub spring: T,
+    /// Damper force Fd (eq. 5).
+    pub damper: T,
+    /// Strut friction Ff.
+    pub friction: T,
+    /// Bump stop Fb.
+    pub bump_stop: T,
+    /// Total suspension force Fsusp = Fs + Fd + Ff + Fb + Fa.
+    pub suspension: T,
+    /// Total tire force, clamped at 0 with lift-off.
+    pub tire: T,
+    /// Tire compression D (total).
+    pub tire_compression: T,
+    /// Wheel acceleration z1''.
+    pub wheel_accel: T,
+    /// Body acceleration z2''.
+    pub body_accel: T,
+    /// Argument of the damper's position term, d / (3 sigma_dz).
+    pub tanh_argument: T,
+}
+
+/// `T(u)` of eq. 5 in the selected mode.
+fn position_shape<T: Scalar>(u: T, mode: TanhMode) -> T {
+    match mode {
+        TanhMode::Exact => u.tanh(),
+        TanhMode::Cubic => u - u * u * u / 3.0,
+    }
+}
+
+/// Evaluates all forces and both accelerations for state `x` and inputs `u`.
+pub fn evaluate<T: Scalar>(p: &Params, eq: &Equilibrium, x: &State<T>, u: &Inputs<T>) -> Evaluation<T> {
+    let [z1, v1, z2, v2] = *x;
+    let d = z1 - z2;
+    let s = d + eq.s0;
+    let sdot = v1 - v2;
+
+    let spring = (s * p.c1 + s * s * s * p.c2) * p.k1;
+
+    let linear = if sdot.re() >= 0.0 { p.x2 } else { p.x3 };
+    let tanh_argument = d / (3.0 * p.sigma_dz);
+    let damper = (sdot * linear + sdot * sdot.abs() * p.x4 + p.x1)
+        * (position_shape(tanh_argument, p.tanh_mode) * p.x6 + p.x5)
+        * p.k2;
+
+    let friction = (sdot / p.friction_v_eps).tanh() * p.friction_force;
+    let excess = d - p.bump_stop_gap;
+    let bump_stop = if excess.re() > 0.0 { excess * p.bump_stop_stiffness } else { T::zero() };
+    let suspension = spring + damper + friction + bump_stop + u.actuator_force;
+
+    let tire_compression = u.road_height - z1 + eq.d0;
+    let dd = tire_compression;
+    let tire_rate = u.road_velocity - v1;
+    let mut tire = (dd * p.c3 + dd * dd * p.c4 + dd * dd * dd * p.c5) * p.k3 + tire_rate * p.tire_damping;
+    if p.tire_lift_off && tire.re() < 0.0 {
+        tire = T::zero();
+    }
+
+    let sprung = p.sprung_mass();
+    let body_accel = suspension / sprung - p.gravity;
+    let wheel_accel = (tire - suspension) / p.m1 - p.gravity;
+    Evaluation {
+        spring,
+        damper,
+        friction,
+        bump_stop,
+        suspension,
+        tire,
+        tire_compression,
+        wheel_accel,
+        body_accel,
+        tanh_argument,
+    }
+}
+
+/// The state derivative `[v1, z1'', v2, z2'']`.
+pub fn derivatives<T: Scalar>(p: &Params, eq: &Equilibrium, x: &State<T>, u: &Inputs<T>) -> State<T> {
+    let e = evaluate(p, eq, x, u);
+    [x[WHEEL_VEL], e.wheel_accel, x[BODY_VEL], e.body_accel]
+}
+
+/// Static suspension force at rest (`sdot = 0`, `d = 0`): spring plus the damper's constant term.
+pub fn static_suspension_force(p: &Params, s: f64) -> f64 {
+    p.k1 * (p.c1 * s + p.c2 * s.powi(3)) + p.k2 * p.x1 * p.x5
+}
+
+/// Tire polynomial of eq. 6 with its degradation factor.
+pub fn tire_polynomial(p: &Params, d: f64) -> f64 {
+    p.k3 * (p.c3 * d + p.c4 * d * d + p.c5 * d.powi(3))
+}

@@ -1,0 +1,98 @@
+//! Fixed-step classical RK4 with substeps that land exactly on each communication point (model.md
+//! "Numerics").
+
+use super::forces::{derivatives, Equilibrium, Inputs, State, BODY_POS, WHEEL_POS};
+use super::params::Params;
+use super::ModelError;
+
+/// Largest displacement of body or wheel relative to the road under the tire [m] before a state
+/// counts as diverged.
+pub const MAX_DISPLACEMENT: f64 = 1.0;
+
+/// Number of equal substeps for a communication step `h`: `max(1, ceil(h / solver_step - 1e-6))`.
+/// The tolerance keeps `h = 0.0010000000000000002` with a 1 ms solver step one substep.
+pub fn substep_count(h: f64, solver_step: f64) -> usize {
+    let n = (h / solver_step - 1e-6).ceil();
+    if n.is_finite() && n >= 1.0 {
+        n as usize
+    } else {
+        1
+    }
+}
+
+/// One classical RK4 step of length `dt` from `(t, x)`, inputs evaluated at the stage times.
+#[inline]
+pub fn rk4_step(
+    p: &Params,
+    eq: &Equilibrium,
+    x: &State,
+    t: f64,
+    dt: f64,
+    input: &impl Fn(f64) -> Inputs,
+) -> State {
+    let add = |a: &State, k: &State, s: f64| -> State { std::array::from_fn(|i| a[i] + s * k[i]) };
+    let u0 = input(t);
+    let um = input(t + 0.5 * dt);
+    let u1 = input(t + dt);
+    let k1 = derivatives(p, eq, x, &u0);
+    let k2 = derivatives(p, eq, &add(x, &k1, 0.5 * dt), &um);
+    let k3 = derivatives(p, eq, &add(x, &k2, 0.5 * dt), &um);
+    let k4 = derivatives(p, eq, &add(x, &k3, dt), &u1);
+    std::array::from_fn(|i| x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+}
+
+/// Checks a state for divergence: non-finite, or a displacement beyond [`MAX_DISPLACEMENT`].
+pub fn check_state(x: &State, t: f64, road_height: f64) -> Result<(), ModelError> {
+    if x.iter().any(|v| !v.is_finite()) {
+        return Err(ModelError::Diverged(format!("the state became non-finite at t = {t} s: {x:?}")));
+    }
+    for (name, i) in [("wheel", WHEEL_POS), ("body", BODY_POS)] {
+        let rel = x[i] - road_height;
+        if rel.abs() > MAX_DISPLACEMENT {
+            return Err(ModelError::Diverged(format!(
+                "the {name} moved {rel:.3} m from the road at t = {t} s (limit {MAX_DISPLACEMENT} m): \
+                 the simulation diverged (too large a solver.step for the forces?)"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Advances `x` from `t` over the communication step `h` in equal RK4 substeps of at most
+/// `solver.step`, the last one landing exactly on `t + h`. Stops with an error at the first
+/// substep whose state diverges. `on_substep` sees each accepted substep's end state (used for the
+/// one-time tanh range warning) and may be a no-op.
+pub fn advance(
+    p: &Params,
+    eq: &Equilibrium,
+    x: &State,
+    t: f64,
+    h: f64,
+    input: &impl Fn(f64) -> Inputs,
+    mut on_substep: impl FnMut(&State),
+) -> Result<State, ModelError> {
+    let n = substep_count(h, p.solver_step);
+    let node = |i: usize| if i == n { t + h } else { t + h * (i as f64) / (n as f64) };
+    let mut state = *x;
+    for i in 0..n {
+        let (t_start, t_end) = (node(i), node(i + 1));
+        state = rk4_step(p, eq, &state, t_start, t_end - t_start, input);
+        check_state(&state, t_end, input(t_end).road_height)?;
+        on_substep(&state);
+    }
+    Ok(state)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn substeps_follow_model_md() {
+        assert_eq!(substep_count(0.001, 0.001), 1);
+        assert_eq!(substep_count(0.0010000000000000002, 0.001), 1);
+        assert_eq!(substep_count(0.01, 0.001), 10);
+        assert_eq!(substep_count(0.0015, 0.001), 2);
+        assert_eq!(substep_count(1e-6, 0.001), 1);
+    }
+}

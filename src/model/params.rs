@@ -1,0 +1,250 @@
+//! Model parameters: the values of `../shared/spec/model.md`, the two named sets, and the rules
+//! that make a set physical.
+
+use super::ModelError;
+
+/// How the damper's position term evaluates `T(u)` in eq. 5.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TanhMode {
+    /// `tanh(u)` (default).
+    Exact,
+    /// The paper's Maclaurin cubic `u - u^3/3`: valid only for `|u| < 1`.
+    Cubic,
+}
+
+impl TanhMode {
+    pub fn from_code(code: i64) -> Option<Self> {
+        match code {
+            0 => Some(Self::Exact),
+            1 => Some(Self::Cubic),
+            _ => None,
+        }
+    }
+
+    pub fn code(self) -> i32 {
+        match self {
+            Self::Exact => 0,
+            Self::Cubic => 1,
+        }
+    }
+}
+
+/// Every parameter of the quarter car, in SI units. Field names follow the FMI names of model.md
+/// (`spring.c1` is `c1`, `friction.force` is `friction_force`, ...).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    pub m1: f64,
+    pub m2: f64,
+    pub c1: f64,
+    pub c2: f64,
+    pub c3: f64,
+    pub c4: f64,
+    pub c5: f64,
+    pub x1: f64,
+    pub x2: f64,
+    pub x3: f64,
+    pub x4: f64,
+    pub x5: f64,
+    pub x6: f64,
+    pub sigma_dz: f64,
+    pub tanh_mode: TanhMode,
+    pub k1: f64,
+    pub k2: f64,
+    pub k3: f64,
+    pub gravity: f64,
+    pub solver_step: f64,
+    pub friction_force: f64,
+    pub friction_v_eps: f64,
+    pub bump_stop_gap: f64,
+    pub bump_stop_stiffness: f64,
+    pub tire_lift_off: bool,
+    pub tire_damping: f64,
+    pub payload_mass: f64,
+}
+
+/// The named parameter sets of model.md.
+pub const PARAMETER_SETS: [&str; 2] = ["plausible", "paper-table1"];
+
+impl Default for Params {
+    fn default() -> Self {
+        Self::plausible()
+    }
+}
+
+impl Params {
+    /// The `plausible` set (default): printed values where physical, the most plausible reading
+    /// of the garbled ones (seed-findings.md): body mode about 2.0 Hz, wheel hop about 14 Hz.
+    pub fn plausible() -> Self {
+        Self {
+            m1: 27.5,
+            m2: 250.0,
+            c1: 50_000.0,
+            c2: 10_000.0,
+            c3: 150_000.0,
+            c4: 1.0e6,
+            c5: 0.0,
+            x1: 0.0,
+            x2: 1200.0,
+            x3: 3000.0,
+            x4: -300.0,
+            x5: 1.0,
+            x6: 0.1,
+            sigma_dz: 0.01,
+            tanh_mode: TanhMode::Exact,
+            k1: 1.0,
+            k2: 1.0,
+            k3: 1.0,
+            gravity: 9.81,
+            solver_step: 0.001,
+            friction_force: 0.0,
+            friction_v_eps: 0.005,
+            bump_stop_gap: 0.05,
+            bump_stop_stiffness: 0.0,
+            tire_lift_off: false,
+            tire_damping: 0.0,
+            payload_mass: 0.0,
+        }
+    }
+
+    /// The `paper-table1` set: Table 1 exactly as printed (nearly undamped, see seed-findings.md).
+    pub fn paper_table1() -> Self {
+        Self {
+            c3: 5000.0,
+            c4: 500_000.0,
+            c5: 500_000.0,
+            x1: 20.25,
+            x2: 0.008,
+            x3: 0.02,
+            x4: -9.51,
+            x5: -2.091,
+            x6: 0.0015,
+            tanh_mode: TanhMode::Cubic,
+            ..Self::plausible()
+        }
+    }
+
+    /// A built-in set by its model.md name.
+    pub fn named(name: &str) -> Option<Self> {
+        match name {
+            "plausible" => Some(Self::plausible()),
+            "paper-table1" => Some(Self::paper_table1()),
+            _ => None,
+        }
+    }
+
+    /// Sprung mass including payload, `M2 = m2 + payload.mass`.
+    pub fn sprung_mass(&self) -> f64 {
+        self.m2 + self.payload_mass
+    }
+
+    /// Checks that the set describes a physical quarter car. Returns the first violated rule.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let all = [
+            ("m1", self.m1),
+            ("m2", self.m2),
+            ("spring.c1", self.c1),
+            ("spring.c2", self.c2),
+            ("tire.c3", self.c3),
+            ("tire.c4", self.c4),
+            ("tire.c5", self.c5),
+            ("damper.x1", self.x1),
+            ("damper.x2", self.x2),
+            ("damper.x3", self.x3),
+            ("damper.x4", self.x4),
+            ("damper.x5", self.x5),
+            ("damper.x6", self.x6),
+            ("damper.sigma_dz", self.sigma_dz),
+            ("degradation.k1", self.k1),
+            ("degradation.k2", self.k2),
+            ("degradation.k3", self.k3),
+            ("gravity", self.gravity),
+            ("solver.step", self.solver_step),
+            ("friction.force", self.friction_force),
+            ("friction.v_eps", self.friction_v_eps),
+            ("bump_stop.gap", self.bump_stop_gap),
+            ("bump_stop.stiffness", self.bump_stop_stiffness),
+            ("tire.damping", self.tire_damping),
+            ("payload.mass", self.payload_mass),
+        ];
+        for (name, value) in all {
+            if !value.is_finite() {
+                return Err(ModelError::NonPhysical(format!("{name} = {value} is not finite")));
+            }
+        }
+        let positive = [
+            ("m1", self.m1),
+            ("m2", self.m2),
+            ("damper.sigma_dz", self.sigma_dz),
+            ("gravity", self.gravity),
+            ("solver.step", self.solver_step),
+            ("friction.v_eps", self.friction_v_eps),
+        ];
+        for (name, value) in positive {
+            if value <= 0.0 {
+                return Err(ModelError::NonPhysical(format!("{name} = {value} must be > 0")));
+            }
+        }
+        let non_negative = [
+            ("degradation.k1", self.k1),
+            ("degradation.k2", self.k2),
+            ("degradation.k3", self.k3),
+            ("friction.force", self.friction_force),
+            ("bump_stop.gap", self.bump_stop_gap),
+            ("bump_stop.stiffness", self.bump_stop_stiffness),
+            ("tire.damping", self.tire_damping),
+            ("payload.mass", self.payload_mass),
+        ];
+        for (name, value) in non_negative {
+            if value < 0.0 {
+                return Err(ModelError::NonPhysical(format!("{name} = {value} must be >= 0")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Mileage at which the group 2 factors of Table 2 apply.
+pub const GROUP2_KM: f64 = 200_000.0;
+/// Table 2, group 2 (after 200 000 km): springs, dampers, tires.
+pub const GROUP2_FACTORS: [f64; 3] = [0.95, 0.83, 0.70];
+/// The linear wear law is defined up to this mileage (k3 = 0.4 there); beyond, tools refuse.
+pub const MAX_KM: f64 = 400_000.0;
+
+/// Degradation factors (k1, k2, k3) after `km` kilometres, by the linear law of Fig. 3:
+/// `k_i(tau) = 1 - (1 - k_i,group2) * tau / 200000 km`.
+pub fn wear_factors(km: f64) -> Result<[f64; 3], ModelError> {
+    if !(0.0..=MAX_KM).contains(&km) {
+        return Err(ModelError::NonPhysical(format!(
+            "mileage {km} km is outside the wear law's range 0 to {MAX_KM} km"
+        )));
+    }
+    Ok(GROUP2_FACTORS.map(|g| 1.0 - (1.0 - g) * km / GROUP2_KM))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wear_law_hits_table2_and_its_range_ends() {
+        assert_eq!(wear_factors(0.0).unwrap(), [1.0, 1.0, 1.0]);
+        let g2 = wear_factors(200_000.0).unwrap();
+        for (k, g) in g2.iter().zip(GROUP2_FACTORS) {
+            assert!((k - g).abs() < 1e-15);
+        }
+        assert!((wear_factors(400_000.0).unwrap()[2] - 0.4).abs() < 1e-12);
+        assert!(wear_factors(400_001.0).is_err());
+        assert!(wear_factors(-1.0).is_err());
+    }
+
+    #[test]
+    fn validation_names_the_broken_parameter() {
+        let p = Params { m1: -1.0, ..Params::plausible() };
+        let msg = p.validate().unwrap_err().to_string();
+        assert!(msg.contains("m1"), "{msg}");
+        let p = Params { tire_damping: f64::NAN, ..Params::plausible() };
+        assert!(p.validate().unwrap_err().to_string().contains("tire.damping"));
+        Params::plausible().validate().unwrap();
+        Params::paper_table1().validate().unwrap();
+    }
+}

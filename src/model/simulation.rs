@@ -1,0 +1,290 @@
+//! A running quarter car (parameters, equilibrium, state, held inputs) and the one simulation loop
+//! that the CLI, the FMU's step, the tests and the benchmarks share.
+
+use super::equilibrium::static_equilibrium;
+use super::forces::{evaluate, Equilibrium, Evaluation, Inputs, State};
+use super::integrator::{advance, check_state};
+use super::params::{Params, TanhMode};
+use super::ModelError;
+
+/// Every output of model.md at one instant (SI units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outputs {
+    pub body_accel: f64,
+    pub wheel_accel: f64,
+    pub body_pos: f64,
+    pub wheel_pos: f64,
+    pub body_vel: f64,
+    pub wheel_vel: f64,
+    pub susp_travel: f64,
+    pub tire_compression: f64,
+    pub spring_force: f64,
+    pub damper_force: f64,
+    pub tire_force: f64,
+    pub susp_force: f64,
+}
+
+impl Outputs {
+    /// Output names in model.md order: the CSV columns after `time`.
+    pub const NAMES: [&'static str; 12] = [
+        "body_accel",
+        "wheel_accel",
+        "body_pos",
+        "wheel_pos",
+        "body_vel",
+        "wheel_vel",
+        "susp_travel",
+        "tire_compression",
+        "spring_force",
+        "damper_force",
+        "tire_force",
+        "susp_force",
+    ];
+
+    pub fn values(&self) -> [f64; 12] {
+        [
+            self.body_accel,
+            self.wheel_accel,
+            self.body_pos,
+            self.wheel_pos,
+            self.body_vel,
+            self.wheel_vel,
+            self.susp_travel,
+            self.tire_compression,
+            self.spring_force,
+            self.damper_force,
+            self.tire_force,
+            self.susp_force,
+        ]
+    }
+
+    fn from_evaluation(x: &State, e: &Evaluation) -> Self {
+        let [z1, v1, z2, v2] = *x;
+        Self {
+            body_accel: e.body_accel,
+            wheel_accel: e.wheel_accel,
+            body_pos: z2,
+            wheel_pos: z1,
+            body_vel: v2,
+            wheel_vel: v1,
+            susp_travel: z2 - z1,
+            tire_compression: e.tire_compression,
+            spring_force: e.spring,
+            damper_force: e.damper,
+            tire_force: e.tire,
+            susp_force: e.suspension,
+        }
+    }
+}
+
+/// The quarter car after initialization: what an FMU instance simulates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    params: Params,
+    equilibrium: Equilibrium,
+    state: State,
+    inputs: Inputs,
+    time: f64,
+    /// Set once the cubic tanh has been evaluated outside `|u| < 1` (warn once per instance).
+    cubic_range_warned: bool,
+    pending_warning: Option<String>,
+}
+
+impl Model {
+    /// Initializes at time `t0` with `inputs` held: static equilibrium for the parameters (with the
+    /// degradation factors then in force), state `z1 = z2 = road_height`, velocities 0.
+    pub fn initialize(params: Params, t0: f64, inputs: Inputs) -> Result<Self, ModelError> {
+        check_inputs(&inputs)?;
+        let equilibrium = static_equilibrium(&params)?;
+        let q = inputs.road_height;
+        Ok(Self {
+            params,
+            equilibrium,
+            state: [q, 0.0, q, 0.0],
+            inputs,
+            time: t0,
+            cubic_range_warned: false,
+            pending_warning: None,
+        })
+    }
+
+    /// Rebuilds a model from saved parts (FMU state restore). Validates like [`Model::initialize`].
+    pub fn restore(
+        params: Params,
+        equilibrium: Equilibrium,
+        state: State,
+        inputs: Inputs,
+        time: f64,
+        cubic_range_warned: bool,
+    ) -> Result<Self, ModelError> {
+        params.validate()?;
+        check_inputs(&inputs)?;
+        check_state(&state, time, inputs.road_height)?;
+        Ok(Self { params, equilibrium, state, inputs, time, cubic_range_warned, pending_warning: None })
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Replaces the parameters mid-run (tunable parameters). `s0`, `D0` are kept: the body sags
+    /// or rises, as a real car whose springs age.
+    pub fn set_params(&mut self, params: Params) -> Result<(), ModelError> {
+        params.validate()?;
+        self.params = params;
+        Ok(())
+    }
+
+    pub fn equilibrium(&self) -> &Equilibrium {
+        &self.equilibrium
+    }
+
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// Sets the continuous state (Model Exchange). Non-finite values are refused.
+    pub fn set_state(&mut self, state: State) -> Result<(), ModelError> {
+        if state.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::BadInput(format!("continuous states {state:?} are not finite")));
+        }
+        self.state = state;
+        Ok(())
+    }
+
+    pub fn inputs(&self) -> &Inputs {
+        &self.inputs
+    }
+
+    /// Holds new inputs from now on. Non-finite values are refused.
+    pub fn set_inputs(&mut self, inputs: Inputs) -> Result<(), ModelError> {
+        check_inputs(&inputs)?;
+        self.inputs = inputs;
+        Ok(())
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn set_time(&mut self, time: f64) {
+        self.time = time;
+    }
+
+    pub fn cubic_range_warned(&self) -> bool {
+        self.cubic_range_warned
+    }
+
+    /// A warning raised since the last call (logged once by the FMU), if any.
+    pub fn take_warning(&mut self) -> Option<String> {
+        self.pending_warning.take()
+    }
+
+    /// All forces at the current state and held inputs.
+    pub fn evaluation(&self) -> Evaluation {
+        evaluate(&self.params, &self.equilibrium, &self.state, &self.inputs)
+    }
+
+    /// The state derivative at the current state and held inputs (Model Exchange).
+    pub fn derivatives(&self) -> State {
+        let e = self.evaluation();
+        [self.state[1], e.wheel_accel, self.state[3], e.body_accel]
+    }
+
+    /// The outputs at the current state and held inputs.
+    pub fn outputs(&self) -> Outputs {
+        Outputs::from_evaluation(&self.state, &self.evaluation())
+    }
+
+    /// One communication step of length `h` from the current time with the held inputs.
+    pub fn do_step(&mut self, h: f64) -> Result<(), ModelError> {
+        let held = self.inputs;
+        self.advance_with(h, &|_| held)
+    }
+
+    /// One communication step of length `h` with inputs given as a function of time, evaluated at
+    /// the integrator's stages (smooth roads in tests; the held input is the constant function).
+    /// On error the state is left at the start of the step.
+    pub fn advance_with(&mut self, h: f64, input: &impl Fn(f64) -> Inputs) -> Result<(), ModelError> {
+        if !(h > 0.0 && h.is_finite()) {
+            return Err(ModelError::BadInput(format!("communication step size {h} must be finite and > 0")));
+        }
+        let (p, eq) = (&self.params, &self.equilibrium);
+        let watch_cubic = p.tanh_mode == TanhMode::Cubic && !self.cubic_range_warned;
+        let sigma3 = 3.0 * p.sigma_dz;
+        let mut out_of_range = None;
+        let next = advance(p, eq, &self.state, self.time, h, input, |x| {
+            let u = (x[0] - x[2]) / sigma3;
+            if watch_cubic && out_of_range.is_none() && u.abs() > 1.0 {
+                out_of_range = Some(u);
+            }
+        })?;
+        if let Some(u) = out_of_range {
+            self.cubic_range_warned = true;
+            self.pending_warning = Some(format!(
+                "damper.tanh_mode = 1: the cubic u - u^3/3 is evaluated at |u| = {:.3} > 1 near t = {:.4} s, \
+                 outside its valid range (it changes sign at |u| = sqrt(3)); use damper.tanh_mode = 0",
+                u.abs(),
+                self.time + h
+            ));
+        }
+        self.state = next;
+        self.time += h;
+        self.inputs = input(self.time);
+        Ok(())
+    }
+}
+
+fn check_inputs(u: &Inputs) -> Result<(), ModelError> {
+    for (name, v) in [
+        ("road_height", u.road_height),
+        ("road_velocity", u.road_velocity),
+        ("actuator_force", u.actuator_force),
+    ] {
+        if !v.is_finite() {
+            return Err(ModelError::BadInput(format!("input {name} = {v} is not finite")));
+        }
+    }
+    Ok(())
+}
+
+/// Inputs sampled at increasing times: one communication step per sample interval, each sample
+/// held over its interval, as an FMI importer would drive the FMU.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct InputSeries {
+    pub time: Vec<f64>,
+    pub inputs: Vec<Inputs>,
+}
+
+/// The result of [`simulate`]: one row per input sample.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trajectory {
+    pub time: Vec<f64>,
+    pub outputs: Vec<Outputs>,
+}
+
+/// Simulates `params` over `series`: initializes at the first sample, then one communication step
+/// per sample interval with that sample held. Row k holds the state at `time[k]` and the input held
+/// over the step that reached it (row 0: the initial input), as outputs read after a step.
+pub fn simulate(params: &Params, series: &InputSeries) -> Result<Trajectory, ModelError> {
+    let (time, inputs) = (&series.time, &series.inputs);
+    if time.is_empty() || time.len() != inputs.len() {
+        return Err(ModelError::BadInput(format!(
+            "input series needs at least one sample and as many times as inputs ({} times, {} inputs)",
+            time.len(),
+            inputs.len()
+        )));
+    }
+    let mut model = Model::initialize(params.clone(), time[0], inputs[0])?;
+    let mut out = Trajectory { time: Vec::with_capacity(time.len()), outputs: Vec::with_capacity(time.len()) };
+    out.time.push(time[0]);
+    out.outputs.push(model.outputs());
+    for k in 0..time.len() - 1 {
+        model.set_inputs(inputs[k])?;
+        model.set_time(time[k]);
+        model.do_step(time[k + 1] - time[k])?;
+        out.time.push(time[k + 1]);
+        out.outputs.push(model.outputs());
+    }
+    Ok(out)
+}
