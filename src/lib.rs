@@ -3,5 +3,7 @@
 //! the FMI 2.0 / 3.0 adapters (`fmi`, exported from the cdylib).
 
 pub mod model;
+pub mod model_description;
 pub mod paramfile;
+pub mod timeseries;
 pub mod variables;

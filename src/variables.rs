@@ -129,7 +129,9 @@ impl Param {
             Param::TanhMode => {
                 p.tanh_mode = TanhMode::from_code(v as i64)
                     .filter(|_| v.fract() == 0.0)
-                    .ok_or_else(|| format!("damper.tanh_mode must be 0 (tanh) or 1 (cubic), got {v}"))?;
+                    .ok_or_else(|| {
+                        format!("damper.tanh_mode must be 0 (tanh) or 1 (cubic), got {v}")
+                    })?;
                 return Ok(());
             }
             Param::TireLiftOff => {
@@ -205,17 +207,83 @@ pub struct Unit {
 pub const STANDARD_GRAVITY: f64 = 9.80665;
 
 pub const UNITS: &[Unit] = &[
-    Unit { name: "s", kg: 0, m: 0, s: 1, display: &[] },
-    Unit { name: "kg", kg: 1, m: 0, s: 0, display: &[] },
-    Unit { name: "m", kg: 0, m: 1, s: 0, display: &[("mm", 1000.0)] },
-    Unit { name: "m/s", kg: 0, m: 1, s: -1, display: &[("mm/s", 1000.0)] },
-    Unit { name: "m/s2", kg: 0, m: 1, s: -2, display: &[("g", 1.0 / STANDARD_GRAVITY)] },
-    Unit { name: "N", kg: 1, m: 1, s: -2, display: &[] },
-    Unit { name: "N/m", kg: 1, m: 0, s: -2, display: &[("N/mm", 0.001)] },
-    Unit { name: "N/m2", kg: 1, m: -1, s: -2, display: &[] },
-    Unit { name: "N/m3", kg: 1, m: -2, s: -2, display: &[] },
-    Unit { name: "N.s/m", kg: 1, m: 0, s: -1, display: &[] },
-    Unit { name: "N.s2/m2", kg: 1, m: -1, s: 0, display: &[] },
+    Unit {
+        name: "s",
+        kg: 0,
+        m: 0,
+        s: 1,
+        display: &[],
+    },
+    Unit {
+        name: "kg",
+        kg: 1,
+        m: 0,
+        s: 0,
+        display: &[],
+    },
+    Unit {
+        name: "m",
+        kg: 0,
+        m: 1,
+        s: 0,
+        display: &[("mm", 1000.0)],
+    },
+    Unit {
+        name: "m/s",
+        kg: 0,
+        m: 1,
+        s: -1,
+        display: &[("mm/s", 1000.0)],
+    },
+    Unit {
+        name: "m/s2",
+        kg: 0,
+        m: 1,
+        s: -2,
+        display: &[("g", 1.0 / STANDARD_GRAVITY)],
+    },
+    Unit {
+        name: "N",
+        kg: 1,
+        m: 1,
+        s: -2,
+        display: &[],
+    },
+    Unit {
+        name: "N/m",
+        kg: 1,
+        m: 0,
+        s: -2,
+        display: &[("N/mm", 0.001)],
+    },
+    Unit {
+        name: "N/m2",
+        kg: 1,
+        m: -1,
+        s: -2,
+        display: &[],
+    },
+    Unit {
+        name: "N/m3",
+        kg: 1,
+        m: -2,
+        s: -2,
+        display: &[],
+    },
+    Unit {
+        name: "N.s/m",
+        kg: 1,
+        m: 0,
+        s: -1,
+        display: &[],
+    },
+    Unit {
+        name: "N.s2/m2",
+        kg: 1,
+        m: -1,
+        s: 0,
+        display: &[],
+    },
 ];
 
 const fn var(
@@ -242,7 +310,13 @@ const fn var(
     }
 }
 
-const fn output(name: &'static str, vr: u32, index: usize, unit: &'static str, description: &'static str) -> Variable {
+const fn output(
+    name: &'static str,
+    vr: u32,
+    index: usize,
+    unit: &'static str,
+    description: &'static str,
+) -> Variable {
     let display_unit = match unit.as_bytes() {
         b"m" => Some("mm"),
         b"m/s2" => Some("g"),
@@ -250,7 +324,15 @@ const fn output(name: &'static str, vr: u32, index: usize, unit: &'static str, d
     };
     Variable {
         display_unit,
-        ..var(name, vr, Causality::Output, Variability::Continuous, Slot::Output(index), Some(unit), description)
+        ..var(
+            name,
+            vr,
+            Causality::Output,
+            Variability::Continuous,
+            Slot::Output(index),
+            Some(unit),
+            description,
+        )
     }
 }
 
@@ -263,7 +345,18 @@ const fn param(
     min: Option<f64>,
     description: &'static str,
 ) -> Variable {
-    Variable { min, ..var(name, vr, Causality::Parameter, variability, Slot::Param(p), unit, description) }
+    Variable {
+        min,
+        ..var(
+            name,
+            vr,
+            Causality::Parameter,
+            variability,
+            Slot::Param(p),
+            unit,
+            description,
+        )
+    }
 }
 
 use Variability::{Fixed, Tunable};
@@ -364,7 +457,10 @@ pub fn start_value(v: &Variable) -> Option<f64> {
 /// Applies `name = value` to a parameter set (parameter files, FMI start values).
 pub fn set_parameter(params: &mut Params, name: &str, value: f64) -> Result<(), String> {
     match by_name(name) {
-        Some(Variable { slot: Slot::Param(p), .. }) => p.set(params, value),
+        Some(Variable {
+            slot: Slot::Param(p),
+            ..
+        }) => p.set(params, value),
         Some(_) => Err(format!("'{name}' is not a parameter")),
         None => Err(format!("unknown parameter '{name}'")),
     }
@@ -395,7 +491,10 @@ mod tests {
     fn every_unit_is_defined_and_every_parameter_round_trips() {
         for v in VARIABLES {
             if let Some(u) = v.unit {
-                let unit = UNITS.iter().find(|x| x.name == u).unwrap_or_else(|| panic!("unit {u}"));
+                let unit = UNITS
+                    .iter()
+                    .find(|x| x.name == u)
+                    .unwrap_or_else(|| panic!("unit {u}"));
                 if let Some(d) = v.display_unit {
                     assert!(unit.display.iter().any(|(n, _)| *n == d), "{} {d}", v.name);
                 }

@@ -53,7 +53,11 @@ fn increasing_roots(a: [f64; 4]) -> Vec<f64> {
                 hi = m;
             }
         }
-        roots.push(if value(lo).abs() <= value(hi).abs() { lo } else { hi });
+        roots.push(if value(lo).abs() <= value(hi).abs() {
+            lo
+        } else {
+            hi
+        });
     }
     roots
 }
@@ -100,7 +104,10 @@ mod tests {
         // (x - 1)(x - 2)(x - 3) = x^3 - 6x^2 + 11x - 6: increasing at 1 and 3, decreasing at 2.
         let r = increasing_roots([-6.0, 11.0, -6.0, 1.0]);
         assert_eq!(r.len(), 2);
-        assert!((r[0] - 1.0).abs() < 1e-12 && (r[1] - 3.0).abs() < 1e-12, "{r:?}");
+        assert!(
+            (r[0] - 1.0).abs() < 1e-12 && (r[1] - 3.0).abs() < 1e-12,
+            "{r:?}"
+        );
         // Linear and decreasing: none.
         assert!(increasing_roots([1.0, -1.0, 0.0, 0.0]).is_empty());
         // Quadratic x^2 - 4 increases at +2 only.
@@ -118,10 +125,21 @@ mod tests {
 
     #[test]
     fn soft_tire_without_root_is_an_error() {
-        let p = Params { c3: -1.0, c4: 0.0, c5: 0.0, ..Params::plausible() };
+        let p = Params {
+            c3: -1.0,
+            c4: 0.0,
+            c5: 0.0,
+            ..Params::plausible()
+        };
         let err = static_equilibrium(&p).unwrap_err().to_string();
         assert!(err.contains("tire"), "{err}");
-        let p = Params { k1: 0.0, ..Params::plausible() };
-        assert!(static_equilibrium(&p).unwrap_err().to_string().contains("suspension"));
+        let p = Params {
+            k1: 0.0,
+            ..Params::plausible()
+        };
+        assert!(static_equilibrium(&p)
+            .unwrap_err()
+            .to_string()
+            .contains("suspension"));
     }
 }

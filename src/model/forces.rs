@@ -35,7 +35,10 @@ pub struct Inputs<T = f64> {
 
 impl Inputs<f64> {
     pub fn road(road_height: f64) -> Self {
-        Self { road_height, ..Self::default() }
+        Self {
+            road_height,
+            ..Self::default()
+        }
     }
 
     pub fn lift<T: Scalar>(self) -> Inputs<T> {
@@ -90,7 +93,12 @@ fn position_shape<T: Scalar>(u: T, mode: TanhMode) -> T {
 }
 
 /// Evaluates all forces and both accelerations for state `x` and inputs `u`.
-pub fn evaluate<T: Scalar>(p: &Params, eq: &Equilibrium, x: &State<T>, u: &Inputs<T>) -> Evaluation<T> {
+pub fn evaluate<T: Scalar>(
+    p: &Params,
+    eq: &Equilibrium,
+    x: &State<T>,
+    u: &Inputs<T>,
+) -> Evaluation<T> {
     let [z1, v1, z2, v2] = *x;
     let d = z1 - z2;
     let s = d + eq.s0;
@@ -106,13 +114,18 @@ pub fn evaluate<T: Scalar>(p: &Params, eq: &Equilibrium, x: &State<T>, u: &Input
 
     let friction = (sdot / p.friction_v_eps).tanh() * p.friction_force;
     let excess = d - p.bump_stop_gap;
-    let bump_stop = if excess.re() > 0.0 { excess * p.bump_stop_stiffness } else { T::zero() };
+    let bump_stop = if excess.re() > 0.0 {
+        excess * p.bump_stop_stiffness
+    } else {
+        T::zero()
+    };
     let suspension = spring + damper + friction + bump_stop + u.actuator_force;
 
     let tire_compression = u.road_height - z1 + eq.d0;
     let dd = tire_compression;
     let tire_rate = u.road_velocity - v1;
-    let mut tire = (dd * p.c3 + dd * dd * p.c4 + dd * dd * dd * p.c5) * p.k3 + tire_rate * p.tire_damping;
+    let mut tire =
+        (dd * p.c3 + dd * dd * p.c4 + dd * dd * dd * p.c5) * p.k3 + tire_rate * p.tire_damping;
     if p.tire_lift_off && tire.re() < 0.0 {
         tire = T::zero();
     }
@@ -135,7 +148,12 @@ pub fn evaluate<T: Scalar>(p: &Params, eq: &Equilibrium, x: &State<T>, u: &Input
 }
 
 /// The state derivative `[v1, z1'', v2, z2'']`.
-pub fn derivatives<T: Scalar>(p: &Params, eq: &Equilibrium, x: &State<T>, u: &Inputs<T>) -> State<T> {
+pub fn derivatives<T: Scalar>(
+    p: &Params,
+    eq: &Equilibrium,
+    x: &State<T>,
+    u: &Inputs<T>,
+) -> State<T> {
     let e = evaluate(p, eq, x, u);
     [x[WHEEL_VEL], e.wheel_accel, x[BODY_VEL], e.body_accel]
 }

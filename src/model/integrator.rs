@@ -44,7 +44,9 @@ pub fn rk4_step(
 /// Checks a state for divergence: non-finite, or a displacement beyond [`MAX_DISPLACEMENT`].
 pub fn check_state(x: &State, t: f64, road_height: f64) -> Result<(), ModelError> {
     if x.iter().any(|v| !v.is_finite()) {
-        return Err(ModelError::Diverged(format!("the state became non-finite at t = {t} s: {x:?}")));
+        return Err(ModelError::Diverged(format!(
+            "the state became non-finite at t = {t} s: {x:?}"
+        )));
     }
     for (name, i) in [("wheel", WHEEL_POS), ("body", BODY_POS)] {
         let rel = x[i] - road_height;
@@ -72,7 +74,13 @@ pub fn advance(
     mut on_substep: impl FnMut(&State),
 ) -> Result<State, ModelError> {
     let n = substep_count(h, p.solver_step);
-    let node = |i: usize| if i == n { t + h } else { t + h * (i as f64) / (n as f64) };
+    let node = |i: usize| {
+        if i == n {
+            t + h
+        } else {
+            t + h * (i as f64) / (n as f64)
+        }
+    };
     let mut state = *x;
     for i in 0..n {
         let (t_start, t_end) = (node(i), node(i + 1));

@@ -168,7 +168,9 @@ impl Params {
         ];
         for (name, value) in all {
             if !value.is_finite() {
-                return Err(ModelError::NonPhysical(format!("{name} = {value} is not finite")));
+                return Err(ModelError::NonPhysical(format!(
+                    "{name} = {value} is not finite"
+                )));
             }
         }
         let positive = [
@@ -181,7 +183,9 @@ impl Params {
         ];
         for (name, value) in positive {
             if value <= 0.0 {
-                return Err(ModelError::NonPhysical(format!("{name} = {value} must be > 0")));
+                return Err(ModelError::NonPhysical(format!(
+                    "{name} = {value} must be > 0"
+                )));
             }
         }
         let non_negative = [
@@ -196,7 +200,9 @@ impl Params {
         ];
         for (name, value) in non_negative {
             if value < 0.0 {
-                return Err(ModelError::NonPhysical(format!("{name} = {value} must be >= 0")));
+                return Err(ModelError::NonPhysical(format!(
+                    "{name} = {value} must be >= 0"
+                )));
             }
         }
         Ok(())
@@ -239,11 +245,21 @@ mod tests {
 
     #[test]
     fn validation_names_the_broken_parameter() {
-        let p = Params { m1: -1.0, ..Params::plausible() };
+        let p = Params {
+            m1: -1.0,
+            ..Params::plausible()
+        };
         let msg = p.validate().unwrap_err().to_string();
         assert!(msg.contains("m1"), "{msg}");
-        let p = Params { tire_damping: f64::NAN, ..Params::plausible() };
-        assert!(p.validate().unwrap_err().to_string().contains("tire.damping"));
+        let p = Params {
+            tire_damping: f64::NAN,
+            ..Params::plausible()
+        };
+        assert!(p
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("tire.damping"));
         Params::plausible().validate().unwrap();
         Params::paper_table1().validate().unwrap();
     }

@@ -120,7 +120,15 @@ impl Model {
         params.validate()?;
         check_inputs(&inputs)?;
         check_state(&state, time, inputs.road_height)?;
-        Ok(Self { params, equilibrium, state, inputs, time, cubic_range_warned, pending_warning: None })
+        Ok(Self {
+            params,
+            equilibrium,
+            state,
+            inputs,
+            time,
+            cubic_range_warned,
+            pending_warning: None,
+        })
     }
 
     pub fn params(&self) -> &Params {
@@ -146,7 +154,9 @@ impl Model {
     /// Sets the continuous state (Model Exchange). Non-finite values are refused.
     pub fn set_state(&mut self, state: State) -> Result<(), ModelError> {
         if state.iter().any(|v| !v.is_finite()) {
-            return Err(ModelError::BadInput(format!("continuous states {state:?} are not finite")));
+            return Err(ModelError::BadInput(format!(
+                "continuous states {state:?} are not finite"
+            )));
         }
         self.state = state;
         Ok(())
@@ -205,9 +215,15 @@ impl Model {
     /// One communication step of length `h` with inputs given as a function of time, evaluated at
     /// the integrator's stages (smooth roads in tests; the held input is the constant function).
     /// On error the state is left at the start of the step.
-    pub fn advance_with(&mut self, h: f64, input: &impl Fn(f64) -> Inputs) -> Result<(), ModelError> {
+    pub fn advance_with(
+        &mut self,
+        h: f64,
+        input: &impl Fn(f64) -> Inputs,
+    ) -> Result<(), ModelError> {
         if !(h > 0.0 && h.is_finite()) {
-            return Err(ModelError::BadInput(format!("communication step size {h} must be finite and > 0")));
+            return Err(ModelError::BadInput(format!(
+                "communication step size {h} must be finite and > 0"
+            )));
         }
         let (p, eq) = (&self.params, &self.equilibrium);
         let watch_cubic = p.tanh_mode == TanhMode::Cubic && !self.cubic_range_warned;
@@ -242,7 +258,9 @@ fn check_inputs(u: &Inputs) -> Result<(), ModelError> {
         ("actuator_force", u.actuator_force),
     ] {
         if !v.is_finite() {
-            return Err(ModelError::BadInput(format!("input {name} = {v} is not finite")));
+            return Err(ModelError::BadInput(format!(
+                "input {name} = {v} is not finite"
+            )));
         }
     }
     Ok(())
@@ -276,7 +294,10 @@ pub fn simulate(params: &Params, series: &InputSeries) -> Result<Trajectory, Mod
         )));
     }
     let mut model = Model::initialize(params.clone(), time[0], inputs[0])?;
-    let mut out = Trajectory { time: Vec::with_capacity(time.len()), outputs: Vec::with_capacity(time.len()) };
+    let mut out = Trajectory {
+        time: Vec::with_capacity(time.len()),
+        outputs: Vec::with_capacity(time.len()),
+    };
     out.time.push(time[0]);
     out.outputs.push(model.outputs());
     for k in 0..time.len() - 1 {

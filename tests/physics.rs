@@ -1,0 +1,356 @@
+//! Physics checks of the model core against independent references: the static equilibrium
+//! residual, the analytic transfer function of the linearization, RK4's convergence order, the
+//! energy balance, and the effect of group 2 wear on the modes (seed-findings.md).
+
+use std::f64::consts::PI;
+
+use nalgebra::{Complex, Matrix2, Matrix4};
+use qcar::model::{static_equilibrium, Inputs, Model, Params};
+
+/// Group 2 of Table 2 (after 200 000 km).
+fn group2(p: Params) -> Params {
+    Params {
+        k1: 0.95,
+        k2: 0.83,
+        k3: 0.70,
+        ..p
+    }
+}
+
+/// `plausible` with the damper made symmetric at the mean slope (x2 = x3 = (x2 + x3)/2), the
+/// linearization of seed-findings.md.
+fn symmetric(p: Params) -> Params {
+    let mean = 0.5 * (p.x2 + p.x3);
+    Params {
+        x2: mean,
+        x3: mean,
+        ..p
+    }
+}
+
+/// The linear quarter car about the static equilibrium, derived here from the equations of
+/// model.md (not from the core's force code): masses, suspension stiffness and damping, tire
+/// stiffness.
+struct Linear {
+    m1: f64,
+    m2: f64,
+    ks: f64,
+    cs: f64,
+    kt: f64,
+}
+
+impl Linear {
+    fn of(p: &Params) -> Self {
+        let eq = static_equilibrium(p).unwrap();
+        let (s0, d0) = (eq.s0, eq.d0);
+        // d/ds of k1(c1 s + c2 s^3); d/dsdot of eq. 5 at sdot = 0, d = 0 (tanh(0) = 0; x4 term is
+        // second order); the position term's slope x1*x6*T'(0)/(3 sigma) is zero for x1 = 0.
+        let ks = p.k1 * (p.c1 + 3.0 * p.c2 * s0 * s0) + p.k2 * p.x1 * p.x6 / (3.0 * p.sigma_dz);
+        let cs = p.k2 * 0.5 * (p.x2 + p.x3) * p.x5;
+        let kt = p.k3 * (p.c3 + 2.0 * p.c4 * d0 + 3.0 * p.c5 * d0 * d0);
+        Self {
+            m1: p.m1,
+            m2: p.sprung_mass(),
+            ks,
+            cs,
+            kt,
+        }
+    }
+
+    /// Road height to body acceleration at `f` Hz: solve the 2x2 complex system.
+    fn body_accel_per_road(&self, f: f64) -> Complex<f64> {
+        let w = 2.0 * PI * f;
+        let jw = Complex::new(0.0, w);
+        let s = Complex::new(self.ks, 0.0) + jw * self.cs;
+        let kt = Complex::new(self.kt, 0.0);
+        // Unknowns (Z1, Z2) per unit Q.
+        let a = Matrix2::new(-w * w * self.m1 + s + kt, -s, -s, -w * w * self.m2 + s);
+        let rhs = nalgebra::Vector2::new(kt, Complex::new(0.0, 0.0));
+        let z = a.lu().solve(&rhs).unwrap();
+        -w * w * z[1]
+    }
+
+    /// Modal natural frequencies |lambda|/2pi [Hz] and damping ratios, body mode first.
+    fn modes(&self) -> [(f64, f64); 2] {
+        let (m1, m2, ks, cs, kt) = (self.m1, self.m2, self.ks, self.cs, self.kt);
+        // State [z1, v1, z2, v2].
+        let a = Matrix4::new(
+            0.0,
+            1.0,
+            0.0,
+            0.0,
+            -(ks + kt) / m1,
+            -cs / m1,
+            ks / m1,
+            cs / m1,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+            ks / m2,
+            cs / m2,
+            -ks / m2,
+            -cs / m2,
+        );
+        let mut modes: Vec<(f64, f64)> = a
+            .complex_eigenvalues()
+            .iter()
+            .filter(|l| l.im > 0.0)
+            .map(|l| (l.norm() / (2.0 * PI), -l.re / l.norm()))
+            .collect();
+        modes.sort_by(|a, b| a.0.total_cmp(&b.0));
+        assert_eq!(modes.len(), 2, "both modes underdamped");
+        [modes[0], modes[1]]
+    }
+}
+
+#[test]
+fn static_equilibrium_has_zero_residual() {
+    for p in [
+        Params::plausible(),
+        Params::paper_table1(),
+        group2(Params::plausible()),
+        Params {
+            payload_mass: 150.0,
+            ..Params::plausible()
+        },
+    ] {
+        let model = Model::initialize(p.clone(), 0.0, Inputs::road(0.0)).unwrap();
+        let e = model.evaluation();
+        // Residual forces relative to the weights they carry.
+        let body = e.body_accel * p.sprung_mass() / (p.sprung_mass() * p.gravity);
+        let wheel = e.wheel_accel * p.m1 / ((p.m1 + p.sprung_mass()) * p.gravity);
+        assert!(body.abs() < 1e-13 && wheel.abs() < 1e-13, "{body} {wheel}");
+        // A raised road gives the same equilibrium, shifted: no jolt.
+        let mut raised = Model::initialize(p.clone(), 0.0, Inputs::road(0.05)).unwrap();
+        raised.do_step(0.5).unwrap();
+        assert!(
+            (raised.state()[2] - 0.05).abs() < 1e-12,
+            "{:?}",
+            raised.state()
+        );
+    }
+}
+
+#[test]
+fn linearization_modes_match_seed_findings() {
+    let modes = Linear::of(&symmetric(Params::plausible())).modes();
+    // seed-findings.md: 2.04 Hz (damping ratio 0.21) and 14.3 Hz (0.44).
+    assert!((modes[0].0 - 2.04).abs() < 0.01, "{modes:?}");
+    assert!((modes[0].1 - 0.21).abs() < 0.01, "{modes:?}");
+    assert!((modes[1].0 - 14.3).abs() < 0.1, "{modes:?}");
+    assert!((modes[1].1 - 0.44).abs() < 0.01, "{modes:?}");
+}
+
+/// Steady-state complex amplitude of `y` at `f` Hz by least squares on whole periods.
+fn phasor(t: &[f64], y: &[f64], f: f64) -> Complex<f64> {
+    let w = 2.0 * PI * f;
+    let (mut cc, mut ss, mut cs, mut yc, mut ys) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (&ti, &yi) in t.iter().zip(y) {
+        let (c, s) = ((w * ti).cos(), (w * ti).sin());
+        cc += c * c;
+        ss += s * s;
+        cs += c * s;
+        yc += yi * c;
+        ys += yi * s;
+    }
+    let det = cc * ss - cs * cs;
+    let a = (yc * ss - ys * cs) / det; // cos coefficient
+    let b = (ys * cc - yc * cs) / det; // sin coefficient
+                                       // y = a cos + b sin = Re((a - j b) e^{jwt})
+    Complex::new(a, -b)
+}
+
+#[test]
+fn small_amplitude_response_follows_the_analytic_transfer_function() {
+    for p in [
+        symmetric(Params::plausible()),
+        symmetric(group2(Params::plausible())),
+    ] {
+        let linear = Linear::of(&p);
+        for f in [0.7, 2.0, 5.0, 14.0, 25.0] {
+            let amplitude = 1e-5; // 10 µm: the nonlinear terms stay far below the tolerance
+            let road = |t: f64| Inputs {
+                road_height: amplitude * (2.0 * PI * f * t).sin(),
+                road_velocity: amplitude * 2.0 * PI * f * (2.0 * PI * f * t).cos(),
+                actuator_force: 0.0,
+            };
+            let mut model = Model::initialize(p.clone(), 0.0, road(0.0)).unwrap();
+            let h: f64 = 1e-4;
+            let settle: f64 = 8.0; // the body mode decays as exp(-0.21 * 2pi * 2 Hz * t)
+            let periods = (4.0 * f).ceil();
+            let n_settle = (settle / h).round() as usize;
+            let n_total = n_settle + (periods / f / h).round() as usize;
+            let (mut t, mut y) = (Vec::new(), Vec::new());
+            for k in 0..n_total {
+                model.advance_with(h, &road).unwrap();
+                if k + 1 > n_settle {
+                    t.push((k + 1) as f64 * h);
+                    y.push(model.outputs().body_accel);
+                }
+            }
+            let measured = phasor(&t, &y, f) / amplitude;
+            // Road phasor is amplitude * e^{j(wt - pi/2)} for a sine.
+            let expected = linear.body_accel_per_road(f) * Complex::new(0.0, -1.0);
+            let rel = (measured - expected).norm() / expected.norm();
+            assert!(
+                rel < 2e-3,
+                "f = {f} Hz: measured {measured}, analytic {expected}, rel {rel}"
+            );
+        }
+    }
+}
+
+/// A smooth multisine road and its velocity, evaluated at any time (the integrator's stages).
+fn smooth_road(t: f64) -> Inputs {
+    let lines = [
+        (0.9, 0.004, 0.3),
+        (2.3, 0.003, 1.1),
+        (7.0, 0.001, 2.0),
+        (13.0, 0.0006, 0.5),
+    ];
+    let (mut q, mut qd) = (0.0, 0.0);
+    for (f, a, phase) in lines {
+        let w = 2.0 * PI * f;
+        q += a * (w * t + phase).sin();
+        qd += a * w * (w * t + phase).cos();
+    }
+    // Start from q(0) so the road's initial offset is part of the equilibrium.
+    Inputs {
+        road_height: q,
+        road_velocity: qd,
+        actuator_force: 0.0,
+    }
+}
+
+/// Params smooth enough for the textbook order of RK4: symmetric linear damper (no kink at
+/// sdot = 0), no |sdot| term, but the nonlinear spring, tire and tanh position term kept.
+fn smooth_params() -> Params {
+    Params {
+        x4: 0.0,
+        c5: 2.0e6,
+        ..symmetric(Params::plausible())
+    }
+}
+
+fn final_state(p: &Params, step: f64, duration: f64) -> [f64; 4] {
+    let p = Params {
+        solver_step: step,
+        ..p.clone()
+    };
+    let mut model = Model::initialize(p, 0.0, smooth_road(0.0)).unwrap();
+    // One communication step: the core cuts it into equal substeps of `step`.
+    model.advance_with(duration, &smooth_road).unwrap();
+    *model.state()
+}
+
+#[test]
+fn rk4_converges_with_order_four() {
+    let p = smooth_params();
+    let duration = 1.0;
+    let reference = final_state(&p, 1e-3 / 64.0, duration);
+    let error = |step: f64| {
+        let x = final_state(&p, step, duration);
+        // Scale positions and velocities alike by their typical size.
+        ((x[0] - reference[0]) / 0.01)
+            .abs()
+            .max(((x[2] - reference[2]) / 0.01).abs())
+            .max(((x[1] - reference[1]) / 0.1).abs())
+            .max(((x[3] - reference[3]) / 0.1).abs())
+    };
+    let (e1, e2, e3) = (error(2e-3), error(1e-3), error(5e-4));
+    let order12 = (e1 / e2).log2();
+    let order23 = (e2 / e3).log2();
+    assert!(
+        (3.7..4.4).contains(&order12),
+        "orders {order12} {order23} errors {e1} {e2} {e3}"
+    );
+    assert!(
+        (3.7..4.4).contains(&order23),
+        "orders {order12} {order23} errors {e1} {e2} {e3}"
+    );
+}
+
+/// Simpson's rule over equally spaced samples (an even number of intervals).
+fn simpson(y: &[f64], h: f64) -> f64 {
+    assert!(y.len() % 2 == 1);
+    let n = y.len() - 1;
+    let inner: f64 = (1..n)
+        .map(|i| if i % 2 == 1 { 4.0 * y[i] } else { 2.0 * y[i] })
+        .sum();
+    h / 3.0 * (y[0] + inner + y[n])
+}
+
+#[test]
+fn energy_balance_holds_to_integrator_accuracy() {
+    // Asymmetric damper, quadratic term and cubic tire kept: the balance holds for any forces.
+    let p = Params {
+        c5: 2.0e6,
+        ..Params::plausible()
+    };
+    let eq = static_equilibrium(&p).unwrap();
+    let h = 2.5e-4;
+    let steps = 40_000; // 10 s, an even count for Simpson
+    let mut model = Model::initialize(
+        Params {
+            solver_step: h,
+            ..p.clone()
+        },
+        0.0,
+        smooth_road(0.0),
+    )
+    .unwrap();
+
+    let energy = |m: &Model| {
+        let [z1, v1, z2, v2] = *m.state();
+        let q = m.inputs().road_height;
+        let s = eq.s0 + z1 - z2;
+        let d = eq.d0 + q - z1;
+        let kinetic = 0.5 * p.m1 * v1 * v1 + 0.5 * p.m2 * v2 * v2;
+        let spring = p.k1
+            * (p.c1 * (s * s - eq.s0 * eq.s0) / 2.0 + p.c2 * (s.powi(4) - eq.s0.powi(4)) / 4.0);
+        let tire = p.k3
+            * (p.c3 * (d * d - eq.d0 * eq.d0) / 2.0
+                + p.c4 * (d.powi(3) - eq.d0.powi(3)) / 3.0
+                + p.c5 * (d.powi(4) - eq.d0.powi(4)) / 4.0);
+        let gravity = p.gravity * (p.m1 * z1 + p.m2 * z2);
+        kinetic + spring + tire + gravity
+    };
+    let powers = |m: &Model| {
+        let e = m.evaluation();
+        let sdot = m.state()[1] - m.state()[3];
+        (e.tire * m.inputs().road_velocity, e.damper * sdot)
+    };
+
+    let e0 = energy(&model);
+    let (mut road_power, mut damper_power) = (vec![], vec![]);
+    let (w, d) = powers(&model);
+    road_power.push(w);
+    damper_power.push(d);
+    for _ in 0..steps {
+        model.advance_with(h, &smooth_road).unwrap();
+        let (w, d) = powers(&model);
+        road_power.push(w);
+        damper_power.push(d);
+    }
+    let work = simpson(&road_power, h);
+    let dissipated = simpson(&damper_power, h);
+    let stored = energy(&model) - e0;
+    let imbalance = (work - dissipated - stored).abs();
+    assert!(dissipated > 0.0 && work > 0.0);
+    assert!(
+        imbalance < 1e-6 * work,
+        "work {work} J, dissipated {dissipated} J, stored {stored} J, imbalance {imbalance} J"
+    );
+}
+
+#[test]
+fn group2_wear_lowers_the_modes_as_seed_findings_says() {
+    let new = Linear::of(&symmetric(Params::plausible())).modes();
+    let worn = Linear::of(&symmetric(group2(Params::plausible()))).modes();
+    let body_shift = worn[0].0 - new[0].0;
+    // seed-findings.md: body frequency about -0.12 Hz, damping ratio 0.21 -> 0.16, wheel 14.3 -> 12.8 Hz.
+    assert!((-0.2..-0.05).contains(&body_shift), "{new:?} {worn:?}");
+    assert!((worn[0].1 - 0.16).abs() < 0.015, "{worn:?}");
+    assert!((worn[1].0 - 12.8).abs() < 0.3, "{worn:?}");
+}
