@@ -1,1 +1,86 @@
-fn main(){}
+//! Speed of the model core: one RK4 step and a 1024-step simulation, each beside the same work
+//! done by a plain C loop (benches/c-loop), so the ratio is measured in one run.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use qcar::model::integrator::rk4_step;
+use qcar::model::{simulate, static_equilibrium, InputSeries, Inputs, Params};
+
+fn c_params(p: &Params) -> qcar_cref::CParams {
+    let eq = static_equilibrium(p).unwrap();
+    qcar_cref::CParams {
+        m1: p.m1,
+        m2: p.m2,
+        c1: p.c1,
+        c2: p.c2,
+        c3: p.c3,
+        c4: p.c4,
+        c5: p.c5,
+        x1: p.x1,
+        x2: p.x2,
+        x3: p.x3,
+        x4: p.x4,
+        x5: p.x5,
+        x6: p.x6,
+        sigma_dz: p.sigma_dz,
+        k1: p.k1,
+        k2: p.k2,
+        k3: p.k3,
+        g: p.gravity,
+        s0: eq.s0,
+        d0: eq.d0,
+    }
+}
+
+fn road(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|k| 0.01 * (k as f64 * 0.0137).sin() * (k as f64 * 0.0031).cos())
+        .collect()
+}
+
+fn bench_step(c: &mut Criterion) {
+    let p = Params::plausible();
+    let eq = static_equilibrium(&p).unwrap();
+    let x = [0.001, 0.02, -0.003, 0.01];
+    let held = Inputs::road(0.004);
+    let mut group = c.benchmark_group("rk4_step");
+    group.bench_function("rust_core", |b| {
+        b.iter(|| rk4_step(&p, &eq, black_box(&x), 0.0, 1e-3, &|_| black_box(held)))
+    });
+    let cp = c_params(&p);
+    group.bench_function("c_loop", |b| {
+        b.iter(|| {
+            let mut y = black_box(x);
+            qcar_cref::rk4_step(&cp, &mut y, black_box(0.004), 1e-3);
+            y
+        })
+    });
+    group.finish();
+}
+
+fn bench_simulation(c: &mut Criterion) {
+    let p = Params::plausible();
+    let n = 1024;
+    let q = road(n + 1);
+    let series = InputSeries {
+        time: (0..=n).map(|k| k as f64 * 1e-3).collect(),
+        inputs: q.iter().map(|&h| Inputs::road(h)).collect(),
+    };
+    let mut group = c.benchmark_group("simulate_1024_steps");
+    group.bench_function("rust_core", |b| {
+        b.iter(|| simulate(&p, black_box(&series)).unwrap())
+    });
+    let cp = c_params(&p);
+    group.bench_function("c_loop_states_only", |b| {
+        b.iter(|| {
+            let mut x = [q[0], 0.0, q[0], 0.0];
+            qcar_cref::simulate(&cp, &mut x, black_box(&q[..n]), 1e-3);
+            x
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_step, bench_simulation);
+criterion_main!(benches);

@@ -112,7 +112,12 @@ pub fn evaluate<T: Scalar>(
         * (position_shape(tanh_argument, p.tanh_mode) * p.x6 + p.x5)
         * p.k2;
 
-    let friction = (sdot / p.friction_v_eps).tanh() * p.friction_force;
+    // Skipped when off: a tanh per evaluation is a third of the base model's cost.
+    let friction = if p.friction_force != 0.0 {
+        (sdot / p.friction_v_eps).tanh() * p.friction_force
+    } else {
+        T::zero()
+    };
     let excess = d - p.bump_stop_gap;
     let bump_stop = if excess.re() > 0.0 {
         excess * p.bump_stop_stiffness
