@@ -1,0 +1,134 @@
+//! Pieces of the C API that both FMI versions share word for word: debug-logging categories
+//! from C strings, freeing an instance, and the FMU state pointer functions.
+
+use std::ffi::{c_char, c_void};
+use std::ptr;
+
+use super::state::{Snapshot, SERIALIZED_SIZE};
+use super::{refuse, shield, slice, slice_mut, text, Failure, Instance, Status, Version};
+
+/// `SetDebugLogging` with C category names.
+///
+/// # Safety
+/// Pointer arguments as the FMI standard defines them.
+pub unsafe fn set_debug_logging(
+    inst: &mut Instance,
+    on: bool,
+    n: usize,
+    categories: *const *const c_char,
+) -> Result<Status, Failure> {
+    let names = slice(categories, n, "categories")?;
+    let names = names
+        .iter()
+        .map(|&p| text(p).ok_or_else(|| Failure::Refused("a category name is NULL".into())))
+        .collect::<Result<Vec<_>, _>>()?;
+    let names: Vec<&str> = names.iter().map(|s| s.as_ref()).collect();
+    inst.log
+        .set_debug_logging(on, &names)
+        .map_err(Failure::Refused)?;
+    Ok(Status::Ok)
+}
+
+/// Frees an instance (NULL and foreign pointers are ignored).
+///
+/// # Safety
+/// Pointer arguments as the FMI standard defines them.
+pub unsafe fn free_instance(c: *mut c_void, version: Version) {
+    shield((), || {
+        let inst = c as *mut Instance;
+        if let Some(i) = inst.as_mut() {
+            if i.is_live(version) {
+                i.kill();
+                drop(Box::from_raw(inst));
+            }
+        }
+    })
+}
+
+/// The snapshot behind an `FMUstate` pointer.
+///
+/// # Safety
+/// Pointer arguments as the FMI standard defines them.
+pub unsafe fn snapshot<'a>(state: *mut c_void) -> Result<&'a mut Snapshot, Failure> {
+    match (state as *mut Snapshot).as_mut() {
+        Some(s) if s.is_live() => Ok(s),
+        Some(_) => refuse("the FMU state pointer does not point to a live FMU state of this FMU"),
+        None => refuse("the FMU state pointer is NULL"),
+    }
+}
+
+/// `GetFMUState` (a non-NULL `*state` is a previous state to reuse).
+///
+/// # Safety
+/// Pointer arguments as the FMI standard defines them.
+pub unsafe fn get_fmu_state(
+    inst: &mut Instance,
+    state: *mut *mut c_void,
+) -> Result<Status, Failure> {
+    let Some(slot) = state.as_mut() else {
+        return refuse("the FMU state argument is NULL");
+    };
+    let now = inst.snapshot();
+    if slot.is_null() {
+        *slot = Box::into_raw(Box::new(now)).cast();
+    } else {
+        *snapshot(*slot)? = now;
+    }
+    Ok(Status::Ok)
+}
+
+/// `FreeFMUState` (NULL is fine), sets `*state` to NULL.
+///
+/// # Safety
+/// Pointer arguments as the FMI standard defines them.
+pub unsafe fn free_fmu_state(state: *mut *mut c_void) -> Result<Status, Failure> {
+    let Some(slot) = state.as_mut() else {
+        return Ok(Status::Ok);
+    };
+    if !slot.is_null() {
+        let s = snapshot(*slot)?;
+        s.kill();
+        drop(Box::from_raw(s as *mut Snapshot));
+        *slot = ptr::null_mut();
+    }
+    Ok(Status::Ok)
+}
+
+/// Writes the serialized state into a buffer of `size` bytes.
+///
+/// # Safety
+/// Pointer arguments as the FMI standard defines them.
+pub unsafe fn serialize_fmu_state(
+    state: *mut c_void,
+    bytes: *mut u8,
+    size: usize,
+) -> Result<Status, Failure> {
+    let s = snapshot(state)?;
+    if size < SERIALIZED_SIZE {
+        return refuse(format!(
+            "the buffer has {size} bytes; the serialized FMU state needs {SERIALIZED_SIZE}"
+        ));
+    }
+    let out = slice_mut(bytes, SERIALIZED_SIZE, "serializedState")?;
+    out.copy_from_slice(&s.serialize());
+    Ok(Status::Ok)
+}
+
+/// A new FMU state from serialized bytes.
+///
+/// # Safety
+/// Pointer arguments as the FMI standard defines them.
+pub unsafe fn deserialize_fmu_state(
+    bytes: *const u8,
+    size: usize,
+    state: *mut *mut c_void,
+) -> Result<Status, Failure> {
+    let data = slice(bytes, size, "serializedState")?;
+    let Some(slot) = state.as_mut() else {
+        return refuse("the FMU state argument is NULL");
+    };
+    let s = Snapshot::deserialize(data)
+        .map_err(|e| Failure::Refused(format!("bad serialized FMU state: {e}")))?;
+    *slot = Box::into_raw(Box::new(s)).cast();
+    Ok(Status::Ok)
+}
