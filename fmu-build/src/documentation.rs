@@ -1,0 +1,373 @@
+//! `documentation/index.html` of both FMUs: the model contract (`../shared/spec/model.md`) in the
+//! words a user of the FMU needs, with every table (variables, parameter sets, wear law) generated
+//! from the variable table and the model constants so that the page cannot drift from the binary.
+//!
+//! The page is self-contained (inline style, no scripts, no external assets) and well-formed XML,
+//! so a test can parse it.
+
+use std::fmt::Write;
+
+use qcar::model::params::{GROUP2_FACTORS, GROUP2_KM, MAX_KM, PARAMETER_SETS};
+use qcar::model::{wear_factors, Params};
+use qcar::model_description::{
+    escape, real, typed_value, DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, MODEL_DESCRIPTION,
+};
+use qcar::variables::{
+    parameters, Causality, Variability, Variable, INSTANTIATION_TOKEN, MODEL_IDENTIFIER,
+    MODEL_VERSION, VARIABLES,
+};
+
+const STYLE: &str = "body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em;line-height:1.45}\
+table{border-collapse:collapse;margin:1em 0}th,td{border:1px solid #bbb;padding:.2em .5em;text-align:left;vertical-align:top}\
+th{background:#eee}td.num{text-align:right;font-family:monospace}pre{background:#f6f6f6;padding:.6em;overflow-x:auto}\
+code{background:#f6f6f6}.diff{font-weight:bold}";
+
+/// Mileages of the km -> k table (every 50 000 km over the wear law's range).
+const WEAR_TABLE_STEP_KM: f64 = 50_000.0;
+
+/// The ten-line fmpy example. Kept here, next to the variable names it uses, and exercised by the
+/// project's Python tests through the README.
+pub const FMPY_EXAMPLE: &str = r##"import numpy as np
+from fmpy import simulate_fmu
+
+t = np.arange(0.0, 10.24, 0.001)
+road = np.zeros(len(t), dtype=[('time', np.float64), ('road_height', np.float64)])
+road['time'] = t
+road['road_height'] = np.where(t >= 1.0, 0.01, 0.0)      # 10 mm step at t = 1 s
+result = simulate_fmu('QuarterCar-fmi3.fmu', input=road, output_interval=0.001,
+                      start_values={'degradation.k2': 0.83}, output=['body_pos', 'body_accel'])
+print('peak body displacement [m]:', result['body_pos'].max())"##;
+
+fn variability(v: Variability) -> &'static str {
+    match v {
+        Variability::Fixed => "fixed",
+        Variability::Tunable => "tunable",
+        Variability::Continuous => "continuous",
+    }
+}
+
+fn unit(v: &Variable) -> String {
+    escape(v.unit.unwrap_or("1"))
+}
+
+/// A value for a reader: tiny bounds such as the `1e-9` that stands for "> 0" in exponent form.
+fn readable(v: &Variable, value: f64) -> String {
+    if value != 0.0 && value.abs() < 1e-3 {
+        format!("{value:e}")
+    } else {
+        typed_value(v.ty, value)
+    }
+}
+
+/// The inputs and outputs with their value references and display units.
+fn interface_table(out: &mut String) {
+    out.push_str(
+        "<table>\n<tr><th>name</th><th>causality</th><th>VR</th><th>unit</th><th>display unit</th>\
+         <th>start</th><th>description</th></tr>\n",
+    );
+    let interface = VARIABLES
+        .iter()
+        .filter(|v| matches!(v.causality, Causality::Input | Causality::Output));
+    for v in interface {
+        let causality = if v.causality == Causality::Input {
+            "input"
+        } else {
+            "output"
+        };
+        let start = qcar::variables::start_value(v)
+            .map(|s| typed_value(v.ty, s))
+            .unwrap_or_default();
+        let _ = writeln!(
+            out,
+            "<tr><td><code>{}</code></td><td>{causality}</td><td class=\"num\">{}</td><td>{}</td><td>{}</td>\
+             <td class=\"num\">{start}</td><td>{}</td></tr>",
+            escape(v.name),
+            v.vr,
+            unit(v),
+            escape(v.display_unit.unwrap_or("")),
+            escape(v.description)
+        );
+    }
+    out.push_str("</table>\n");
+}
+
+/// Every parameter with its value in each named set; values that differ from `plausible` are bold.
+fn parameter_table(out: &mut String) {
+    let sets: Vec<(&str, Params)> = PARAMETER_SETS
+        .iter()
+        .map(|name| (*name, Params::named(name).expect("a built-in set")))
+        .collect();
+    out.push_str("<table>\n<tr><th>name</th><th>VR</th><th>unit</th>");
+    for (name, _) in &sets {
+        let _ = write!(out, "<th><code>{}</code></th>", escape(name));
+    }
+    out.push_str("<th>variability</th><th>min</th><th>description</th></tr>\n");
+    for (v, p) in parameters() {
+        let _ = write!(
+            out,
+            "<tr><td><code>{}</code></td><td class=\"num\">{}</td><td>{}</td>",
+            escape(v.name),
+            v.vr,
+            unit(v)
+        );
+        let default = p.get(&sets[0].1);
+        for (_, params) in &sets {
+            let value = p.get(params);
+            let class = if value == default { "num" } else { "num diff" };
+            let _ = write!(
+                out,
+                "<td class=\"{class}\">{}</td>",
+                typed_value(v.ty, value)
+            );
+        }
+        let min = v.min.map(|m| readable(v, m)).unwrap_or_default();
+        let _ = writeln!(
+            out,
+            "<td>{}</td><td class=\"num\">{min}</td><td>{}</td></tr>",
+            variability(v.variability),
+            escape(v.description)
+        );
+    }
+    out.push_str("</table>\n");
+}
+
+/// The km -> (k1, k2, k3) table of the linear wear law.
+fn wear_table(out: &mut String) {
+    out.push_str(
+        "<table>\n<tr><th>mileage [km]</th><th><code>degradation.k1</code> (spring)</th>\
+         <th><code>degradation.k2</code> (damper)</th><th><code>degradation.k3</code> (tire)</th></tr>\n",
+    );
+    let rows = (MAX_KM / WEAR_TABLE_STEP_KM).round() as usize;
+    for i in 0..=rows {
+        let km = i as f64 * WEAR_TABLE_STEP_KM;
+        let k = wear_factors(km).expect("the table stays inside the wear law's range");
+        let _ = writeln!(
+            out,
+            "<tr><td class=\"num\">{km:.0}</td><td class=\"num\">{:.4}</td><td class=\"num\">{:.4}</td>\
+             <td class=\"num\">{:.4}</td></tr>",
+            k[0], k[1], k[2]
+        );
+    }
+    out.push_str("</table>\n");
+}
+
+/// The whole page.
+pub fn index_html() -> String {
+    let plausible = Params::plausible();
+    let [g1, g2, g3] = GROUP2_FACTORS;
+    let mut out = String::new();
+    let _ = write!(
+        out,
+        r##"<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8"/>
+<title>{id}: quarter-car vibration model</title>
+<style>{STYLE}</style>
+</head>
+<body>
+<h1>{id}: quarter-car vibration model with service-life degradation</h1>
+<p>{description}.</p>
+<p>Model version {version}, instantiation token (FMI 2.0 <code>guid</code>) <code>{token}</code>.
+The FMU implements FMI 2.0 and FMI 3.0, each for Co-Simulation and Model Exchange, with
+get/set and serialization of the FMU state and directional derivatives.</p>
+
+<h2>Contents</h2>
+<ul>
+<li><a href="#frame">Frame, states and sign conventions</a></li>
+<li><a href="#equations">Equations</a></li>
+<li><a href="#effects">Optional physics</a></li>
+<li><a href="#interface">Inputs and outputs</a></li>
+<li><a href="#parameters">Parameters and parameter sets</a></li>
+<li><a href="#wear">Wear law: mileage to degradation factors</a></li>
+<li><a href="#solver">Solver and stability limits</a></li>
+<li><a href="#platform">Supported platform and FMU contents</a></li>
+<li><a href="#fmpy">Using the FMU from fmpy</a></li>
+</ul>
+
+<h2 id="frame">Frame, states and sign conventions</h2>
+<ul>
+<li>Vertical axis, <b>up positive</b>. <code>z1</code> is the wheel (unsprung mass <code>m1</code>),
+<code>z2</code> the body (sprung mass <code>m2</code> plus <code>payload.mass</code>), <code>q</code> the
+road height under the tire. All three are measured from the static equilibrium found at initialization
+(<code>q = 0</code> there).</li>
+<li>Continuous states, in the order Model Exchange exchanges them: <code>wheel_pos</code> z1,
+<code>wheel_vel</code> v1, <code>body_pos</code> z2, <code>body_vel</code> v2.
+The initial state is the static equilibrium for the road height at initialization:
+<code>z1 = z2 = road_height(t0)</code>, velocities 0, so a road that does not start at 0 causes no jolt.</li>
+<li>Element deformations and forces are <b>compression positive</b>: a positive spring, damper or
+suspension force pushes body and wheel apart; a positive tire force pushes the wheel up.</li>
+<li><code>susp_travel = z2 - z1</code> is <b>positive in rebound</b> (body and wheel moving apart), the
+opposite sign of the suspension compression.</li>
+<li><code>actuator_force</code> acts between body and wheel, positive pushing them apart.</li>
+<li><code>body_accel</code> and <code>wheel_accel</code> are z2'' and z1'' with gravity removed (zero at rest).
+<code>tire_compression</code> is the total compression D (static part included), positive in contact.</li>
+</ul>
+
+<h2 id="equations">Equations</h2>
+<p>Deformations (compression positive), with the static compressions <code>s0</code> and <code>D0</code>:</p>
+<pre>s = s0 + (z1 - z2)      sdot = v1 - v2      d = z1 - z2      (suspension)
+D = D0 + (q - z1)       Ddot = qdot - v1                     (tire; qdot = road_velocity)</pre>
+<p>Forces [N] of the seed paper (eqs. 4 to 6), with the degradation factors k1, k2, k3 (eq. 9):</p>
+<pre>Fs = k1 * (c1*s + c2*s^3)                                              (eq. 4, spring)
+Fd = k2 * (x1 + x(sdot)*sdot + x4*sdot*|sdot|) * (x5 + x6*T(d / (3*sigma_dz)))   (eq. 5, damper)
+     x(v) = x2 in compression (v &gt;= 0), x3 in rebound (v &lt; 0)
+     T(u) = tanh(u)        (damper.tanh_mode = 0, default)
+     T(u) = u - u^3/3      (damper.tanh_mode = 1, the paper's Maclaurin cubic, valid only for |u| &lt; 1)
+Ft = k3 * (c3*D + c4*D^2 + c5*D^3)                                     (eq. 6, tire, for every D)</pre>
+<p><code>k1</code> scales the spring, <code>k2</code> the whole damper force, <code>k3</code> the tire polynomial.
+The forces of the optional effects below are not scaled by them.</p>
+<p>Equations of motion (eqs. 7 and 8 in this frame), with <code>M2 = m2 + payload.mass</code> and
+<code>g = gravity</code>:</p>
+<pre>Fsusp = Fs + Fd + Ff + Fb + Fa                (Fa = actuator_force)
+Ftire = Ft + ct*Ddot, clamped to &gt;= 0 only if tire.lift_off
+M2 * z2'' = Fsusp - M2*g
+m1 * z1'' = Ftire - Fsusp - m1*g</pre>
+<p>Static equilibrium (computed when leaving Initialization Mode, with v = 0, q = 0, Fa = 0 and the
+degradation factors then in force): <code>s0</code> solves <code>Fs(s0) + k2*x1*x5 = M2*g</code>;
+<code>D0</code> is the smallest positive root of <code>Ft(D0) = (m1 + M2)*g</code> at which <code>Ft</code> is
+increasing. If there is no such root, or the parameters are not physical (a mass &lt;= 0, a NaN, a value
+below its <code>min</code>), <code>ExitInitializationMode</code> returns an error with a log message.
+Changing a tunable parameter during a simulation does not recompute <code>s0</code> and <code>D0</code>:
+the body sags or rises, as a real car whose springs age.</p>
+<p>All forces are continuous in the state (the damper's compression/rebound switch, the lift-off clamp
+and the bump stop are kinks, not jumps), so Model Exchange needs no event indicators. A state that
+becomes non-finite, or a displacement of more than 1 m from the road under the tire, ends the step with
+an error status and a log message; the instance then accepts only getters, reset and free.</p>
+
+<h2 id="effects">Optional physics (all off by default; the base model is the paper's)</h2>
+<table>
+<tr><th>effect</th><th>parameters</th><th>force</th></tr>
+<tr><td>strut friction (dry, smoothed)</td><td><code>friction.force</code> Fc [N] = {ff}, <code>friction.v_eps</code> [m/s] = {fv}</td><td><code>Ff = Fc * tanh(sdot / v_eps)</code>, added to the suspension force</td></tr>
+<tr><td>bump stop (compression)</td><td><code>bump_stop.gap</code> [m] = {bg} (free travel from the static equilibrium), <code>bump_stop.stiffness</code> kb [N/m] = {bk}</td><td><code>Fb = kb * max(0, d - gap)</code>, added to the suspension force</td></tr>
+<tr><td>tire lift-off</td><td><code>tire.lift_off</code> [Boolean] = {lo}</td><td>total tire force clamped to &gt;= 0: the wheel can leave the road</td></tr>
+<tr><td>tire damping</td><td><code>tire.damping</code> ct [N s/m] = {td}</td><td><code>ct * Ddot</code> added to the tire force (before the clamp)</td></tr>
+<tr><td>payload (passengers, luggage)</td><td><code>payload.mass</code> [kg] = {pm}</td><td>added to the sprung mass: <code>M2 = m2 + payload.mass</code></td></tr>
+</table>
+
+<h2 id="interface">Inputs and outputs</h2>
+<p>Outputs are in SI units; the display units (mm for displacements, g = 9.80665 m/s2 for accelerations)
+are what an importer shows by default. In Model Exchange the derivatives <code>der(wheel_pos)</code>
+(VR 30), <code>der(wheel_vel)</code> (31), <code>der(body_pos)</code> (32) and <code>der(body_vel)</code> (33)
+are also exposed. <code>time</code> has VR 0.</p>
+"##,
+        id = MODEL_IDENTIFIER,
+        description = escape(MODEL_DESCRIPTION),
+        version = escape(MODEL_VERSION),
+        token = escape(INSTANTIATION_TOKEN),
+        ff = real(plausible.friction_force),
+        fv = real(plausible.friction_v_eps),
+        bg = real(plausible.bump_stop_gap),
+        bk = real(plausible.bump_stop_stiffness),
+        lo = plausible.tire_lift_off,
+        td = real(plausible.tire_damping),
+        pm = real(plausible.payload_mass),
+    );
+    interface_table(&mut out);
+
+    out.push_str(
+        r##"
+<h2 id="parameters">Parameters and parameter sets</h2>
+<p>The start values are the <code>plausible</code> set. Fixed parameters can be set only until the
+end of Initialization Mode; tunable ones may also change between communication steps (Co-Simulation) or at event
+instants (Model Exchange) and take effect from the next step. Values of <code>paper-table1</code> that
+differ from <code>plausible</code> are bold. A dimensionless parameter has unit 1.
+<code>damper.tanh_mode</code> is an Integer (FMI 3.0: Int32), <code>tire.lift_off</code> a Boolean, all
+others are Real (FMI 3.0: Float64).</p>
+"##,
+    );
+    parameter_table(&mut out);
+    out.push_str(
+        r##"<ul>
+<li><code>plausible</code> (default) keeps every printed value of the seed paper's Table 1 that is physical
+and replaces the garbled ones with their most plausible reading. Linearized about the static
+equilibrium with the mean damper slope (x2 + x3)/2, its modes are 2.04 Hz (damping ratio 0.21, the body)
+and 14.3 Hz (0.44, the wheel hop); undamped 1.99 and 14.68 Hz.</li>
+<li><code>paper-table1</code> is the table exactly as printed. Its damper gives an almost constant force
+of about -42 N (x1*x5) with a negative slope: it injects energy, so the model is nearly undamped. Its
+tire is usable only as the deflection from the unloaded tire (static deflection 66.9 mm, effective
+stiffness 78.6 kN/m); about the equilibrium it has negative stiffness beyond 5 mm of extension and a
+spurious equilibrium near D = -0.99 m. It selects the cubic <code>T(u) = u - u^3/3</code>, which is
+non-monotone beyond |u| = 1 and changes sign at |u| = sqrt(3) = 1.73 (at u = 1.8 it gives -0.14 instead
+of tanh's 0.95): the FMU logs one warning per instance the first time |u| exceeds 1. Use this set to
+see what the paper's numbers do, not as a vehicle.</li>
+</ul>
+<p>Both sets are in the FMU's <code>resources/</code> folder as SSP 1.0 parameter-value files
+(<code>plausible.ssv</code>, <code>paper-table1.ssv</code>: <code>ssv:ParameterSet</code> with typed values
+and units) and as flat JSON objects of FMI names to values (<code>plausible.json</code>,
+<code>paper-table1.json</code>; Booleans as 0/1), which the qcar tools read with <code>--params</code> and
+fmpy takes as <code>start_values</code>.</p>
+"##,
+    );
+
+    let _ = write!(
+        out,
+        r##"
+<h2 id="wear">Wear law: mileage to degradation factors</h2>
+<p>The FMU exposes the degradation factors themselves. Table 2 of the seed paper gives group 1 (new)
+= (1, 1, 1) and group 2 (after {g2km} km) = ({g1}, {g2}, {g3}) for spring, damper and tire. Between and
+beyond, the linear law of the paper's Fig. 3 holds:</p>
+<pre>k_i(tau) = 1 - (1 - k_i,group2) * tau / {g2km} km        for 0 &lt;= tau &lt;= {max_km} km</pre>
+<p>Tools that speak in kilometres convert with this law over 0 to {max_km} km (k3 = 0.4 there) and refuse
+mileages outside that range. On <code>plausible</code>, group 2 lowers the body mode by about 0.12 Hz, its
+damping ratio from 0.21 to 0.16 (body peak of the road-to-body transfer function about +9 %), and the
+wheel mode from 14.3 to 12.8 Hz (its peak about -24 %); the rms suspension stroke grows by about 9 %.</p>
+"##,
+        g2km = real(GROUP2_KM),
+        max_km = real(MAX_KM),
+    );
+    wear_table(&mut out);
+
+    let _ = write!(
+        out,
+        r##"
+<h2 id="solver">Solver and stability limits</h2>
+<ul>
+<li><b>Co-Simulation</b> integrates with fixed-step classical RK4. Each communication step h is cut into
+<code>n = max(1, ceil(h / solver.step - 1e-6))</code> equal substeps, landing exactly on t + h (the
+tolerance keeps h = 0.0010000000000000002 one substep). <code>solver.step</code> [s] is a fixed parameter,
+default {step} s. Inputs are held over each communication step (zero-order hold; the FMU does not
+interpolate inputs), so a finer communication step follows a road more closely, while for the same held
+input the result does not depend on the substep count beyond the integrator's own error. Outputs read
+after a step belong to the state at t + h and the input still held from that step.</li>
+<li><b>Model Exchange</b> leaves the integration to the importer's solver and its handling of the
+inputs. fmpy's CVode driver, for one, sets the inputs only at output points and lets CVode step up to
+(stop - start)/50 ahead of them: on a road that stays flat for a while the response comes late (a 10 mm
+step at 1 s of the default experiment shows about 60 ms late), while on a road that moves from the start
+Model Exchange and Co-Simulation agree to a fraction of a percent. For road inputs prefer
+Co-Simulation.</li>
+<li><b>Stiffness from friction.</b> Near sdot = 0 the smoothed friction acts as a damper of slope
+Fc/v_eps between body and wheel, an eigenvalue of about -(Fc/v_eps)*(1/m1 + 1/M2). RK4 is stable for
+|lambda|*solver.step up to about 2.8, so with <code>solver.step</code> = 1 ms and <code>friction.v_eps</code>
+= 5 mm/s it is stable up to about <code>friction.force</code> = 300 N on the <code>plausible</code> masses.
+For more friction reduce <code>solver.step</code> (the limit scales with v_eps / solver.step) or use Model
+Exchange with a stiff solver (CVode BDF).</li>
+<li>The wheel-hop mode near 14 Hz (|lambda|*solver.step of about 0.09 at 1 ms) and the body mode near
+2 Hz are far from the RK4 limit; the default step resolves them with about 70 and 500 steps per period.</li>
+<li><code>paper-table1</code> is nearly undamped: its free oscillations barely decay, and with the cubic
+T(u) any suspension travel beyond 3*sigma_dz = {cubic_mm:.0} mm leaves the range where the damper law is valid.</li>
+</ul>
+
+<h2 id="platform">Supported platform and FMU contents</h2>
+<p>Binaries for <b>x86_64 Linux only</b> (a 64-bit glibc Linux): <code>binaries/linux64/{id}.so</code> in
+the FMI 2.0 FMU, <code>binaries/x86_64-linux/{id}.so</code> in the FMI 3.0 FMU. No sources, no other
+platforms. The default experiment runs from 0 to {stop} s with a step of {step_size} s. Besides the
+binary and <code>modelDescription.xml</code>, the FMU holds this page and the parameter sets in
+<code>resources/</code>.</p>
+
+<h2 id="fmpy">Using the FMU from fmpy</h2>
+<p>A 10 mm road step with a worn damper (group 2, k2 = 0.83), in Co-Simulation (the default when the
+FMU supports it; add <code>fmi_type='ModelExchange'</code> for Model Exchange):</p>
+<pre>{example}</pre>
+</body>
+</html>
+"##,
+        step = real(plausible.solver_step),
+        cubic_mm = 3.0 * Params::paper_table1().sigma_dz * 1000.0,
+        id = MODEL_IDENTIFIER,
+        stop = real(DEFAULT_STOP_TIME),
+        step_size = real(DEFAULT_STEP_SIZE),
+        example = escape(FMPY_EXAMPLE),
+    );
+    out
+}
