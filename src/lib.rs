@@ -2,8 +2,13 @@
 //! model core ([`model`]), one variable table ([`variables`]), parameter files ([`paramfile`]) and
 //! the FMI 2.0 / 3.0 adapters (`fmi`, exported from the cdylib).
 
+pub mod comfort;
+pub mod fmi;
 pub mod model;
 pub mod model_description;
+pub mod modes;
 pub mod paramfile;
+pub mod road;
+pub mod spectral;
 pub mod timeseries;
 pub mod variables;

@@ -6,7 +6,8 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 
-use qcar::{model, paramfile, timeseries};
+use qcar::road::{RoadEvent, RoadSpec};
+use qcar::{model, modes, paramfile, timeseries};
 
 #[derive(Parser)]
 #[command(
@@ -33,6 +34,75 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Generate an ISO 8608 road (random-phase multisine) as a time signal at a given speed.
+    Road(RoadArgs),
+    /// Linearize about the static equilibrium: modes, damping, mode shapes, A B C D matrices.
+    Modes {
+        /// Parameter file or built-in set name.
+        #[arg(long, default_value = "plausible")]
+        params: String,
+        /// Also write the result as JSON to this file.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+    /// Spectral analysis of a time series (../shared/spec/spectra.md).
+    Spectra(qcar::spectral::cli::SpectraArgs),
+}
+
+#[derive(clap::Args)]
+struct RoadArgs {
+    /// ISO 8608 class, A (very good) to H (very poor); geometric-mean Gd(n0), waviness 2.
+    #[arg(long, default_value = "A")]
+    class: char,
+    /// Vehicle speed [m/s].
+    #[arg(long, default_value_t = 30.0)]
+    speed: f64,
+    /// Record length [s]; the lines are spaced 1/duration so the road is periodic over it.
+    #[arg(long, default_value_t = 10.24)]
+    duration: f64,
+    /// Sampling rate [Hz].
+    #[arg(long, default_value_t = 100.0)]
+    rate: f64,
+    /// Seed of the random phases.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Lowest line frequency [Hz].
+    #[arg(long, default_value_t = 0.1)]
+    f_min: f64,
+    /// Highest line frequency [Hz] (lines stay strictly below Nyquist).
+    #[arg(long, default_value_t = 50.0)]
+    f_max: f64,
+    /// Fade-in time from 0 [s] (half-cosine ramp).
+    #[arg(long, default_value_t = 1.0)]
+    fade: f64,
+    /// A raised-cosine bump HEIGHT,LENGTH,POSITION in metres (repeatable).
+    #[arg(long, value_parser = parse_event)]
+    bump: Vec<RoadEvent>,
+    /// A raised-cosine pothole DEPTH,LENGTH,POSITION in metres (repeatable; depth > 0).
+    #[arg(long, value_parser = parse_event)]
+    pothole: Vec<RoadEvent>,
+    /// Output CSV (time, road_height, road_velocity).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn parse_event(text: &str) -> Result<RoadEvent, String> {
+    let parts: Vec<f64> = text
+        .split(',')
+        .map(|p| {
+            p.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("'{p}' is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    match parts[..] {
+        [height, length, position] => Ok(RoadEvent {
+            height,
+            length,
+            position,
+        }),
+        _ => Err(format!("expected HEIGHT,LENGTH,POSITION, got '{text}'")),
+    }
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -44,6 +114,42 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 .with_context(|| format!("simulating {}", road.display()))?;
             timeseries::write_atomically(&out, &timeseries::trajectory_csv(&trajectory))?;
         }
+        Command::Road(args) => {
+            let events = args
+                .bump
+                .iter()
+                .copied()
+                .chain(args.pothole.iter().map(|e| RoadEvent {
+                    height: -e.height.abs(),
+                    ..*e
+                }));
+            let spec = RoadSpec {
+                class: args.class,
+                speed: args.speed,
+                duration: args.duration,
+                rate: args.rate,
+                seed: args.seed,
+                f_min: args.f_min,
+                f_max: args.f_max,
+                fade: args.fade,
+                events: events.collect(),
+            };
+            let road = spec.generate()?;
+            timeseries::write_atomically(&args.out, &road.to_csv(&spec))?;
+        }
+        Command::Modes { params, json } => {
+            let params = paramfile::load(&params)?;
+            let text = modes::modes_text(&params)?;
+            if let Some(path) = json {
+                let value = modes::modes_json(&params)?;
+                timeseries::write_atomically(
+                    &path,
+                    &format!("{}\n", serde_json::to_string_pretty(&value)?),
+                )?;
+            }
+            print!("{text}");
+        }
+        Command::Spectra(args) => args.run()?,
     }
     Ok(())
 }

@@ -172,3 +172,23 @@ pub fn static_suspension_force(p: &Params, s: f64) -> f64 {
 pub fn tire_polynomial(p: &Params, d: f64) -> f64 {
     p.k3 * (p.c3 * d + p.c4 * d * d + p.c5 * d.powi(3))
 }
+
+/// Every output of model.md, in `Outputs::NAMES` order, for any scalar: the one reading of state
+/// and evaluation that the simulation's outputs, the linearization and the FMI Jacobian share.
+pub fn output_values<T: Scalar>(x: &State<T>, e: &Evaluation<T>) -> [T; 12] {
+    let [z1, v1, z2, v2] = *x;
+    [
+        e.body_accel,
+        e.wheel_accel,
+        z2,
+        z1,
+        v2,
+        v1,
+        z2 - z1,
+        e.tire_compression,
+        e.spring,
+        e.damper,
+        e.tire,
+        e.suspension,
+    ]
+}

@@ -4,6 +4,7 @@
 pub mod equilibrium;
 pub mod forces;
 pub mod integrator;
+pub mod linear;
 pub mod params;
 pub mod simulation;
 

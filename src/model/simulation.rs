@@ -2,7 +2,7 @@
 //! that the CLI, the FMU's step, the tests and the benchmarks share.
 
 use super::equilibrium::static_equilibrium;
-use super::forces::{evaluate, Equilibrium, Evaluation, Inputs, State};
+use super::forces::{evaluate, output_values, Equilibrium, Evaluation, Inputs, State};
 use super::integrator::{advance, check_state};
 use super::params::{Params, TanhMode};
 use super::ModelError;
@@ -59,20 +59,21 @@ impl Outputs {
     }
 
     fn from_evaluation(x: &State, e: &Evaluation) -> Self {
-        let [z1, v1, z2, v2] = *x;
+        let [body_accel, wheel_accel, body_pos, wheel_pos, body_vel, wheel_vel, susp_travel, tire_compression, spring_force, damper_force, tire_force, susp_force] =
+            output_values(x, e);
         Self {
-            body_accel: e.body_accel,
-            wheel_accel: e.wheel_accel,
-            body_pos: z2,
-            wheel_pos: z1,
-            body_vel: v2,
-            wheel_vel: v1,
-            susp_travel: z2 - z1,
-            tire_compression: e.tire_compression,
-            spring_force: e.spring,
-            damper_force: e.damper,
-            tire_force: e.tire,
-            susp_force: e.suspension,
+            body_accel,
+            wheel_accel,
+            body_pos,
+            wheel_pos,
+            body_vel,
+            wheel_vel,
+            susp_travel,
+            tire_compression,
+            spring_force,
+            damper_force,
+            tire_force,
+            susp_force,
         }
     }
 }
@@ -226,29 +227,49 @@ impl Model {
             )));
         }
         let (p, eq) = (&self.params, &self.equilibrium);
-        let watch_cubic = p.tanh_mode == TanhMode::Cubic && !self.cubic_range_warned;
-        let sigma3 = 3.0 * p.sigma_dz;
+        let watch_cubic = !self.cubic_range_warned;
         let mut out_of_range = None;
         let next = advance(p, eq, &self.state, self.time, h, input, |x| {
-            let u = (x[0] - x[2]) / sigma3;
-            if watch_cubic && out_of_range.is_none() && u.abs() > 1.0 {
-                out_of_range = Some(u);
+            if watch_cubic && out_of_range.is_none() {
+                out_of_range = cubic_range_excess(p, x);
             }
         })?;
         if let Some(u) = out_of_range {
-            self.cubic_range_warned = true;
-            self.pending_warning = Some(format!(
-                "damper.tanh_mode = 1: the cubic u - u^3/3 is evaluated at |u| = {:.3} > 1 near t = {:.4} s, \
-                 outside its valid range (it changes sign at |u| = sqrt(3)); use damper.tanh_mode = 0",
-                u.abs(),
-                self.time + h
-            ));
+            self.raise_cubic_warning(u, self.time + h);
         }
         self.state = next;
         self.time += h;
         self.inputs = input(self.time);
         Ok(())
     }
+}
+
+impl Model {
+    /// After an integrator step taken by the importer (Model Exchange): fails on a diverged
+    /// state and raises the cubic tanh's range warning once, exactly as [`Model::do_step`] does.
+    pub fn completed_integrator_step(&mut self) -> Result<(), ModelError> {
+        check_state(&self.state, self.time, self.inputs.road_height)?;
+        if !self.cubic_range_warned {
+            if let Some(u) = cubic_range_excess(&self.params, &self.state) {
+                self.raise_cubic_warning(u, self.time);
+            }
+        }
+        Ok(())
+    }
+
+    fn raise_cubic_warning(&mut self, u: f64, t: f64) {
+        self.cubic_range_warned = true;
+        self.pending_warning = Some(format!(
+            "damper.tanh_mode = 1: the cubic u - u^3/3 is evaluated at |u| = {u:.3} > 1 near t = {t:.4} s, \
+             outside its valid range (it changes sign at |u| = sqrt(3)); use damper.tanh_mode = 0"
+        ));
+    }
+}
+
+/// `|u|` of the damper's position term when the cubic tanh is in use and `|u| > 1`.
+fn cubic_range_excess(p: &Params, x: &State) -> Option<f64> {
+    let u = ((x[0] - x[2]) / (3.0 * p.sigma_dz)).abs();
+    (p.tanh_mode == TanhMode::Cubic && u > 1.0).then_some(u)
 }
 
 fn check_inputs(u: &Inputs) -> Result<(), ModelError> {
