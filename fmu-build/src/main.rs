@@ -41,15 +41,17 @@ fn write_model_description(root: &Path) -> Result<()> {
 }
 
 /// Builds the cdylib with the same cargo that runs us (`CARGO`), so toolchain overrides hold.
+/// The whole workspace is built, not `-p qcar --lib`: the same feature resolution as the
+/// scripts' `cargo build --release --workspace`, so nothing is compiled twice.
 fn build_library(root: &Path) -> Result<PathBuf> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| OsString::from("cargo"));
     let status = Command::new(&cargo)
-        .args(["build", "--release", "-p", "qcar", "--lib"])
+        .args(["build", "--release", "--workspace"])
         .current_dir(root)
         .status()
         .with_context(|| format!("cannot run {}", cargo.to_string_lossy()))?;
     if !status.success() {
-        bail!("cargo build --release -p qcar --lib failed ({status})");
+        bail!("cargo build --release --workspace failed ({status})");
     }
     Ok(target_dir(root).join("release").join("libqcar.so"))
 }
