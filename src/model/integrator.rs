@@ -53,7 +53,7 @@ pub fn check_state(x: &State, t: f64, road_height: f64) -> Result<(), ModelError
         if rel.abs() > MAX_DISPLACEMENT {
             return Err(ModelError::Diverged(format!(
                 "the {name} moved {rel:.3} m from the road at t = {t} s (limit {MAX_DISPLACEMENT} m): \
-                 the simulation diverged (too large a solver.step for the forces?)"
+                 the simulation diverged"
             )));
         }
     }

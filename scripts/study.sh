@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# The project's main job (README quick start): the paper's study, new car against the same car
+# after 200 000 km, run through the QuarterCar FMU with fmpy and analysed by `qcar study-report`.
+# Sets up what it needs on a fresh Debian machine, builds, simulates, writes out/study/report.md.
+#
+#   bash scripts/study.sh [--seed N] [--short]
+#
+# Options go to scripts/study.py (--seed: the road's random phases; --short: a quick version).
+set -euo pipefail
+
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+ROOT=$(pwd)
+START=$SECONDS
+STAGE_INDEX=0
+stage() {
+    STAGE_INDEX=$((STAGE_INDEX + 1))
+    echo
+    echo "==> [$STAGE_INDEX/6] $1  ($((SECONDS - START)) s)"
+}
+
+# shellcheck source=scripts/setup.sh
+. "$ROOT/scripts/setup.sh"
+
+stage build
+cargo build --release --workspace
+cargo run --release -q -p fmu-build
+
+stage simulate
+SIM_START=$SECONDS
+"$VPY" scripts/study.py --out out/study/runs "$@"
+
+stage report
+target/release/qcar study-report --runs out/study/runs --out out/study
+echo
+echo "scripts/study.sh: study done in $((SECONDS - SIM_START)) s after the build: out/study/report.md"
