@@ -8,6 +8,7 @@ pub mod model;
 pub mod model_description;
 pub mod modes;
 pub mod paramfile;
+pub mod ride;
 pub mod road;
 pub mod spectral;
 pub mod timeseries;

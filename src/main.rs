@@ -7,7 +7,7 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 
 use qcar::road::{RoadEvent, RoadSpec};
-use qcar::{model, modes, paramfile, timeseries};
+use qcar::{model, modes, paramfile, ride, timeseries};
 
 #[derive(Parser)]
 #[command(
@@ -44,6 +44,15 @@ enum Command {
         /// Also write the result as JSON to this file.
         #[arg(long)]
         json: Option<PathBuf>,
+    },
+    /// Ride metrics of a run CSV (time, body_accel, susp_travel, tire_force): ISO 2631-1 Wk rms,
+    /// VDV, crest factor, rms stroke, dynamic tire load, lift-off share, modes; JSON on stdout.
+    Metrics {
+        /// Run CSV, as written by `qcar simulate` or an FMU run.
+        run: PathBuf,
+        /// The parameters the run was made with (file or set name), for the static load and modes.
+        #[arg(long, default_value = "plausible")]
+        params: String,
     },
     /// Spectral analysis of a time series (../shared/spec/spectra.md).
     Spectra(qcar::spectral::cli::SpectraArgs),
@@ -148,6 +157,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 )?;
             }
             print!("{text}");
+        }
+        Command::Metrics { run, params } => {
+            let params = paramfile::load(&params)?;
+            let c = timeseries::read_columns(&run, &["body_accel", "susp_travel", "tire_force"])?;
+            let m =
+                ride::ride_metrics(&params, c.rate_hz, &c.values[0], &c.values[1], &c.values[2])?;
+            println!("{}", serde_json::to_string_pretty(&m.to_json())?);
         }
         Command::Spectra(args) => args.run()?,
     }
