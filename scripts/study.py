@@ -16,22 +16,13 @@ import os
 import subprocess
 import sys
 import time
-import zipfile
 from concurrent.futures import ProcessPoolExecutor
 
-import numpy as np
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-TARGET = os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
-QCAR = os.path.join(TARGET, "release", "qcar")
-FMU = os.path.join(TARGET, "fmu", "QuarterCar-fmi3.fmu")
+from fmu_runner import FMU, OUTPUTS, QCAR, ROOT, parameter_set, read_road, run_fmu, write_run_csv
 
 SPEED = 30.0
 ROAD_CLASS = "A"
 RATE = 100.0
-OUTPUTS = ["body_accel", "wheel_accel", "body_pos", "wheel_pos", "body_vel", "wheel_vel",
-           "susp_travel", "tire_compression", "spring_force", "damper_force", "tire_force",
-           "susp_force"]
 GROUP2 = (0.95, 0.83, 0.70)
 GROUP2_KM = 200_000.0
 
@@ -39,12 +30,6 @@ GROUP2_KM = 200_000.0
 def wear(km):
     """Degradation factors after `km` (the linear law of model.md)."""
     return [1.0 - (1.0 - g) * km / GROUP2_KM for g in GROUP2]
-
-
-def parameter_set(name):
-    """A built-in set as packaged in the FMU's resources (every parameter, FMI names)."""
-    with zipfile.ZipFile(FMU) as z:
-        return json.loads(z.read(f"resources/{name}.json"))
 
 
 def linear_copy(plausible):
@@ -83,83 +68,28 @@ def make_road(out_dir, name, duration, seed):
     return {"file": os.path.basename(path), "duration_s": duration, "rate_hz": RATE}
 
 
-def read_road(path):
-    with open(path) as f:
-        lines = [line for line in f if not line.startswith("#")]
-    names = lines[0].strip().split(",")
-    data = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
-    road = np.zeros(len(data), dtype=[("time", float), ("road_height", float), ("road_velocity", float)])
-    for name in road.dtype.names:
-        road[name] = data[:, names.index(name)]
-    return road
-
-
-_FMU_CACHE = {}
-
-
-def _fmu():
-    """The FMI 3 FMU's description and unpacked folder, once per process."""
-    if not _FMU_CACHE:
-        from fmpy import extract, read_model_description
-        _FMU_CACHE["md"] = read_model_description(FMU)
-        _FMU_CACHE["dir"] = extract(FMU)
-    return _FMU_CACHE["md"], _FMU_CACHE["dir"]
-
-
 def simulate(job):
-    """One fmpy Co-Simulation run of the FMI 3 FMU: parameters as start values, the road as input
-    (held over each communication step, one step per road sample). A run the FMU stops with an
-    error (a diverging state) keeps its samples up to the last good step and reports why."""
-    from fmpy.fmi3 import FMU3Slave
-
+    """One fmpy Co-Simulation run (scripts/fmu_runner.py): parameters as start values, the road
+    as input held over each step; a run the FMU stops keeps its samples up to the last good step."""
     road_path, params, out_path = job
     road = read_road(road_path)
-    md, unzipped = _fmu()
-    var = {v.name: v for v in md.modelVariables}
-    messages = []
-
-    def log(env, status, category, message):
-        messages.append(message.decode("utf-8", "replace"))
-
     start = time.perf_counter()
-    fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName=os.path.basename(out_path))
-    fmu.instantiate(logMessage=log, loggingOn=False)
-    for name, value in params.items():
-        v = var[name]
-        {"Float64": fmu.setFloat64, "Int32": fmu.setInt32, "Boolean": fmu.setBoolean}[v.type](
-            [v.valueReference], [bool(value) if v.type == "Boolean" else value])
-    inputs = [var[n].valueReference for n in ("road_height", "road_velocity")]
-    outputs = [var[n].valueReference for n in OUTPUTS]
-    rows = np.empty((len(road), len(OUTPUTS)))
-    fmu.enterInitializationMode(startTime=0.0)
-    fmu.setFloat64(inputs, [road["road_height"][0], road["road_velocity"][0]])
-    fmu.exitInitializationMode()
-    rows[0] = fmu.getFloat64(outputs)
-    failure = None
-    n = len(road)
-    for k in range(len(road) - 1):
-        t, h = road["time"][k], road["time"][k + 1] - road["time"][k]
-        fmu.setFloat64(inputs, [road["road_height"][k], road["road_velocity"][k]])
-        try:
-            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-        except Exception:  # the FMU's error status; its logged message says why
-            failure = {"time_s": float(t), "message": messages[-1] if messages else "fmi3DoStep failed"}
-            n = k + 1
-            break
-        rows[k + 1] = fmu.getFloat64(outputs)
-    if failure is None:
-        fmu.terminate()
-    fmu.freeInstance()
-
-    table = np.column_stack([road["time"][:n], road["road_height"][:n], road["road_velocity"][:n], rows[:n]])
-    header = ",".join(["time", "road_height", "road_velocity"] + OUTPUTS)
-    tmp = out_path + ".partial"
-    np.savetxt(tmp, table, delimiter=",", header=header, comments="", fmt="%.17g")
-    os.replace(tmp, out_path)
+    rows, failure, messages = run_fmu(road, params, instance_name=os.path.basename(out_path))
+    n = len(rows)
+    columns = {"road_height": road["road_height"][:n], "road_velocity": road["road_velocity"][:n]}
+    columns.update({name: rows[:, i] for i, name in enumerate(OUTPUTS)})
+    write_run_csv(out_path, road["time"][:n], columns)
     warnings = [m for m in messages if "cubic" in m]
     return {"seconds": time.perf_counter() - start, "samples": int(n), "failure": failure,
             "warnings": warnings[:1]}
+
+
+def versions():
+    """FMU, FMI and fmpy versions for the report's header."""
+    import fmpy
+    from fmpy import read_model_description
+    md = read_model_description(FMU)
+    return {"fmu_version": md.version, "fmi_version": md.fmiVersion, "fmpy_version": fmpy.__version__}
 
 
 def main():
@@ -224,7 +154,7 @@ def main():
                   f"{outcome['seconds']:.1f} s{note}", flush=True)
     manifest = {"seed": args.seed, "speed_mps": SPEED, "road_class": ROAD_CLASS, "roads": roads,
                 "runs": runs, "mileage_runs": mileage_runs,
-                "fmu": os.path.relpath(FMU, ROOT),
+                "fmu": os.path.relpath(FMU, ROOT), **versions(),
                 "simulation_s": round(time.perf_counter() - start, 1)}
     with open(os.path.join(args.out, "manifest.json"), "w") as f:
         json.dump(manifest, f, indent=1)

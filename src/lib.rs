@@ -3,6 +3,7 @@
 //! the FMI 2.0 / 3.0 adapters (`fmi`, exported from the cdylib).
 
 pub mod comfort;
+pub mod diagnosis;
 pub mod fmi;
 pub mod model;
 pub mod model_description;
@@ -11,5 +12,6 @@ pub mod paramfile;
 pub mod ride;
 pub mod road;
 pub mod spectral;
+pub mod study;
 pub mod timeseries;
 pub mod variables;

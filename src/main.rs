@@ -56,6 +56,10 @@ enum Command {
     },
     /// Spectral analysis of a time series (../shared/spec/spectra.md).
     Spectra(qcar::spectral::cli::SpectraArgs),
+    /// Diagnose a recording against the model: where they disagree, which physics is missing, an improved model (../shared/spec/diagnosis.md).
+    Diagnose(qcar::diagnosis::cli::DiagnoseArgs),
+    /// The study's report from a runs directory: report.md/html, figures, tables, spectra.
+    StudyReport(qcar::study::cli::StudyReportArgs),
 }
 
 #[derive(clap::Args)]
@@ -166,6 +170,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("{}", serde_json::to_string_pretty(&m.to_json())?);
         }
         Command::Spectra(args) => args.run()?,
+        Command::Diagnose(args) => args.run()?,
+        Command::StudyReport(args) => args.run()?,
     }
     Ok(())
 }
