@@ -1,0 +1,304 @@
+//! Locating a mismatch: frequency bands where the measured and simulated FRFs (road ->
+//! body_accel) differ beyond their statistical error, state regions where the residual force
+//! concentrates (restoring-force analysis), and time windows of concentrated residual. Also the
+//! test for a remaining, structured mismatch (`unexplained`).
+
+use super::compare::{frf, rms, Comparison, Frf};
+use super::rank::autocorrelation_time;
+use super::recording::{Channel, Recording};
+use super::split::Split;
+
+/// Relative FRF difference always tolerated (sensor gain errors).
+pub const FRF_TOLERANCE: f64 = 0.1;
+/// Standard errors an FRF difference must exceed.
+pub const FRF_SIGMAS: f64 = 3.0;
+
+/// A state region of concentrated residual force.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateRegion {
+    pub signal: &'static str,
+    pub from: f64,
+    pub to: f64,
+    /// Share of the residual force's energy in the region's mean force.
+    pub share: f64,
+}
+
+/// Where the remaining mismatch lies.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Mismatch {
+    pub frequency_bands_hz: Vec<[f64; 2]>,
+    pub state_regions: Vec<StateRegion>,
+    pub time_windows_s: Vec<[f64; 2]>,
+}
+
+/// The residual forces of a model over `range` (restoring-force analysis): suspension
+/// `M2 (a2_meas - a2_model)` and, with wheel_accel, tire `m1 (a1_meas - a1_model) + M2 (...)`.
+pub fn residual_forces(
+    rec: &Recording,
+    cmp: &Comparison,
+    range: std::ops::Range<usize>,
+) -> (Vec<f64>, Option<Vec<f64>>) {
+    let m2 = cmp.params.sprung_mass();
+    let m1 = cmp.params.m1;
+    let body = cmp.residual(rec, 0);
+    let susp: Vec<f64> = range.clone().map(|k| m2 * body[k]).collect();
+    let tire = rec
+        .channels
+        .iter()
+        .position(|(c, _)| *c == Channel::WheelAccel)
+        .map(|i| {
+            let wheel = cmp.residual(rec, i);
+            range
+                .clone()
+                .map(|k| m1 * wheel[k] + m2 * body[k])
+                .collect()
+        });
+    (susp, tire)
+}
+
+/// Bands where |H| measured and simulated differ by more than [`FRF_SIGMAS`] combined standard
+/// errors plus [`FRF_TOLERANCE`], among bins where the measured coherence is at least 0.3.
+pub fn frequency_bands(measured: &Frf, simulated: &Frf, f_max: f64) -> Vec<[f64; 2]> {
+    let f = &measured.frequency_hz;
+    let df = if f.len() > 1 { f[1] - f[0] } else { 1.0 };
+    let flagged: Vec<bool> = (0..f.len())
+        .map(|k| {
+            let (hm, hs) = (measured.magnitude[k], simulated.magnitude[k]);
+            if !(f[k] >= 0.5 && f[k] <= f_max && measured.coherence[k] >= 0.3)
+                || hm <= 0.0
+                || hs <= 0.0
+            {
+                return false;
+            }
+            let sigma = (measured.error[k].powi(2) + simulated.error[k].powi(2)).sqrt();
+            (hm / hs).ln().abs() > FRF_SIGMAS * sigma + (1.0 + FRF_TOLERANCE).ln()
+        })
+        .collect();
+    let mut bands = Vec::new();
+    let mut k = 0;
+    while k < f.len() {
+        if !flagged[k] {
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k + 1 < f.len() && (flagged[k + 1] || (k + 2 < f.len() && flagged[k + 2])) {
+            k += 1;
+        }
+        if k > start {
+            bands.push([(f[start] - 0.5 * df).max(0.0), f[k] + 0.5 * df]);
+        }
+        k += 1;
+    }
+    bands
+}
+
+/// Regions of each signal where the binned mean of `residual` is significant (4 standard
+/// errors with correlated samples) and at least a fifth of the residual's rms; the strongest
+/// three (each with at least 5 % of the residual energy).
+pub fn state_regions(signals: &[(&'static str, Vec<f64>, &[f64])]) -> Vec<StateRegion> {
+    const BINS: usize = 20;
+    let mut out = Vec::new();
+    for (name, x, residual) in signals {
+        let n = x.len().min(residual.len());
+        if n < BINS * 10 {
+            continue;
+        }
+        let total: f64 = residual.iter().map(|v| v * v).sum::<f64>().max(1e-300);
+        let r_rms = rms(residual);
+        let tau = autocorrelation_time(residual);
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
+        let per = n / BINS;
+        let bins: Vec<(f64, f64, bool, f64)> = (0..BINS)
+            .map(|b| {
+                let idx = &order[b * per..if b + 1 == BINS { n } else { (b + 1) * per }];
+                let m = idx.iter().map(|&i| residual[i]).sum::<f64>() / idx.len() as f64;
+                let var =
+                    idx.iter().map(|&i| (residual[i] - m).powi(2)).sum::<f64>() / idx.len() as f64;
+                let se = (var / (idx.len() as f64 / tau).max(1.0)).sqrt();
+                let flagged = m.abs() > 4.0 * se && m.abs() > 0.2 * r_rms;
+                (
+                    x[idx[0]],
+                    x[idx[idx.len() - 1]],
+                    flagged,
+                    m * m * idx.len() as f64,
+                )
+            })
+            .collect();
+        let mut b = 0;
+        while b < BINS {
+            if !bins[b].2 {
+                b += 1;
+                continue;
+            }
+            let start = b;
+            let mut energy = 0.0;
+            while b < BINS && bins[b].2 {
+                energy += bins[b].3;
+                b += 1;
+            }
+            let share = energy / total;
+            if share >= 0.05 {
+                out.push(StateRegion {
+                    signal: name,
+                    from: bins[start].0,
+                    to: bins[b - 1].1,
+                    share,
+                });
+            }
+        }
+    }
+    out.sort_by(|a, b| b.share.total_cmp(&a.share));
+    out.truncate(3);
+    out
+}
+
+/// Half-second windows whose mean squared normalized residual exceeds four times the median
+/// window's; adjacent ones merged, the ten strongest, in time order.
+pub fn time_windows(time: &[f64], residual: &[f64], rate: f64) -> Vec<[f64; 2]> {
+    let w = ((0.5 * rate).round() as usize).max(4);
+    let n = residual.len().min(time.len());
+    if n < 4 * w {
+        return vec![];
+    }
+    let energy: Vec<f64> = (0..n / w)
+        .map(|i| {
+            residual[i * w..(i + 1) * w]
+                .iter()
+                .map(|v| v * v)
+                .sum::<f64>()
+                / w as f64
+        })
+        .collect();
+    let mut sorted = energy.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2].max(1e-300);
+    let mut windows: Vec<([f64; 2], f64)> = Vec::new();
+    let mut i = 0;
+    while i < energy.len() {
+        if energy[i] <= 4.0 * median {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        let mut e = 0.0;
+        while i < energy.len() && energy[i] > 4.0 * median {
+            e += energy[i];
+            i += 1;
+        }
+        let end = (i * w).min(n - 1);
+        windows.push(([time[start * w], time[end]], e));
+    }
+    windows.sort_by(|a, b| b.1.total_cmp(&a.1));
+    windows.truncate(10);
+    let mut out: Vec<[f64; 2]> = windows.into_iter().map(|(w, _)| w).collect();
+    out.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    out
+}
+
+/// The FRF road -> body_accel of the recording and of a model, over the samples after the
+/// warm-up.
+pub fn frfs(rec: &Recording, cmp: &Comparison, split: &Split) -> Option<(Frf, Frf)> {
+    let r = split.fit_start..rec.len();
+    let road = &rec.road_height[r.clone()];
+    let measured = frf(road, &rec.channels[0].1[r.clone()], rec.rate_hz)?;
+    let simulated = frf(road, &cmp.sim.body_accel[r], rec.rate_hz)?;
+    Some((measured, simulated))
+}
+
+/// Where a model still disagrees with the recording.
+pub fn locate(rec: &Recording, cmp: &Comparison, split: &Split) -> Mismatch {
+    let f_max = (0.4 * rec.rate_hz).min(30.0);
+    let frequency_bands_hz = frfs(rec, cmp, split)
+        .map(|(m, s)| frequency_bands(&m, &s, f_max))
+        .unwrap_or_default();
+    let range = split.fit_start..rec.len();
+    let (susp, tire) = residual_forces(rec, cmp, range.clone());
+    let travel: Vec<f64> = match rec.channel(Channel::SuspTravel) {
+        Some(m) => m[range.clone()].to_vec(),
+        None => cmp.sim.susp_travel[range.clone()].to_vec(),
+    };
+    let velocity: Vec<f64> = range
+        .clone()
+        .map(|k| -cmp.sim.compression_rate[k])
+        .collect();
+    let compression: Vec<f64> = cmp.sim.tire_compression[range.clone()].to_vec();
+    let tire_ref: &[f64] = tire.as_deref().unwrap_or(&susp);
+    let state_regions = state_regions(&[
+        ("susp_travel", travel, &susp),
+        ("susp_velocity", velocity, &susp),
+        ("tire_compression", compression, tire_ref),
+    ]);
+    // Normalized residual summed over the channels.
+    let mut total = vec![0.0; range.len()];
+    for i in 0..rec.channels.len() {
+        let r = cmp.residual(rec, i);
+        let scale = rms(&rec.channels[i].1[range.clone()]).max(1e-12);
+        for (t, k) in total.iter_mut().zip(range.clone()) {
+            *t += (r[k] / scale).powi(2);
+        }
+    }
+    let total: Vec<f64> = total.iter().map(|v| v.sqrt()).collect();
+    let time_windows_s = time_windows(&rec.time[range], &total, rec.rate_hz);
+    Mismatch {
+        frequency_bands_hz,
+        state_regions,
+        time_windows_s,
+    }
+}
+
+/// The share of the measured body_accel variance not coherent with the road (noise, road
+/// measurement noise and nonlinear distortion), the floor the NRMSE^2 cannot go below.
+pub fn noise_floor_fraction(measured: &Frf) -> f64 {
+    let total: f64 = measured.gyy.iter().sum();
+    if total <= 0.0 {
+        return 0.0;
+    }
+    measured.noise_floor.iter().sum::<f64>() / total
+}
+
+/// Share of the measured body_accel variance in the residual spectrum's excess over the noise
+/// floor: the sum over the bins where the residual PSD exceeds twice the floor (3 dB, beyond the
+/// estimates' scatter) of `G_rr - floor`, over the sum of `G_yy`.
+pub fn excess_over_floor(measured: &Frf, residual_psd: &[f64]) -> f64 {
+    let total: f64 = measured.gyy.iter().sum();
+    if total <= 0.0 {
+        return 0.0;
+    }
+    residual_psd
+        .iter()
+        .zip(&measured.noise_floor)
+        .filter(|(r, f)| **r > 2.0 * **f)
+        .map(|(r, f)| r - f)
+        .sum::<f64>()
+        .max(0.0)
+        / total
+}
+
+/// Smallest excess of the residual over the noise floor (share of the measured variance) that
+/// counts as an unexplained mismatch.
+pub const MIN_EXCESS: f64 = 0.01;
+
+/// A significant structured mismatch remains: the body_accel residual spectrum exceeds the noise
+/// floor (the part of the measured output not coherent with the measured road: sensor and road
+/// measurement noise, and distortion) by more than [`MIN_EXCESS`] of the measured variance, and
+/// the mismatch is located somewhere (a frequency band or a state region). Returns the flag, the
+/// floor's share and the excess share.
+pub fn unexplained(
+    rec: &Recording,
+    cmp: &Comparison,
+    split: &Split,
+    mismatch: &Mismatch,
+) -> (bool, f64, f64) {
+    let Some((measured, _)) = frfs(rec, cmp, split) else {
+        return (false, 0.0, 0.0);
+    };
+    let floor = noise_floor_fraction(&measured);
+    let r = cmp.residual(rec, 0);
+    let excess = super::compare::psd(&r[split.fit_start..rec.len()], rec.rate_hz)
+        .map(|(_, g)| excess_over_floor(&measured, &g))
+        .unwrap_or(0.0);
+    let structured = !mismatch.frequency_bands_hz.is_empty() || !mismatch.state_regions.is_empty();
+    (excess > MIN_EXCESS && structured, floor, excess)
+}

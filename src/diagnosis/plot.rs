@@ -1,0 +1,204 @@
+//! The PNG figures of the diagnosis report, rendered in memory (plotters' bitmap backend, encoded
+//! with `png`), text in the embedded DejaVu Sans as in `spectral::plot`.
+
+use std::sync::OnceLock;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+const WIDTH: u32 = 1000;
+const PANEL_HEIGHT: u32 = 420;
+const FONT: &str = "sans-serif";
+
+/// One line (or dots) of a panel.
+pub struct Series {
+    pub label: String,
+    pub color: RGBColor,
+    pub points: Vec<(f64, f64)>,
+    pub dots: bool,
+}
+
+/// One chart: lines over a linear x axis, linear or log y axis, shaded x spans.
+pub struct Panel {
+    pub title: String,
+    pub x_desc: String,
+    pub y_desc: String,
+    pub log_y: bool,
+    pub series: Vec<Series>,
+    pub spans: Vec<(f64, f64)>,
+}
+
+pub const COLORS: [RGBColor; 4] = [
+    RGBColor(0, 0, 0),
+    RGBColor(214, 39, 40),
+    RGBColor(31, 119, 180),
+    RGBColor(44, 160, 44),
+];
+
+fn register_font() -> Result<(), String> {
+    static REGISTERED: OnceLock<bool> = OnceLock::new();
+    let ok = *REGISTERED.get_or_init(|| {
+        plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err("the embedded DejaVu Sans font could not be loaded".into())
+    }
+}
+
+fn ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for s in &panel.series {
+        for &(x, y) in &s.points {
+            if !(x.is_finite() && y.is_finite()) || (panel.log_y && y <= 0.0) {
+                continue;
+            }
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+    }
+    if x0 >= x1 {
+        (x0, x1) = (0.0, 1.0);
+    }
+    if y0 >= y1 {
+        (y0, y1) = if panel.log_y {
+            (0.1, 10.0)
+        } else {
+            (-1.0, 1.0)
+        };
+    }
+    if panel.log_y {
+        let y0 = y0.max(y1 * 1e-8);
+        ((x0, x1), (y0 / 1.5, y1 * 1.5))
+    } else {
+        let m = 0.05 * (y1 - y0);
+        ((x0, x1), (y0 - m, y1 + m))
+    }
+}
+
+/// Panels stacked vertically, as PNG bytes.
+pub fn render_png(panels: &[Panel]) -> Result<Vec<u8>, String> {
+    register_font()?;
+    let height = PANEL_HEIGHT * panels.len() as u32;
+    let mut rgb = vec![0u8; (WIDTH * height * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (WIDTH, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        for (area, panel) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {
+            let (x, (y0, y1)) = ranges(panel);
+            if panel.log_y {
+                draw(area, panel, x, (y0..y1).log_scale(), (y0, y1))?;
+            } else {
+                draw(area, panel, x, y0..y1, (y0, y1))?;
+            }
+        }
+        root.present().map_err(|e| e.to_string())?;
+    }
+    let mut bytes = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut bytes, WIDTH, height);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
+        writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
+        writer.finish().map_err(|e| e.to_string())?;
+    }
+    Ok(bytes)
+}
+
+fn tick(v: f64) -> String {
+    if v.abs() < 1e-12 {
+        return "0".into();
+    }
+    let r: f64 = format!("{v:.3e}").parse().unwrap_or(v);
+    if (1e-3..1e5).contains(&r.abs()) {
+        format!("{r}")
+    } else {
+        format!("{r:e}")
+    }
+}
+
+fn draw<DB, Y>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    x: (f64, f64),
+    y: Y,
+    y_bounds: (f64, f64),
+) -> Result<(), String>
+where
+    DB: DrawingBackend,
+    Y: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
+    Y::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, (FONT, 17))
+        .margin(12)
+        .x_label_area_size(42)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x.0..x.1, y)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc(panel.x_desc.as_str())
+        .y_desc(panel.y_desc.as_str())
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .label_style((FONT, 13))
+        .axis_desc_style((FONT, 14))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(e)?;
+    for &(a, b) in &panel.spans {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(a.max(x.0), y_bounds.0), (b.min(x.1), y_bounds.1)],
+                RGBColor(255, 200, 120).mix(0.35).filled(),
+            )))
+            .map_err(e)?;
+    }
+    for s in &panel.series {
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|(x, y)| x.is_finite() && y.is_finite() && (!panel.log_y || *y > 0.0))
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        let color = s.color;
+        if s.dots {
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 2, color.filled())))
+                .map_err(e)?
+                .label(s.label.as_str())
+                .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
+        } else {
+            chart
+                .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                .map_err(e)?
+                .label(s.label.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+        }
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(e)?;
+    Ok(())
+}

@@ -1,0 +1,522 @@
+//! The outputs of `qcar diagnose` (diagnosis.md): `diagnosis.json` with exactly the contract's
+//! keys, `report.md` with its figures, and `improved.json` (the baseline with the re-estimated
+//! wear and every finding's parameters, a parameter file `paramfile::parse` reads and the FMU
+//! takes as start values). Everything is rendered in memory first; [`write`] then puts each file
+//! in place atomically, so a failure leaves nothing behind.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde_json::{json, Map, Value};
+
+use crate::paramfile;
+
+use super::compare::{psd, rms, Comparison};
+use super::locate::{frfs, residual_forces, Mismatch};
+use super::plot::{render_png, Panel, Series, COLORS};
+use super::recording::Recording;
+use super::{Diagnosis, DiagnosisError};
+
+/// `v` rounded to 6 significant digits (JSON readability; NaN as 0 never occurs in practice).
+fn round6(v: f64) -> f64 {
+    if !v.is_finite() || v == 0.0 {
+        return if v.is_finite() { 0.0 } else { f64::NAN };
+    }
+    format!("{v:.5e}").parse().unwrap_or(v)
+}
+
+fn number(v: f64) -> Value {
+    serde_json::Number::from_f64(round6(v)).map_or(Value::Null, Value::Number)
+}
+
+fn nrmse_object(c: &Comparison) -> Value {
+    let mut m = Map::new();
+    for (ch, e) in &c.validation_nrmse {
+        m.insert(ch.name().into(), number(*e));
+    }
+    Value::Object(m)
+}
+
+fn mismatch_value(m: &Mismatch) -> Value {
+    json!({
+        "frequency_bands_hz": m.frequency_bands_hz.iter().map(|b| json!([number(b[0]), number(b[1])])).collect::<Vec<_>>(),
+        "state_regions": m.state_regions.iter().map(|r| json!({"signal": r.signal, "from": number(r.from), "to": number(r.to)})).collect::<Vec<_>>(),
+        "time_windows_s": m.time_windows_s.iter().map(|w| json!([number(w[0]), number(w[1])])).collect::<Vec<_>>(),
+    })
+}
+
+/// diagnosis.json as a value, keys in the contract's order.
+pub fn diagnosis_json(rec: &Recording, d: &Diagnosis) -> Value {
+    let findings: Vec<Value> = d
+        .outcome
+        .findings
+        .iter()
+        .map(|f| {
+            let mut p = Map::new();
+            for (name, v) in &f.parameters {
+                p.insert((*name).into(), number(*v));
+            }
+            json!({
+                "effect": f.effect,
+                "parameters": Value::Object(p),
+                "evidence": f.evidence,
+                "validation_gain": number(f.validation_gain),
+            })
+        })
+        .collect();
+    let w = &d.wear.params;
+    json!({
+        "recording": {
+            "file": rec.file,
+            "samples": rec.len(),
+            "rate_hz": number(rec.rate_hz),
+            "channels": rec.channels.iter().map(|(c, _)| c.name()).collect::<Vec<_>>(),
+        },
+        "split": {
+            "fit_s": [number(d.split.fit_s[0]), number(d.split.fit_s[1])],
+            "validation_s": [number(d.split.validation_s[0]), number(d.split.validation_s[1])],
+        },
+        "baseline": {"validation_nrmse": nrmse_object(&d.baseline)},
+        "degradation": {
+            "k1": number(w.k1),
+            "k2": number(w.k2),
+            "k3": number(w.k3),
+            "validation_nrmse": nrmse_object(&d.wear),
+        },
+        "mismatch": mismatch_value(&d.mismatch),
+        "findings": findings,
+        "improved": {"validation_nrmse": nrmse_object(&d.outcome.improved)},
+        "unexplained": d.unexplained,
+    })
+}
+
+/// improved.json: every parameter of the final model (paramfile format).
+pub fn improved_json(d: &Diagnosis) -> String {
+    format!("{}\n", paramfile::to_json(&d.outcome.improved.params))
+}
+
+fn nrmse_row(c: &Comparison) -> String {
+    c.validation_nrmse
+        .iter()
+        .map(|(ch, e)| format!("{} {:.3}", ch.name(), e))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// report.md.
+pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Diagnosis of `{}`\n", rec.file);
+    let _ = writeln!(
+        s,
+        "{} samples at {:.1} Hz ({:.1} s), channels {}. Fit segment {:.1} to {:.1} s (the first {:.1} s are warm-up), validation segment {:.1} to {:.1} s, never used for fitting. Diagnosed in {:.1} s.\n",
+        rec.len(),
+        rec.rate_hz,
+        rec.duration(),
+        rec.channels.iter().map(|(c, _)| format!("`{}`", c.name())).collect::<Vec<_>>().join(", "),
+        d.split.fit_s[0],
+        d.split.fit_s[1],
+        rec.time[d.split.fit_start] - rec.time[0],
+        d.split.validation_s[0],
+        d.split.validation_s[1],
+        elapsed_s
+    );
+    let _ = writeln!(s, "## Summary\n");
+    let _ = writeln!(s, "| model | validation NRMSE |\n|---|---|");
+    let _ = writeln!(s, "| baseline as given | {} |", nrmse_row(&d.baseline));
+    let _ = writeln!(
+        s,
+        "| wear re-estimated (k1 {:.3}, k2 {:.3}, k3 {:.3}) | {} |",
+        d.wear.params.k1,
+        d.wear.params.k2,
+        d.wear.params.k3,
+        nrmse_row(&d.wear)
+    );
+    let _ = writeln!(
+        s,
+        "| improved (wear and findings) | {} |\n",
+        nrmse_row(&d.outcome.improved)
+    );
+    if d.outcome.findings.is_empty() {
+        let _ = writeln!(
+            s,
+            "**No finding**: no candidate effect improves the validation segment significantly once the wear is re-estimated."
+        );
+    }
+    for f in &d.outcome.findings {
+        let params = f
+            .parameters
+            .iter()
+            .map(|(n, v)| format!("`{n}` = {}", round6(*v)))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let _ = writeln!(
+            s,
+            "- **{}** ({params}): {}. Validation gain (body_accel) {:.1} %.",
+            f.effect,
+            f.evidence,
+            100.0 * f.validation_gain
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nUnexplained structured mismatch: **{}** (share of the body_accel variance: not coherent with the road {:.4}, the noise floor; final residual spectrum in excess of twice the floor {:.4}, limit {}; final validation NRMSE² {:.4}).\n",
+        if d.unexplained { "yes" } else { "no" },
+        d.noise_floor,
+        d.excess,
+        super::locate::MIN_EXCESS,
+        d.outcome.improved.body_validation_nrmse().powi(2)
+    );
+    let _ = writeln!(s, "Acceleration biases removed (mean of measured minus simulated on the fit segment), final model: {}.\n",
+        rec.channels.iter().zip(&d.outcome.improved.biases).filter(|((c, _), _)| c.is_acceleration()).map(|((c, _), b)| format!("{} {:.4} m/s²", c.name(), b)).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(s, "## Where the wear-refitted model disagrees\n");
+    let m = &d.mismatch;
+    let bands = |b: &[[f64; 2]]| {
+        if b.is_empty() {
+            "none".to_string()
+        } else {
+            b.iter()
+                .map(|b| format!("{:.2} to {:.2}", b[0], b[1]))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    };
+    let _ = writeln!(
+        s,
+        "- Frequency bands where |H| road → body_accel differs beyond 3 standard errors plus 10 % [Hz]: {}",
+        bands(&m.frequency_bands_hz)
+    );
+    let regions = |m: &Mismatch| {
+        if m.state_regions.is_empty() {
+            "none".to_string()
+        } else {
+            m.state_regions
+                .iter()
+                .map(|r| {
+                    format!(
+                        "`{}` {:.4} to {:.4} ({:.0} % of the residual force energy)",
+                        r.signal,
+                        r.from,
+                        r.to,
+                        100.0 * r.share
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join("; ")
+        }
+    };
+    let _ = writeln!(
+        s,
+        "- State regions of concentrated residual force: {}",
+        regions(m)
+    );
+    let _ = writeln!(
+        s,
+        "- Time windows of concentrated residual [s]: {}",
+        bands(&m.time_windows_s)
+    );
+    let _ = writeln!(
+        s,
+        "\nAfter the findings: bands {}; regions {}; windows {}.\n",
+        bands(&d.remaining.frequency_bands_hz),
+        regions(&d.remaining),
+        bands(&d.remaining.time_windows_s)
+    );
+    let _ = writeln!(s, "## Candidates\n");
+    let _ = writeln!(s, "Sparse regression of the residual suspension and tire forces (wear-refitted model's states, fit segment) on each candidate's term:\n");
+    let _ = writeln!(
+        s,
+        "| effect | signature | term | coefficient | t | explained share | kept |\n|---|---|---|---|---|---|---|"
+    );
+    let lib = super::library::library();
+    for (name, r) in &d.ranking {
+        let signature = lib
+            .iter()
+            .find(|e| e.name() == *name)
+            .map_or("", |e| e.signature());
+        let _ = writeln!(
+            s,
+            "| {name} | {signature} | `{}` | {} | {:.1} | {:.3} | {} |",
+            r.term.label,
+            round6(r.coefficient),
+            r.t_stat,
+            r.score,
+            if r.kept { "yes" } else { "no" }
+        );
+    }
+    let _ = writeln!(s, "\nRefits with each candidate switched on (its parameters and k1, k2, k3 free). Kept only if the fit-segment BIC improves by more than 10, the validation likelihood ratio exceeds the chi-square 0.1 % point, the validation cost (sum of NRMSE²) falls by at least 10 % and the body_accel NRMSE falls:\n");
+    let _ = writeln!(s, "| round | effect | parameters | ΔBIC (fit) | validation cost | LR | verdict |\n|---|---|---|---|---|---|---|");
+    for t in &d.outcome.trials {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {:.1} | {:.4} → {:.4} | {:.1} | {} |",
+            t.round,
+            t.effect,
+            t.parameters
+                .iter()
+                .map(|(n, v)| format!("{n} = {}", round6(*v)))
+                .collect::<Vec<_>>()
+                .join(", "),
+            t.delta_bic,
+            t.validation_cost[0],
+            t.validation_cost[1],
+            t.likelihood_ratio,
+            t.verdict
+        );
+    }
+    let _ = writeln!(s, "\n## Figures\n");
+    for (file, caption) in FIGURES {
+        let _ = writeln!(s, "![{caption}]({file})\n");
+    }
+    let _ = writeln!(
+        s,
+        "The improved model is `improved.json` (every parameter; give it to the FMU as start values or to `qcar simulate --params`)."
+    );
+    s
+}
+
+const FIGURES: [(&str, &str); 4] = [
+    ("frf.png", "FRF road → body_accel: measured, baseline, wear-refitted, improved"),
+    ("restoring_force.png", "Residual suspension force against suspension velocity and travel, before and after the findings"),
+    ("residual_spectra.png", "Residual spectra of body_accel against the noise floor"),
+    ("time_windows.png", "Normalized residual over time, windows of concentrated residual shaded"),
+];
+
+/// Binned means of `y` against `x` (equal-count bins).
+fn binned(x: &[f64], y: &[f64], bins: usize) -> Vec<(f64, f64)> {
+    let n = x.len().min(y.len());
+    if n < bins {
+        return vec![];
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
+    let per = n / bins;
+    (0..bins)
+        .map(|b| {
+            let idx = &order[b * per..if b + 1 == bins { n } else { (b + 1) * per }];
+            let mx = idx.iter().map(|&i| x[i]).sum::<f64>() / idx.len() as f64;
+            let my = idx.iter().map(|&i| y[i]).sum::<f64>() / idx.len() as f64;
+            (mx, my)
+        })
+        .collect()
+}
+
+/// Every figure as (file name, PNG bytes).
+pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let split = &d.split;
+    let models: [(&str, &Comparison); 3] = [
+        ("baseline", &d.baseline),
+        ("wear re-estimated", &d.wear),
+        ("improved", &d.outcome.improved),
+    ];
+    let mut out = Vec::new();
+    // FRF.
+    let mut series = Vec::new();
+    let f_max = (0.45 * rec.rate_hz).min(30.0);
+    for (i, (name, c)) in models.iter().enumerate() {
+        if let Some((m, s)) = frfs(rec, c, split) {
+            if i == 0 {
+                series.push(Series {
+                    label: "measured |H1|".into(),
+                    color: COLORS[0],
+                    points: m
+                        .frequency_hz
+                        .iter()
+                        .zip(&m.magnitude)
+                        .filter(|(f, _)| **f > 0.2 && **f <= f_max)
+                        .map(|(&f, &h)| (f, h))
+                        .collect(),
+                    dots: false,
+                });
+            }
+            series.push(Series {
+                label: format!("{name} |H1|"),
+                color: COLORS[i + 1],
+                points: s
+                    .frequency_hz
+                    .iter()
+                    .zip(&s.magnitude)
+                    .filter(|(f, _)| **f > 0.2 && **f <= f_max)
+                    .map(|(&f, &h)| (f, h))
+                    .collect(),
+                dots: false,
+            });
+        }
+    }
+    let frf_panel = Panel {
+        title: "FRF road_height → body_accel (bands of mismatch shaded)".into(),
+        x_desc: "frequency [Hz]".into(),
+        y_desc: "|H| [(m/s²)/m]".into(),
+        log_y: true,
+        series,
+        spans: d
+            .mismatch
+            .frequency_bands_hz
+            .iter()
+            .map(|b| (b[0], b[1]))
+            .collect(),
+    };
+    out.push(("frf.png".to_string(), render_png(&[frf_panel])?));
+    // Restoring-force maps.
+    let range = split.fit_start..rec.len();
+    let mut vel_series = Vec::new();
+    let mut travel_series = Vec::new();
+    for (i, (name, c)) in models.iter().enumerate().skip(1) {
+        let (susp, _) = residual_forces(rec, c, range.clone());
+        let v: Vec<f64> = range.clone().map(|k| -c.sim.compression_rate[k]).collect();
+        let x: Vec<f64> = c.sim.susp_travel[range.clone()].to_vec();
+        vel_series.push(Series {
+            label: name.to_string(),
+            color: COLORS[i + 1],
+            points: binned(&v, &susp, 40),
+            dots: false,
+        });
+        travel_series.push(Series {
+            label: name.to_string(),
+            color: COLORS[i + 1],
+            points: binned(&x, &susp, 40),
+            dots: false,
+        });
+    }
+    out.push((
+        "restoring_force.png".to_string(),
+        render_png(&[
+            Panel {
+                title: "Residual suspension force M2 (a2 measured - a2 model), binned mean".into(),
+                x_desc: "susp_velocity [m/s]".into(),
+                y_desc: "residual force [N]".into(),
+                log_y: false,
+                series: vel_series,
+                spans: vec![],
+            },
+            Panel {
+                title: "Residual suspension force against suspension travel, binned mean".into(),
+                x_desc: "susp_travel [m] (positive in rebound)".into(),
+                y_desc: "residual force [N]".into(),
+                log_y: false,
+                series: travel_series,
+                spans: vec![],
+            },
+        ])?,
+    ));
+    // Residual spectra.
+    let mut series = Vec::new();
+    for (i, (name, c)) in models.iter().enumerate() {
+        let r = c.residual(rec, 0);
+        if let Some((f, g)) = psd(&r[range.clone()], rec.rate_hz) {
+            series.push(Series {
+                label: format!("residual, {name}"),
+                color: COLORS[i + 1],
+                points: f.into_iter().zip(g).filter(|(f, _)| *f > 0.2).collect(),
+                dots: false,
+            });
+        }
+    }
+    if let Some((m, _)) = frfs(rec, &d.wear, split) {
+        series.push(Series {
+            label: "noise floor Gyy (1 - γ²)".into(),
+            color: COLORS[0],
+            points: m
+                .frequency_hz
+                .iter()
+                .zip(&m.noise_floor)
+                .filter(|(f, _)| **f > 0.2)
+                .map(|(&f, &g)| (f, g))
+                .collect(),
+            dots: false,
+        });
+    }
+    out.push((
+        "residual_spectra.png".to_string(),
+        render_png(&[Panel {
+            title: "PSD of the body_accel residual (measured - model - bias)".into(),
+            x_desc: "frequency [Hz]".into(),
+            y_desc: "G [(m/s²)²/Hz]".into(),
+            log_y: true,
+            series,
+            spans: vec![],
+        }])?,
+    ));
+    // Time windows: 0.5 s rms of the normalized body residual.
+    let w = ((0.5 * rec.rate_hz).round() as usize).max(2);
+    let scale = rms(&rec.channels[0].1[range.clone()]).max(1e-12);
+    let mut series = Vec::new();
+    for (i, (name, c)) in models.iter().enumerate().skip(1) {
+        let r = c.residual(rec, 0);
+        let pts = range
+            .clone()
+            .step_by(w)
+            .filter(|k| k + w <= rec.len())
+            .map(|k| (rec.time[k + w / 2], rms(&r[k..k + w]) / scale))
+            .collect();
+        series.push(Series {
+            label: name.to_string(),
+            color: COLORS[i + 1],
+            points: pts,
+            dots: false,
+        });
+    }
+    let spans: Vec<(f64, f64)> = d
+        .mismatch
+        .time_windows_s
+        .iter()
+        .map(|w| (w[0], w[1]))
+        .collect();
+    out.push((
+        "time_windows.png".to_string(),
+        render_png(&[Panel {
+            title: format!(
+                "body_accel residual rms over 0.5 s / rms(measured); validation from {:.1} s",
+                d.split.validation_s[0]
+            ),
+            x_desc: "time [s]".into(),
+            y_desc: "normalized residual [-]".into(),
+            log_y: false,
+            series,
+            spans,
+        }])?,
+    ));
+    Ok(out)
+}
+
+/// Writes every file into `dir` (created if needed), each atomically.
+pub fn write(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<(), DiagnosisError> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| DiagnosisError::Output(format!("{}: cannot create: {e}", dir.display())))?;
+    for (name, bytes) in files {
+        let path = dir.join(name);
+        let tmp = path.with_extension("partial");
+        std::fs::write(&tmp, bytes)
+            .and_then(|_| std::fs::rename(&tmp, &path))
+            .map_err(|e| {
+                let _ = std::fs::remove_file(&tmp);
+                DiagnosisError::Output(format!("{}: cannot write: {e}", path.display()))
+            })?;
+    }
+    Ok(())
+}
+
+/// Every output file of a diagnosis, rendered in memory.
+pub fn render(
+    rec: &Recording,
+    d: &Diagnosis,
+    elapsed_s: f64,
+) -> Result<Vec<(String, Vec<u8>)>, DiagnosisError> {
+    let json = serde_json::to_string_pretty(&diagnosis_json(rec, d))
+        .map_err(|e| DiagnosisError::Output(format!("diagnosis.json: {e}")))?;
+    let mut files = vec![
+        (
+            "diagnosis.json".to_string(),
+            format!("{json}\n").into_bytes(),
+        ),
+        ("improved.json".to_string(), improved_json(d).into_bytes()),
+        (
+            "report.md".to_string(),
+            report_md(rec, d, elapsed_s).into_bytes(),
+        ),
+    ];
+    files.extend(
+        figures(rec, d).map_err(|e| DiagnosisError::Output(format!("rendering figures: {e}")))?,
+    );
+    Ok(files)
+}
