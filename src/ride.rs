@@ -25,6 +25,8 @@ pub struct RideMetrics {
     pub mode_frequencies_hz: Vec<f64>,
     /// Their damping ratios.
     pub mode_damping_ratios: Vec<f64>,
+    /// Their names ("body", "wheel hop"), from the mode shapes.
+    pub mode_names: Vec<&'static str>,
 }
 
 fn mean(x: &[f64]) -> f64 {
@@ -58,6 +60,7 @@ pub fn ride_metrics(
         lift_off_share: lifted as f64 / tire_force.len().max(1) as f64,
         mode_frequencies_hz: modes.iter().map(|m| m.frequency_hz).collect(),
         mode_damping_ratios: modes.iter().map(|m| m.damping_ratio).collect(),
+        mode_names: modes.iter().map(|m| m.name).collect(),
     })
 }
 
@@ -74,6 +77,7 @@ impl RideMetrics {
             "lift_off_share": self.lift_off_share,
             "mode_frequencies_hz": self.mode_frequencies_hz,
             "mode_damping_ratios": self.mode_damping_ratios,
+            "mode_names": self.mode_names,
         })
     }
 }

@@ -1,0 +1,260 @@
+"""The fleet service-life sweep (scripts/sweep.py) on a Dask LocalCluster.
+
+A small sweep (2 vehicles x 3 mileages, one scenario, 20.48 s at 100 Hz) is checked against the
+native simulator run by hand with the same parameters and road, and the metrics are recomputed
+here independently of `qcar metrics`: the Wk weighting from ISO 2631-1's analogue filter
+definition (scipy), VDV, standard deviations, the lift-off count, and the modes of a linearization
+written out here. Then: --resume redoes nothing (file mtimes), a deleted result is redone alone,
+and a worker killed mid-sweep (os._exit, once) loses nothing and changes no result.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy import optimize, signal
+
+from conftest import PLAUSIBLE, QCAR_BIN, REPO, read_csv, run_native
+
+SWEEP = REPO / "scripts" / "sweep.py"
+GROUP2 = (0.95, 0.83, 0.70)
+SMALL_SWEEP = ["--vehicles", "2", "--max-km", "300000", "--step-km", "150000", "--scenario", "D:30",
+               "--duration", "20.48", "--rate", "100", "--workers", "2", "--seed", "7", "--spread", "0.3",
+               "--no-progress"]
+RUNS = 6
+
+
+def sweep(out, *extra, timeout=120):
+    proc = subprocess.run([sys.executable, str(SWEEP), "--out", str(out), *SMALL_SWEEP, *extra],
+                          capture_output=True, text=True, timeout=timeout)
+    return proc
+
+
+def results(out):
+    with open(out / "results.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def run_files(out):
+    return sorted((out / "runs").glob("*.json"))
+
+
+@pytest.fixture(scope="module")
+def small_sweep(tmp_path_factory, qcar_bin, fmu3_path):
+    out = tmp_path_factory.mktemp("sweep") / "out"
+    proc = sweep(out)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+# ----------------------------------------------------------------- independent metric formulas
+
+def wk_polynomials():
+    """ISO 2631-1 Annex A, Wk: band limiting (f1 0.4 Hz high pass, f2 100 Hz low pass, Butterworth
+    Q 1/sqrt2), a-v transition (f3 = f4 = 12.5 Hz, Q4 0.63), upward step (f5 2.37 Hz, Q5 0.91,
+    f6 3.35 Hz, Q6 0.91), as numerator and denominator polynomials in s."""
+    w = lambda f: 2 * math.pi * f  # noqa: E731
+    q1 = 1 / math.sqrt(2)
+    w1, w2, w3, w4, w5, w6 = w(0.4), w(100.0), w(12.5), w(12.5), w(2.37), w(3.35)
+    parts = [
+        ([1, 0, 0], [1, w1 / q1, w1**2]),                       # high pass
+        ([w2**2], [1, w2 / q1, w2**2]),                         # low pass
+        ([1 / w3, 1], [1 / w4**2, 1 / (0.63 * w4), 1]),         # a-v transition
+        ([1, w5 / 0.91, w5**2], [1, w6 / 0.91, w6**2]),         # upward step
+    ]
+    b, a = np.array([1.0]), np.array([1.0])
+    for num, den in parts:
+        b, a = np.polymul(b, num), np.polymul(a, den)
+    return b, a
+
+
+def wk_weighted(accel, rate):
+    """Wk applied by FFT to the record taken as one period."""
+    n = len(accel)
+    f = np.fft.rfftfreq(n, 1 / rate)
+    b, a = wk_polynomials()
+    _, h = signal.freqs(b, a, worN=2 * np.pi * f)
+    return np.fft.irfft(np.fft.rfft(accel) * h, n)
+
+
+def linear_modes(k1, k2, k3, p=PLAUSIBLE):
+    """Natural frequencies [Hz] of the quarter car linearized about its static equilibrium (the
+    damper's mean slope, as the project's linearization; x1 = 0 in `plausible`, so the damper's
+    position term has no slope at rest), lowest first."""
+    g, m1, m2 = p["gravity"], p["m1"], p["m2"]
+    s0 = optimize.brentq(lambda s: k1 * (p["spring.c1"] * s + p["spring.c2"] * s**3) - m2 * g, 0, 1, xtol=1e-15)
+    d0 = optimize.brentq(lambda d: k3 * (p["tire.c3"] * d + p["tire.c4"] * d**2 + p["tire.c5"] * d**3)
+                         - (m1 + m2) * g, 0, 1, xtol=1e-15)
+    ks = k1 * (p["spring.c1"] + 3 * p["spring.c2"] * s0**2)
+    kt = k3 * (p["tire.c3"] + 2 * p["tire.c4"] * d0 + 3 * p["tire.c5"] * d0**2)
+    c = k2 * 0.5 * (p["damper.x2"] + p["damper.x3"]) * p["damper.x5"]
+    a = np.array([[0, 1, 0, 0],
+                  [-(ks + kt) / m1, -c / m1, ks / m1, c / m1],
+                  [0, 0, 0, 1],
+                  [ks / m2, c / m2, -ks / m2, -c / m2]])
+    lam = np.linalg.eigvals(a)
+    return sorted(abs(x) / (2 * math.pi) for x in lam if x.imag > 1e-9)
+
+
+def independent_metrics(run, params):
+    t = run["time"]
+    rate = (len(t) - 1) / (t[-1] - t[0])
+    aw = wk_weighted(run["body_accel"], rate)
+    tire = run["tire_force"]
+    static_load = (params["m1"] + params["m2"]) * params["gravity"]
+    modes = linear_modes(params["degradation.k1"], params["degradation.k2"], params["degradation.k3"])
+    return {
+        "weighted_rms_body_accel": float(np.sqrt(np.mean(aw**2))),
+        "vdv": float((np.sum(aw**4) / rate) ** 0.25),
+        "rms_susp_travel": float(np.std(run["susp_travel"])),
+        "rms_dynamic_tire_load": float(np.std(tire)),
+        "relative_dynamic_tire_load": float(np.std(tire) / static_load),
+        "lift_off_share": float(np.mean(tire <= 0)),
+        "body_mode_hz": modes[0],
+        "wheel_hop_hz": modes[1],
+    }
+
+
+# ------------------------------------------------------------------------------------ tests
+
+def test_wk_polynomials_match_the_standards_table():
+    """The test's own Wk against ISO 2631-1 Table 3 (so the reference itself is checked)."""
+    b, a = wk_polynomials()
+    for f, table in [(0.5, 0.418), (1.0, 0.482), (2.0, 0.531), (4.0, 0.967), (8.0, 1.036), (16.0, 0.768),
+                     (31.5, 0.405), (100.0, 0.0887)]:
+        _, h = signal.freqs(b, a, worN=[2 * np.pi * f])
+        assert abs(abs(h[0]) / table - 1) < 0.006, f
+
+
+def test_sweep_metrics_match_the_native_simulator(small_sweep, tmp_path):
+    rows = results(small_sweep)
+    assert len(rows) == RUNS and {r["status"] for r in rows} == {"ok"}
+    assert sorted({float(r["km"]) for r in rows}) == [0.0, 150000.0, 300000.0]
+    vehicles = {r["vehicle"]: (float(r["m_spring"]), float(r["m_damper"]), float(r["m_tire"])) for r in rows}
+    assert len(vehicles) == 2 and len(set(vehicles.values())) == 2, "each vehicle draws its own wear rates"
+
+    # The road is `qcar road` with the recorded seed, exactly.
+    road_file = small_sweep / "roads" / "D30.csv"
+    again = tmp_path / "road.csv"
+    subprocess.run([str(QCAR_BIN), "road", "--class", "D", "--speed", "30", "--duration", "20.48", "--rate", "100",
+                    "--seed", rows[0]["road_seed"], "--out", str(again)], check=True)
+    assert again.read_bytes() == road_file.read_bytes()
+    road = read_csv(road_file)
+    assert len(road) == 2048
+
+    changed = []
+    for row in rows:
+        km = float(row["km"])
+        m = vehicles[row["vehicle"]]
+        # model.md's law with the vehicle's multipliers.
+        k = [1 - mi * (1 - g) * km / 200000 for mi, g in zip(m, GROUP2)]
+        assert [float(row[f"k{i}"]) for i in (1, 2, 3)] == pytest.approx(k, rel=1e-15, abs=1e-15)
+        params = {**PLAUSIBLE, **{f"degradation.k{i + 1}": k[i] for i in range(3)}}
+        work = tmp_path / row["run_id"]
+        work.mkdir()
+        native = run_native(road, params, work)
+        expected = independent_metrics(native, params)
+        for name, value in expected.items():
+            got = float(row[name])
+            assert got == pytest.approx(value, rel=1e-11, abs=1e-14), f"{row['run_id']} {name}: sweep {got}, native {value}"
+        if km > 0:
+            changed.append(expected["body_mode_hz"])
+    # Wear must show: softer springs lower the body mode (guards against k never reaching the FMU).
+    first = float(next(r for r in rows if float(r["km"]) == 0)["body_mode_hz"])
+    assert all(f < first * 0.97 for f in changed)
+
+
+def test_sweep_outputs_percentiles_crossings_plots_summary(small_sweep):
+    with open(small_sweep / "percentiles.csv", newline="") as f:
+        pct = list(csv.DictReader(f))
+    rows = results(small_sweep)
+    at_300k = [float(r["weighted_rms_body_accel"]) for r in rows if float(r["km"]) == 300000]
+    entry = next(e for e in pct if e["metric"] == "weighted_rms_body_accel" and float(e["km"]) == 300000)
+    assert float(entry["p50"]) == pytest.approx(np.median(at_300k), rel=1e-12)
+    assert float(entry["p10"]) == pytest.approx(np.percentile(at_300k, 10), rel=1e-12)
+    with open(small_sweep / "crossings.csv", newline="") as f:
+        crossings = list(csv.DictReader(f))
+    assert {(c["metric"], c["fleet"]) for c in crossings} >= {("weighted_rms_body_accel", "median"),
+                                                              ("weighted_rms_body_accel", "worst 10 %")}
+    png = small_sweep / "plots" / "D30.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    summary = (small_sweep / "summary.md").read_text()
+    assert "Limit crossings" in summary and "6 ok" in summary
+
+
+def test_crossing_mileage_is_interpolated():
+    sys.path.insert(0, str(REPO / "scripts"))
+    import sweep as sweep_module
+
+    assert sweep_module.crossing_km([0, 100, 200], [1.0, 2.0, 4.0], 3.0) == (150.0, "")
+    assert sweep_module.crossing_km([0, 100], [1.0, 2.0], 5.0)[0] is None
+    assert sweep_module.crossing_km([0, 100], [6.0, 7.0], 5.0) == (0.0, "exceeded at 0 km")
+    # A failed run counts as the worst: the percentile is infinite once it is reached.
+    assert sweep_module.fleet_percentile([1.0, 2.0, math.inf], 50) == 2.0
+    assert sweep_module.fleet_percentile([1.0, 2.0, math.inf], 90) == math.inf
+
+
+def test_resume_redoes_nothing_and_only_what_is_missing(small_sweep, tmp_path):
+    out = tmp_path / "out"
+    shutil.copytree(small_sweep, out)  # copy2: keeps the mtimes
+    before = {p.name: p.stat().st_mtime_ns for p in run_files(out)}
+    assert len(before) == RUNS
+    proc = sweep(out, "--resume")
+    assert proc.returncode == 0, proc.stderr
+    assert f"{RUNS} already done, 0 to run" in proc.stdout
+    assert {p.name: p.stat().st_mtime_ns for p in run_files(out)} == before
+    assert results(out) == results(small_sweep)
+
+    missing = out / "runs" / "D30_v0001_km150000.json"
+    old = json.loads(missing.read_text())
+    missing.unlink()
+    proc = sweep(out, "--resume", "--workers", "1")  # one run to redo: one worker starts faster
+    assert proc.returncode == 0, proc.stderr
+    assert f"{RUNS - 1} already done, 1 to run" in proc.stdout
+    after = {p.name: p.stat().st_mtime_ns for p in run_files(out)}
+    assert {k: v for k, v in after.items() if k != missing.name} == {k: v for k, v in before.items()
+                                                                     if k != missing.name}
+    assert json.loads(missing.read_text())["metrics"] == old["metrics"]
+
+    # Without --resume an existing sweep is not overwritten.
+    proc = sweep(out)
+    assert proc.returncode != 0 and "--resume" in proc.stderr
+
+
+def test_a_killed_worker_loses_nothing(small_sweep, tmp_path):
+    out, marker = tmp_path / "out", tmp_path / "crashed"
+    proc = sweep(out, "--inject-worker-crash", str(marker))
+    assert proc.returncode == 0, proc.stderr
+    assert marker.exists(), "the fault injection did not fire"
+    killed_pid = marker.read_text().strip()
+    records = [json.loads(p.read_text()) for p in run_files(out)]
+    assert len(records) == RUNS and all(r["status"] == "ok" for r in records)
+    # The run the dead worker had started was redone in another process.
+    assert all(r["worker"].rsplit(":", 1)[1] != killed_pid for r in records)
+    # results.csv holds nothing that depends on where or when a run ran: equal to the byte.
+    assert (out / "results.csv").read_bytes() == (small_sweep / "results.csv").read_bytes()
+
+
+@pytest.mark.parametrize("bad, says", [
+    (["--max-km", "400001"], "400000"),
+    (["--scenario", "Z:30"], "--scenario"),
+    (["--step-km", "0"], "--step-km"),
+    (["--safety-limit", "comfort=1"], "--safety-limit"),
+    (["--vehicles", "two"], "--vehicles"),
+])
+def test_bad_input_is_one_line_and_writes_nothing(tmp_path, bad, says):
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, str(SWEEP), "--out", str(out), *bad], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0] and lines[0].startswith("sweep.py: error:"), proc.stderr
+    assert not out.exists()
