@@ -1,0 +1,320 @@
+"""Tests of the benchmark's truth generator (`scripts/truth.py`) itself.
+
+The generator is the diagnosis benchmark's ground truth, written from model.md without the project's
+model code; these tests check it on its own terms (static equilibrium, the effects acting where
+they should, the anti-alias filter, the road's spectrum, the recording format) and at the one place
+where the two independent implementations meet: with the FMU's own inputs (a 1 kHz road held over
+1 ms communication steps) the generator and the FMU agree to the FMU's integrator accuracy.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+from scipy import signal as sps
+
+from conftest import FMU_PATHS, REPO, make_road
+
+sys.path.insert(0, str(REPO / "scripts"))
+import truth  # noqa: E402
+
+ALL_EFFECTS = {"friction.force": 40.0, "bump_stop.gap": 0.005, "bump_stop.stiffness": 1.5e5,
+               "tire.lift_off": 1, "tire.damping": 150.0, "payload.mass": 60.0}
+WORN = {"degradation.k1": 0.95, "degradation.k2": 0.83, "degradation.k3": 0.70}
+
+
+def rms(x):
+    return float(np.sqrt(np.mean(np.asarray(x) ** 2)))
+
+
+def grid_road(duration=2.0, speed=20.0, class_index=1, seed=2, bumps=(), dt=2.5e-4):
+    return truth.iso8608_road(-0.5, duration, dt, speed, class_index, seed, bumps=bumps, fade_s=0.5)
+
+
+def run(model, road, every=4):
+    """Outputs of `model` over `road` at every `every`-th grid point (1 kHz for the default grid)."""
+    idx = np.arange(0, road.q.size, every)
+    states = truth.simulate(model, road, road.times()[idx])
+    return truth.outputs(model, states, road.q[idx], road.qd[idx])
+
+
+# ------------------------------------------------------------------------------ static equilibrium
+
+@pytest.mark.parametrize("params, top_mount", [
+    ({}, 0.0),
+    ({"payload.mass": 80.0, "damper.x1": 20.0, **WORN}, 0.0),
+    ({"tire.c3": 5000.0, "tire.c4": 5e5, "tire.c5": 5e5}, 0.0),  # paper-table1's tire
+    ({"damper.x1": 20.0, **ALL_EFFECTS}, 4e5),
+], ids=["plausible", "payload-x1-worn", "paper-tire", "effects-mount"])
+def test_static_equilibrium_has_zero_residual(params, top_mount):
+    m = truth.Model(params, top_mount=top_mount)
+    M2 = m.M2
+    W = (m.m1 + M2) * m.g
+    # the defining equations of model.md, to machine precision
+    assert abs(m.spring(m.s0) + m.k2 * m.x1 * m.x5 - M2 * m.g) <= 1e-12 * M2 * m.g
+    assert abs(m.tire_poly(m.D0) - W) <= 1e-12 * W
+    # D0 is the smallest positive root, with Ft rising there
+    D = np.linspace(0.0, m.D0, 2001)[:-1]
+    assert np.all(m.tire_poly(D) < W)
+    assert m.tire_poly(m.D0 * (1 + 1e-6)) > W
+    # the initial state is at rest: no acceleration, for a raised road too
+    acc = truth._accelerations(m)
+    for q0 in (0.0, 0.03):
+        y = m.initial_state(q0)
+        a1, a2, udot = acc(*y, q0, 0.0)
+        assert max(abs(a1), abs(a2), abs(udot)) < 1e-11, (a1, a2, udot)
+
+
+def test_fast_rhs_agrees_with_vectorized_model():
+    """The ODE's closure and the vectorized outputs are two writings of the same force balance."""
+    rng = np.random.default_rng(4)
+    n = 2000
+    for params, km in (({}, 0.0), ({**ALL_EFFECTS, **WORN, "damper.x1": 15.0}, 0.0), ({**WORN}, 4e5)):
+        m = truth.Model(params, top_mount=km)
+        y = np.column_stack([rng.normal(0, 0.02, n), rng.normal(0, 0.3, n), rng.normal(0, 0.02, n),
+                             rng.normal(0, 0.3, n), m.u0 + rng.normal(0, 1e-3 if km else 0.0, n)])
+        q, qd = rng.normal(0, 0.02, n), rng.normal(0, 0.5, n)
+        acc = truth._accelerations(m)
+        fast = np.array([acc(*row, qi, qdi) for row, qi, qdi in zip(y, q, qd)])
+        a1, a2, udot = m.evaluate(*y.T, q, qd, np.tanh, np.sqrt)[:3]
+        np.testing.assert_allclose(fast[:, 0], a1, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(fast[:, 1], a2, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(fast[:, 2], udot, rtol=1e-12, atol=1e-12)
+
+
+def modes(model):
+    """Natural frequencies [Hz] and damping ratios of the central-difference Jacobian at the static
+    equilibrium (the difference across sdot = 0 averages the damper's two slopes, as the linearization
+    of seed-findings.md does)."""
+    acc = truth._accelerations(model)
+    y0 = model.initial_state(0.0)[:4]
+
+    def f(y):
+        a1, a2, _ = acc(y[0], y[1], y[2], y[3], model.u0, 0.0, 0.0)
+        return np.array([y[1], a1, y[3], a2])
+
+    h = 1e-7
+    J = np.column_stack([(f(y0 + h * e) - f(y0 - h * e)) / (2 * h) for e in np.eye(4)])
+    lam = np.linalg.eigvals(J)
+    lam = lam[lam.imag > 0]
+    order = np.argsort(np.abs(lam))
+    return np.abs(lam[order]) / (2 * np.pi), -lam[order].real / np.abs(lam[order])
+
+
+def test_linearized_modes_match_seed_findings():
+    f, zeta = modes(truth.Model({}))
+    assert f == pytest.approx([2.04, 14.3], abs=0.01)
+    assert zeta == pytest.approx([0.21, 0.44], abs=0.01)
+    f2, zeta2 = modes(truth.Model(WORN))
+    assert f2[0] - f[0] == pytest.approx(-0.12, abs=0.02)
+    assert f2[1] == pytest.approx(12.8, abs=0.1)
+    assert zeta2[0] == pytest.approx(0.16, abs=0.01)
+    # payload: the body mode drops about as sqrt(m2 / (m2 + payload))
+    f3, _ = modes(truth.Model({"payload.mass": 60.0}))
+    assert f3[0] / f[0] == pytest.approx(math.sqrt(250 / 310), rel=0.02)
+
+
+# ------------------------------------------------------------------------- agreement with the FMU
+
+@pytest.mark.parametrize("params", [{}, WORN, ALL_EFFECTS], ids=["plausible", "worn", "all-effects"])
+def test_agrees_with_fmu(params):
+    """The FMU (FMI 3 CS, 1 ms communication steps, the 1 kHz road held over each) against the
+    generator with the same held road, integrated exactly per step. With the FMU's default RK4
+    substep of 1 ms the residual is the FMU's own integration error (the damper's kink at sdot = 0
+    costs RK4 its order); with 25 us substeps it falls by three orders of magnitude, so what remains
+    is not a difference of the models."""
+    # rough enough for the effects case to lift the wheel off and reach the bump stop
+    road = make_road(2.0, rms=0.02 if params.get("tire.lift_off") else 0.012, f_hi=30.0, seed=3)
+    t, q = np.asarray(road["time"]), np.asarray(road["road_height"])
+    mine = truth.simulate_held(truth.Model(params), t, q)
+    if params.get("tire.lift_off"):
+        assert mine["tire_force"].min() == 0.0, "the road should lift the wheel off"
+        assert (-mine["susp_travel"]).max() > params["bump_stop.gap"], "the road should reach the bump stop"
+    err = {}
+    for step in (1e-3, 2.5e-5):
+        res = simulate_fmu(str(FMU_PATHS["fmi3"]), fmi_type="CoSimulation", input=road,
+                           start_values={**params, "solver.step": step}, output=["body_accel", "wheel_accel"],
+                           output_interval=1e-3, stop_time=float(t[-1]))
+        err[step] = {name: float(np.max(np.abs(np.asarray(res[name])[1:] - mine[name])) / rms(mine[name]))
+                     for name in ("body_accel", "wheel_accel")}
+    print(f"\nFMU vs truth generator, max |error| / rms: {err}")
+    assert err[2.5e-5]["body_accel"] < 3e-6 and err[2.5e-5]["wheel_accel"] < 5e-6, err
+    assert err[1e-3]["body_accel"] < 1e-2, err
+    assert err[1e-3]["body_accel"] > 30 * err[2.5e-5]["body_accel"], err
+
+
+# ------------------------------------------------------------------------ effects where they should
+
+def first_time(mask, t):
+    idx = np.nonzero(mask)[0]
+    assert idx.size, "the effect was never engaged: the test road is too gentle"
+    return t[idx[0]]
+
+
+def test_bump_stop_acts_only_beyond_the_gap():
+    road = grid_road(bumps=((1.0, 1.2, 0.05),))
+    base = run(truth.Model({}), road)
+    stop = run(truth.Model({"bump_stop.gap": 0.02, "bump_stop.stiffness": 1.5e5}), road)
+    t = road.times()[::4]
+    d = -stop["susp_travel"]
+    np.testing.assert_allclose(stop["bump_force"], 1.5e5 * np.maximum(0.0, d - 0.02), rtol=1e-12, atol=1e-9)
+    t_touch = first_time(-base["susp_travel"] > 0.02, t)
+    before = t < t_touch - 2e-3
+    assert np.max(np.abs(stop["body_accel"][before] - base["body_accel"][before])) < 1e-7
+    assert np.max(np.abs(stop["body_accel"][~before] - base["body_accel"][~before])) > 0.5
+
+
+def test_lift_off_keeps_the_tire_force_non_negative():
+    road = grid_road(class_index=2, speed=25.0, bumps=((1.0, 0.8, 0.05),))
+    stuck = run(truth.Model({}), road)
+    free = run(truth.Model({"tire.lift_off": 1}), road)
+    t = road.times()[::4]
+    assert free["tire_force"].min() >= 0.0
+    t_lift = first_time(stuck["tire_force"] < 0.0, t)  # the model without lift-off pulls the wheel down
+    before = t < t_lift - 2e-3
+    assert np.max(np.abs(free["wheel_accel"][before] - stuck["wheel_accel"][before])) < 1e-6
+    assert np.max(np.abs(free["wheel_accel"] - stuck["wheel_accel"])) > 5.0
+
+
+def test_friction_is_a_small_amplitude_effect():
+    """Dry friction sticks the strut when the road is smooth and matters little on a rough one."""
+    force = {}
+    for class_index in (0, 2):
+        road = grid_road(class_index=class_index, duration=1.5)
+        base = run(truth.Model({}), road)
+        fric = run(truth.Model({"friction.force": 60.0}), road)
+        # the friction force is Fc tanh(sdot / v_eps): saturated wherever the strut moves
+        sdot = fric["wheel_vel"] - fric["body_vel"]
+        np.testing.assert_allclose(fric["friction_force"], 60.0 * np.tanh(sdot / 0.005), rtol=1e-12)
+        force[class_index] = rms(fric["susp_travel"]) / rms(base["susp_travel"])
+    assert force[0] < force[2] - 0.05, force
+    assert force[2] > 0.9, force
+
+
+def test_tire_damping_force_follows_the_tire_deflection_rate():
+    road = grid_road(duration=1.5)
+    m = truth.Model({"tire.damping": 150.0})
+    out = run(m, road)
+    q, qd = road.q[::4], road.qd[::4]
+    np.testing.assert_allclose(out["tire_force"] - m.tire_poly(m.D0 + q - out["wheel_pos"]),
+                               150.0 * (qd - out["wheel_vel"]), rtol=1e-9, atol=1e-9)
+    base = run(truth.Model({}), road)
+    assert rms(out["wheel_accel"] - base["wheel_accel"]) > 0.02 * rms(base["wheel_accel"])
+
+
+def test_top_mount_carries_the_damper_force_and_vanishes_when_stiff():
+    road = grid_road(duration=1.5)
+    base = run(truth.Model({}), road)
+    soft_model = truth.Model({}, top_mount=4e5)
+    soft = run(soft_model, road)
+    # series constraint: the mount force is eq. 5 at the damper's own velocity and stroke
+    sdot = soft["wheel_vel"] - soft["body_vel"]
+    u = soft["damper_force"] / 4e5
+    d = -soft["susp_travel"]
+    np.testing.assert_allclose(soft["damper_force"], soft_model.damper(sdot - soft["mount_rate"], d - u, np.tanh),
+                               rtol=1e-9, atol=1e-6)
+    stiff = run(truth.Model({}, top_mount=1e7), road)
+    e_soft = rms(soft["wheel_accel"] - base["wheel_accel"])
+    e_stiff = rms(stiff["wheel_accel"] - base["wheel_accel"])
+    assert e_soft > 0.05 * rms(base["wheel_accel"])
+    assert e_stiff < e_soft / 10  # the mount's effect goes as 1 / km (25 times stiffer here)
+
+
+# ---------------------------------------------------------------------------- sensors and the road
+
+@pytest.mark.parametrize("order, cutoff", [(2, 250.0), (4, 100.0), (3, 500.0)])
+def test_anti_alias_filter_is_butterworth(order, cutoff):
+    sections = truth.butterworth_sections(order, cutoff)
+    w = 2 * np.pi * np.geomspace(1.0, 5000.0, 200)
+    s = 1j * w
+    H = np.ones_like(s)
+    for w2, c in sections:
+        H *= w2 / (s + w2) if c is None else w2 / (s * s + c * s + w2)
+    _, H_ref = sps.freqs(*sps.butter(order, 2 * np.pi * cutoff, analog=True), worN=w)
+    np.testing.assert_allclose(H, H_ref, rtol=1e-9)
+    # integrated with the plant: a sinusoidal road comes out with |H| and arg H
+    f0, A = 60.0, 0.01
+    dt = 2.5e-4
+    t = np.arange(-0.2, 0.3 + dt / 2, dt)
+    ramp = np.clip((t + 0.2) / 0.1, 0, 1)
+    w_fade = ramp**3 * (10 - 15 * ramp + 6 * ramp**2)
+    wd = 30 * ramp**2 * (1 - ramp) ** 2 / 0.1 * ((ramp > 0) & (ramp < 1))
+    wdd = 60 * ramp * (1 - ramp) * (1 - 2 * ramp) / 0.01 * ((ramp > 0) & (ramp < 1))
+    om = 2 * np.pi * f0
+    x, xd, xdd = A * np.sin(om * t), A * om * np.cos(om * t), -A * om**2 * np.sin(om * t)
+    road = truth.GridRoad(t[0], dt, w_fade * x, w_fade * xd + wd * x, w_fade * xdd + 2 * wd * xd + wdd * x)
+    keep = t > 0.1
+    _, filt = truth.simulate(truth.Model({}), road, t[keep], aa=(order, cutoff))
+    Hs = np.prod([w2 / (1j * om + w2) if c is None else w2 / (-(om**2) + 1j * om * c + w2) for w2, c in sections])
+    expected = A * np.abs(Hs) * np.sin(om * t[keep] + np.angle(Hs))
+    assert np.max(np.abs(filt["road_height"] - expected)) < 1e-4 * A
+
+
+def test_road_has_the_iso8608_variance_and_is_deterministic():
+    speed, class_index = 20.0, 2
+    a = truth.iso8608_road(0.0, 200.0, 1e-3, speed, class_index, seed=7, fade_s=0.0)
+    b = truth.iso8608_road(0.0, 200.0, 1e-3, speed, class_index, seed=7, fade_s=0.0)
+    c = truth.iso8608_road(0.0, 200.0, 1e-3, speed, class_index, seed=8, fade_s=0.0)
+    assert np.array_equal(a.q, b.q) and not np.array_equal(a.q, c.q)
+    gd0, n0, (lo, hi) = 16e-6 * 4**class_index, 0.1, (0.025, 3.0)
+    variance = gd0 * n0**2 * (1 / lo - 1 / hi)  # integral of Gd(n0) (n / n0)^-2 over the band
+    assert np.var(a.q[:-1]) == pytest.approx(variance, rel=0.02)
+    # velocity and acceleration are the height's derivatives (central differences on a fine grid)
+    h = 1e-5
+    r = truth.iso8608_road(0.0, 2.0, h, speed, class_index, seed=7, bumps=((1.0, 0.8, 0.05),))
+    assert np.max(np.abs((r.q[2:] - r.q[:-2]) / (2 * h) - r.qd[1:-1])) < 1e-4 * rms(r.qd)
+    assert np.max(np.abs((r.qd[2:] - r.qd[:-2]) / (2 * h) - r.qdd[1:-1])) < 1e-3 * rms(r.qdd)
+
+
+def test_recording_format_and_files(tmp_path):
+    duration, rate = 6.0, 100.0  # shorter than diagnosis.md's 20 s: the format is the point here
+    tr = truth.generate("friction", tmp_path, seed=3, duration=duration, rate=rate, reference=False)
+    lines = (tmp_path / "recording.csv").read_text().splitlines()
+    comments = [line for line in lines if line.startswith("#")]
+    assert all(":" in line for line in comments)
+    meta = dict((k.strip(), v.strip()) for k, v in (line[1:].split(":", 1) for line in comments))
+    assert float(meta["speed_mps"]) == 20.0 and meta["case"] == "friction"
+    # no truth parameter in the recording
+    text = "\n".join(comments).lower()
+    for word in ("friction.force", "40", "degradation", "payload", "bump_stop", "tire.damping"):
+        assert word not in text
+    rows = list(csv.reader(lines[len(comments):]))
+    assert rows[0] == ["time", "road_height", "body_accel", "wheel_accel", "susp_travel"]
+    data = np.array(rows[1:], dtype=float)
+    assert data.shape == (int(duration * rate), 5)
+    assert np.all(np.isfinite(data))
+    dt = np.diff(data[:, 0])
+    assert data[0, 0] == 0.0 and np.all(np.abs(dt - 1 / rate) < 1e-6 / rate)
+    # the sensor chain is there: bias on the accelerations, noise everywhere
+    sensor = truth.CASE_BY_NAME["friction"].sensor
+    assert np.mean(data[:, 2]) == pytest.approx(sensor.bias["body_accel"], abs=0.05)
+    assert np.mean(data[:, 3]) == pytest.approx(sensor.bias["wheel_accel"], abs=0.1)
+    # truth and baseline beside it; the baseline is a valid parameter file of the FMU
+    assert tr["expected"] == {"effects": ["strut_friction"], "main": {"friction.force": 40.0}, "unexplained": False}
+    assert json.loads((tmp_path / "truth.json").read_text())["params"]["friction.force"] == 40.0
+    baseline = json.loads((tmp_path / "baseline.json").read_text())
+    with zipfile.ZipFile(FMU_PATHS["fmi3"]) as z:
+        md = z.read("modelDescription.xml").decode()
+    assert all(f'name="{name}"' in md for name in baseline)
+    assert baseline["degradation.k2"] == 1.0 and "friction.force" not in baseline
+
+
+def test_cases_are_well_formed():
+    names = [c.name for c in truth.CASES]
+    assert len(names) == len(set(names))
+    assert sum(1 for c in truth.CASES if not c.expected and not c.out_of_library) >= 2  # controls
+    assert sum(1 for c in truth.CASES if c.out_of_library) >= 1
+    assert {e for c in truth.CASES for e in c.expected} == set(truth.LIBRARY)
+    mixed = [c for c in truth.CASES if c.expected and any(k.startswith("degradation") for k in c.truth)]
+    assert len(mixed) >= 2
+    for c in truth.CASES:
+        truth.Model(c.truth, top_mount=c.top_mount)  # every truth is a valid parameter set
+        assert 100.0 <= c.sensor.aa_cutoff_hz <= 500.0 and c.sensor.aa_order in (2, 4)
+        assert set(c.baseline) <= set(truth.DEFAULTS)
