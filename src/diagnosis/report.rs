@@ -10,6 +10,7 @@ use std::path::Path;
 use serde_json::{json, Map, Value};
 
 use crate::paramfile;
+use crate::timeseries::format_number;
 
 use super::compare::{psd, rms, Comparison};
 use super::locate::{frfs, residual_forces, Mismatch};
@@ -88,6 +89,50 @@ pub fn diagnosis_json(rec: &Recording, d: &Diagnosis) -> Value {
         "improved": {"validation_nrmse": nrmse_object(&d.outcome.improved)},
         "unexplained": d.unexplained,
     })
+}
+
+/// signals.csv: the recording beside the three models, sample by sample, for overlays in the
+/// engineer's own tools. `segment` is `warmup`, `fit` or `validation`; the measured channels
+/// have the final model's acceleration biases removed; `CHANNEL.baseline`, `.wear` and `.improved`
+/// are the simulated outputs (physical, no sensor bias).
+pub fn signals_csv(rec: &Recording, d: &Diagnosis) -> String {
+    let models = [
+        ("baseline", &d.baseline),
+        ("wear", &d.wear),
+        ("improved", &d.outcome.improved),
+    ];
+    let bias = &d.outcome.improved.biases;
+    let mut s = String::from("time,segment,road_height");
+    for (c, _) in &rec.channels {
+        s.push_str(&format!(",{0}", c.name()));
+        for (model, _) in &models {
+            s.push_str(&format!(",{}.{model}", c.name()));
+        }
+    }
+    s.push('\n');
+    for k in 0..rec.len() {
+        let segment = if k < d.split.fit_start {
+            "warmup"
+        } else if k < d.split.fit_end {
+            "fit"
+        } else {
+            "validation"
+        };
+        let _ = write!(
+            s,
+            "{},{segment},{}",
+            format_number(rec.time[k]),
+            format_number(rec.road_height[k])
+        );
+        for (i, (c, measured)) in rec.channels.iter().enumerate() {
+            let _ = write!(s, ",{}", format_number(measured[k] - bias[i]));
+            for (_, cmp) in &models {
+                let _ = write!(s, ",{}", format_number(cmp.sim.channel(*c)[k]));
+            }
+        }
+        s.push('\n');
+    }
+    s
 }
 
 /// improved.json: every parameter of the final model (paramfile format).
@@ -270,7 +315,7 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
     }
     let _ = writeln!(
         s,
-        "The improved model is `improved.json` (every parameter; give it to the FMU as start values or to `qcar simulate --params`)."
+        "The improved model is `improved.json` (every parameter; give it to the FMU as start values or to `qcar simulate --params`). `signals.csv` holds the recording (acceleration biases removed) beside the baseline, wear-refitted and improved simulations, sample by sample."
     );
     s
 }
@@ -510,6 +555,7 @@ pub fn render(
             format!("{json}\n").into_bytes(),
         ),
         ("improved.json".to_string(), improved_json(d).into_bytes()),
+        ("signals.csv".to_string(), signals_csv(rec, d).into_bytes()),
         (
             "report.md".to_string(),
             report_md(rec, d, elapsed_s).into_bytes(),

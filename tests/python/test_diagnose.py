@@ -119,6 +119,34 @@ def test_exit_status_and_contract_keys(friction_case):
         assert (out / name).stat().st_size > 100, name
 
 
+def test_signals_csv_reproduces_the_reported_nrmse(friction_case):
+    """signals.csv (recording beside the three models) recomputes diagnosis.json's validation
+    NRMSE with numpy, and its measured columns are the recording minus a constant bias."""
+    work, rec, cols, out, proc = friction_case
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads((out / "diagnosis.json").read_text())
+    sig = np.genfromtxt(out / "signals.csv", delimiter=",", names=True, dtype=None, encoding="utf-8",
+                        deletechars="")
+    assert len(sig) == len(cols["time"])
+    assert np.array_equal(sig["time"], cols["time"])
+    segment = sig["segment"]
+    val = segment == "validation"
+    assert abs(sig["time"][val][0] - d["split"]["validation_s"][0]) < 1e-9
+    assert set(segment) == {"warmup", "fit", "validation"}
+    for c in CHANNELS:
+        offset = cols[c] - sig[c]
+        assert np.ptp(offset) < 1e-9 * max(1.0, rms(cols[c])), c
+        if c == "susp_travel":
+            assert np.max(np.abs(offset)) < 1e-15
+        for model, key in (("baseline", "baseline"), ("wear", "degradation"), ("improved", "improved")):
+            err = sig[c][val] - sig[f"{c}.{model}"][val]
+            nrmse = rms(err) / rms(cols[c][val])
+            if model == "improved":  # the biases written are the final model's
+                assert abs(nrmse - d[key]["validation_nrmse"][c]) < 2e-5, (c, model, nrmse)
+            else:
+                assert nrmse > 0.0
+
+
 @pytest.mark.parametrize("version", ["fmi2", "fmi3"])
 def test_improved_json_reproduces_the_fit_in_the_fmu(friction_case, version, request):
     work, rec, cols, out, proc = friction_case
