@@ -41,6 +41,8 @@ Outputs (into --out DIR)
 - `truth.json`: the true parameters (FMI names), the out-of-library effect, road and sensor settings,
   the expected findings, and diagnostics of how concealed the effect is (its NRMSE on body_accel
   against the same car without it, the number of bump-stop / lift-off contacts).
+- `true_signals.npz`: the true channels at the recording's samples (`time`, each channel clean and
+  `CHANNEL_filtered` through the DAQ's anti-alias filter without noise, gain or bias), for scoring.
 - `baseline.json`: the parameter file the engineer has (the `plausible` set, in FMI names, with the
   wear the engineer believes in).
 
@@ -773,6 +775,11 @@ def generate(case: Case | str, out_dir, seed: int = 1, duration: float = 120.0, 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     _write_recording(out_dir / "recording.csv", case, t_rec, rec, seed, rate)
+    # The true motion at the recording's samples, for scoring a model against the truth rather
+    # than against the noisy recording: clean, and through the DAQ filter (a perfect sensor).
+    np.savez_compressed(out_dir / "true_signals.npz", time=t_rec,
+                        **{name: clean[name] for name in CHANNELS},
+                        **{f"{name}_filtered": filtered[name][rec_span] for name in CHANNELS})
     baseline = {**PLAUSIBLE, **NEW, **case.baseline}
     (out_dir / "baseline.json").write_text(json.dumps(baseline, indent=2) + "\n")
     truth = {
