@@ -8,6 +8,7 @@
 //! `solver.step` substeps.
 
 use crate::model::{Inputs, Model, ModelError, Params};
+use crate::spectral::welch::Complex64;
 use crate::spectral::{estimates, Welch, WelchSettings};
 
 use super::recording::{Channel, Recording};
@@ -283,11 +284,14 @@ pub fn welch_settings(n: usize, rate: f64) -> WelchSettings {
     }
 }
 
-/// A transfer function road -> output estimated from a record: |H1|, coherence, the normalized
-/// random error of |H|, and the output's incoherent part Gyy (1 - gamma^2) (noise floor).
+/// A transfer function road -> output estimated from a record: H1, coherence, the normalized
+/// random error of H (of |H| relative, and of its phase in radians: the same number, Bendat and
+/// Piersol), and the output's incoherent part Gyy (1 - gamma^2) (noise floor).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Frf {
     pub frequency_hz: Vec<f64>,
+    /// H1 = Gxy / Gxx (0 where Gxx = 0).
+    pub h1: Vec<Complex64>,
     pub magnitude: Vec<f64>,
     pub coherence: Vec<f64>,
     /// Normalized random error of |H1| (Bendat and Piersol), a standard deviation over |H|.
@@ -309,8 +313,19 @@ pub fn frf(road: &[f64], y: &[f64], rate: f64) -> Option<Frf> {
     let magnitude = estimates::h1_magnitude(&s);
     let bins = s.gxx.len();
     let coherence: Vec<f64> = gamma2.iter().map(|g| g.unwrap_or(0.0).min(1.0)).collect();
+    let h1 = (0..bins)
+        .map(|k| {
+            let h = s.gxy[k] / s.gxx[k];
+            if h.is_finite() {
+                h
+            } else {
+                Complex64::new(0.0, 0.0)
+            }
+        })
+        .collect();
     Some(Frf {
         frequency_hz: s.frequency_hz.clone(),
+        h1,
         magnitude: magnitude.iter().map(|m| m.unwrap_or(0.0)).collect(),
         error: errors
             .h

@@ -7,11 +7,16 @@ use super::compare::{frf, rms, Comparison, Frf};
 use super::rank::autocorrelation_time;
 use super::recording::{Channel, Recording};
 use super::split::Split;
+use crate::spectral::welch::Complex64;
 
-/// Relative FRF difference always tolerated (sensor gain errors).
+/// Relative FRF magnitude difference always tolerated (sensor gain errors).
 pub const FRF_TOLERANCE: f64 = 0.1;
+/// FRF phase difference always tolerated [rad] (the magnitude tolerance's counterpart, 6 degrees).
+pub const FRF_PHASE_TOLERANCE: f64 = 0.1;
 /// Standard errors an FRF difference must exceed.
 pub const FRF_SIGMAS: f64 = 3.0;
+/// Lowest measured coherence at which an FRF bin is compared.
+pub const FRF_MIN_COHERENCE: f64 = 0.3;
 
 /// A state region of concentrated residual force.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,6 +34,11 @@ pub struct Mismatch {
     pub frequency_bands_hz: Vec<[f64; 2]>,
     pub state_regions: Vec<StateRegion>,
     pub time_windows_s: Vec<[f64; 2]>,
+    /// Time delay of the body_accel channel relative to the road channel [s], a nuisance removed
+    /// before the FRF phases are compared (acquisition filters and skew differ per channel).
+    pub delay_s: f64,
+    /// Where each state signal came from: `measured` (from the recording) or `simulated`.
+    pub state_sources: Vec<(&'static str, &'static str)>,
 }
 
 /// The residual forces of a model over `range` (restoring-force analysis): suspension
@@ -56,24 +66,79 @@ pub fn residual_forces(
     (susp, tire)
 }
 
-/// Bands where |H| measured and simulated differ by more than [`FRF_SIGMAS`] combined standard
-/// errors plus [`FRF_TOLERANCE`], among bins where the measured coherence is at least 0.3.
-pub fn frequency_bands(measured: &Frf, simulated: &Frf, f_max: f64) -> Vec<[f64; 2]> {
+/// The bins compared: 0.5 Hz to `f_max`, measured coherence at least [`FRF_MIN_COHERENCE`], both
+/// FRFs non-zero.
+fn compared_bins(measured: &Frf, simulated: &Frf, f_max: f64) -> Vec<usize> {
+    let f = &measured.frequency_hz;
+    (0..f.len())
+        .filter(|&k| {
+            f[k] >= 0.5
+                && f[k] <= f_max
+                && measured.coherence[k] >= FRF_MIN_COHERENCE
+                && measured.magnitude[k] > 0.0
+                && simulated.magnitude[k] > 0.0
+        })
+        .collect()
+}
+
+fn combined_error(measured: &Frf, simulated: &Frf, k: usize) -> f64 {
+    (measured.error[k].powi(2) + simulated.error[k].powi(2)).sqrt()
+}
+
+/// The delay of the measured output behind the measured road [s] that best explains the phase
+/// of `H_measured / H_simulated` over the compared bins: weighted least squares of the phase on
+/// `-2 pi f`, weights 1 / error^2, refitted twice without the bins whose phase then differs
+/// beyond the band test's limit (so a local physical phase change does not bend it). A pure delay
+/// is a sensor or acquisition property (an anti-alias filter's group delay, channel skew), not
+/// physics.
+pub fn delay_nuisance(measured: &Frf, simulated: &Frf, f_max: f64) -> f64 {
+    let bins = compared_bins(measured, simulated, f_max);
+    let omega = |k: usize| 2.0 * std::f64::consts::PI * measured.frequency_hz[k];
+    let phase = |k: usize, delay: f64| {
+        (measured.h1[k] / simulated.h1[k] * Complex64::from_polar(1.0, omega(k) * delay)).arg()
+    };
+    let mut delay = 0.0;
+    let mut used = bins.clone();
+    for _ in 0..3 {
+        let (mut num, mut den) = (0.0, 0.0);
+        for &k in &used {
+            let w = 1.0 / combined_error(measured, simulated, k).powi(2).max(1e-12);
+            // the phase left at the current delay gives the delay's correction
+            num -= w * phase(k, delay) * omega(k);
+            den += w * omega(k) * omega(k);
+        }
+        if !(den > 0.0 && num.is_finite()) {
+            break;
+        }
+        delay += num / den;
+        used = bins
+            .iter()
+            .copied()
+            .filter(|&k| {
+                phase(k, delay).abs()
+                    <= FRF_SIGMAS * combined_error(measured, simulated, k) + FRF_PHASE_TOLERANCE
+            })
+            .collect();
+    }
+    delay
+}
+
+/// Bands where the measured and simulated FRFs differ beyond their statistical error: in
+/// magnitude by more than [`FRF_SIGMAS`] combined standard errors plus [`FRF_TOLERANCE`], or in
+/// phase (after removing the delay `delay_s`) by more than [`FRF_SIGMAS`] standard errors plus
+/// [`FRF_PHASE_TOLERANCE`]. Two or more flagged bins (gaps of one bin bridged) make a band.
+pub fn frequency_bands(measured: &Frf, simulated: &Frf, f_max: f64, delay_s: f64) -> Vec<[f64; 2]> {
     let f = &measured.frequency_hz;
     let df = if f.len() > 1 { f[1] - f[0] } else { 1.0 };
-    let flagged: Vec<bool> = (0..f.len())
-        .map(|k| {
-            let (hm, hs) = (measured.magnitude[k], simulated.magnitude[k]);
-            if !(f[k] >= 0.5 && f[k] <= f_max && measured.coherence[k] >= 0.3)
-                || hm <= 0.0
-                || hs <= 0.0
-            {
-                return false;
-            }
-            let sigma = (measured.error[k].powi(2) + simulated.error[k].powi(2)).sqrt();
-            (hm / hs).ln().abs() > FRF_SIGMAS * sigma + (1.0 + FRF_TOLERANCE).ln()
-        })
-        .collect();
+    let mut flagged = vec![false; f.len()];
+    for k in compared_bins(measured, simulated, f_max) {
+        let sigma = combined_error(measured, simulated, k);
+        let ratio = measured.h1[k] / simulated.h1[k];
+        let delay = Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * f[k] * delay_s);
+        let magnitude = ratio.norm().ln().abs() > FRF_SIGMAS * sigma + (1.0 + FRF_TOLERANCE).ln();
+        let phase = (ratio * delay).arg().abs() > FRF_SIGMAS * sigma + FRF_PHASE_TOLERANCE;
+        flagged[k] = magnitude || phase;
+    }
     let mut bands = Vec::new();
     let mut k = 0;
     while k < f.len() {
@@ -210,20 +275,42 @@ pub fn frfs(rec: &Recording, cmp: &Comparison, split: &Split) -> Option<(Frf, Fr
 /// Where a model still disagrees with the recording.
 pub fn locate(rec: &Recording, cmp: &Comparison, split: &Split) -> Mismatch {
     let f_max = (0.4 * rec.rate_hz).min(30.0);
-    let frequency_bands_hz = frfs(rec, cmp, split)
-        .map(|(m, s)| frequency_bands(&m, &s, f_max))
+    let (frequency_bands_hz, delay_s) = frfs(rec, cmp, split)
+        .map(|(m, s)| {
+            let delay = delay_nuisance(&m, &s, f_max);
+            (frequency_bands(&m, &s, f_max, delay), delay)
+        })
         .unwrap_or_default();
     let range = split.fit_start..rec.len();
     let (susp, tire) = residual_forces(rec, cmp, range.clone());
-    let travel: Vec<f64> = match rec.channel(Channel::SuspTravel) {
-        Some(m) => m[range.clone()].to_vec(),
-        None => cmp.sim.susp_travel[range.clone()].to_vec(),
+    // The forces come from the measured accelerations; the states are measured where the
+    // recording has them (travel; tire compression from wheel_pos and the model's static
+    // compression), else the model's. Velocities stay the model's: differentiating a noisy
+    // travel signal would smear the low-velocity band where friction lives.
+    let (travel, travel_source): (Vec<f64>, _) = match rec.channel(Channel::SuspTravel) {
+        Some(m) => (m[range.clone()].to_vec(), "measured"),
+        None => (cmp.sim.susp_travel[range.clone()].to_vec(), "simulated"),
     };
     let velocity: Vec<f64> = range
         .clone()
         .map(|k| -cmp.sim.compression_rate[k])
         .collect();
-    let compression: Vec<f64> = cmp.sim.tire_compression[range.clone()].to_vec();
+    let (compression, compression_source): (Vec<f64>, _) = match rec.channel(Channel::WheelPos) {
+        Some(z1) => {
+            let d0 = cmp.sim.tire_compression[0] - rec.road_height[0] + cmp.sim.wheel_pos[0];
+            (
+                range
+                    .clone()
+                    .map(|k| rec.road_height[k] - z1[k] + d0)
+                    .collect(),
+                "measured",
+            )
+        }
+        None => (
+            cmp.sim.tire_compression[range.clone()].to_vec(),
+            "simulated",
+        ),
+    };
     let tire_ref: &[f64] = tire.as_deref().unwrap_or(&susp);
     let state_regions = state_regions(&[
         ("susp_travel", travel, &susp),
@@ -245,6 +332,12 @@ pub fn locate(rec: &Recording, cmp: &Comparison, split: &Split) -> Mismatch {
         frequency_bands_hz,
         state_regions,
         time_windows_s,
+        delay_s,
+        state_sources: vec![
+            ("susp_travel", travel_source),
+            ("susp_velocity", "simulated"),
+            ("tire_compression", compression_source),
+        ],
     }
 }
 
@@ -301,4 +394,87 @@ pub fn unexplained(
         .unwrap_or(0.0);
     let structured = !mismatch.frequency_bands_hz.is_empty() || !mismatch.state_regions.is_empty();
     (excess > MIN_EXCESS && structured, floor, excess)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TAU: f64 = 2.0 * std::f64::consts::PI;
+
+    /// An FRF on 0.1 Hz bins up to 40 Hz with coherence 0.9 and relative error 0.02 everywhere;
+    /// `h(f)` gives H1.
+    fn frf(h: impl Fn(f64) -> Complex64) -> Frf {
+        let frequency_hz: Vec<f64> = (0..=400).map(|k| 0.1 * k as f64).collect();
+        let h1: Vec<Complex64> = frequency_hz.iter().map(|&f| h(f)).collect();
+        let n = h1.len();
+        Frf {
+            magnitude: h1.iter().map(|h| h.norm()).collect(),
+            frequency_hz,
+            h1,
+            coherence: vec![0.9; n],
+            error: vec![0.02; n],
+            gyy: vec![1.0; n],
+            noise_floor: vec![0.1; n],
+            averages: 40,
+        }
+    }
+
+    /// A body-like FRF: a resonance at 1.2 Hz.
+    fn model(f: f64) -> Complex64 {
+        let s = Complex64::new(0.0, f / 1.2);
+        Complex64::new(1.0, 0.0) / (Complex64::new(1.0, 0.0) + 0.6 * s + s * s)
+    }
+
+    fn delayed(f: f64, delay_s: f64) -> Complex64 {
+        Complex64::from_polar(1.0, -TAU * f * delay_s)
+    }
+
+    #[test]
+    fn a_pure_channel_delay_is_recovered_and_flags_no_band() {
+        let simulated = frf(model);
+        let measured = frf(|f| model(f) * delayed(f, 0.004));
+        let delay = delay_nuisance(&measured, &simulated, 30.0);
+        assert!((delay - 0.004).abs() < 1e-12, "{delay}");
+        assert!(frequency_bands(&measured, &simulated, 30.0, delay).is_empty());
+        // Not removed, the same delay's phase is a mismatch where 2 pi f tau exceeds the limit.
+        let bands = frequency_bands(&measured, &simulated, 30.0, 0.0);
+        let limit = FRF_SIGMAS * 0.02 * 2f64.sqrt() + FRF_PHASE_TOLERANCE;
+        let onset = limit / (TAU * 0.004);
+        assert_eq!(bands.len(), 1, "{bands:?}");
+        assert!(
+            (bands[0][0] - onset).abs() < 0.1 && bands[0][1] > 29.9,
+            "{bands:?} {onset}"
+        );
+    }
+
+    #[test]
+    fn magnitude_and_phase_mismatches_are_located_in_their_bands() {
+        let simulated = frf(model);
+        // 50 % more gain between 4 and 6 Hz; 0.5 rad of phase (same magnitude) from 10 to 12 Hz.
+        let measured = frf(|f| {
+            let mut h = model(f) * delayed(f, 0.002);
+            if (4.0..=6.0).contains(&f) {
+                h *= 1.5;
+            }
+            if (10.0..=12.0).contains(&f) {
+                h *= Complex64::from_polar(1.0, 0.5);
+            }
+            h
+        });
+        let delay = delay_nuisance(&measured, &simulated, 30.0);
+        assert!((delay - 0.002).abs() < 1e-12, "{delay}");
+        let bands = frequency_bands(&measured, &simulated, 30.0, delay);
+        assert_eq!(bands.len(), 2, "{bands:?}");
+        for (band, (lo, hi)) in bands.iter().zip([(4.0, 6.0), (10.0, 12.0)]) {
+            assert!(
+                (band[0] - lo).abs() < 0.11 && (band[1] - hi).abs() < 0.11,
+                "{bands:?}"
+            );
+        }
+        // Bins below the coherence limit are never compared.
+        let mut incoherent = measured.clone();
+        incoherent.coherence = vec![0.1; incoherent.coherence.len()];
+        assert!(frequency_bands(&incoherent, &simulated, 30.0, delay).is_empty());
+    }
 }

@@ -12,11 +12,13 @@ use serde_json::{json, Map, Value};
 use crate::paramfile;
 use crate::timeseries::format_number;
 
-use super::compare::{psd, rms, Comparison};
+use super::compare::{psd, rms, Comparison, Frf};
 use super::locate::{frfs, residual_forces, Mismatch};
 use super::plot::{render_png, Panel, Series, COLORS};
 use super::recording::Recording;
 use super::{Diagnosis, DiagnosisError};
+use crate::spectral::estimates::unwrap_radians;
+use crate::spectral::welch::Complex64;
 
 /// `v` rounded to 6 significant digits (JSON readability; NaN as 0 never occurs in practice).
 fn round6(v: f64) -> f64 {
@@ -228,7 +230,10 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
     };
     let _ = writeln!(
         s,
-        "- Frequency bands where |H| road → body_accel differs beyond 3 standard errors plus 10 % [Hz]: {}",
+        "- Frequency bands where H road → body_accel differs beyond its statistical error (magnitude by 3 standard errors plus {:.0} %, or phase by 3 standard errors plus {} rad once a channel delay of {:.2} ms is removed) [Hz]: {}",
+        100.0 * super::locate::FRF_TOLERANCE,
+        super::locate::FRF_PHASE_TOLERANCE,
+        1e3 * m.delay_s,
         bands(&m.frequency_bands_hz)
     );
     let regions = |m: &Mismatch| {
@@ -252,8 +257,13 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
     };
     let _ = writeln!(
         s,
-        "- State regions of concentrated residual force: {}",
-        regions(m)
+        "- State regions of concentrated residual force: {} (residual forces from the measured accelerations; states {})",
+        regions(m),
+        m.state_sources
+            .iter()
+            .map(|(signal, source)| format!("`{signal}` {source}"))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     let _ = writeln!(
         s,
@@ -321,7 +331,7 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
 }
 
 const FIGURES: [(&str, &str); 4] = [
-    ("frf.png", "FRF road → body_accel: measured, baseline, wear-refitted, improved"),
+    ("frf.png", "FRF road → body_accel, magnitude and phase: measured, baseline, wear-refitted, improved"),
     ("restoring_force.png", "Residual suspension force against suspension velocity and travel, before and after the findings"),
     ("residual_spectra.png", "Residual spectra of body_accel against the noise floor"),
     ("time_windows.png", "Normalized residual over time, windows of concentrated residual shaded"),
@@ -346,6 +356,8 @@ fn binned(x: &[f64], y: &[f64], bins: usize) -> Vec<(f64, f64)> {
         .collect()
 }
 
+type Points = Vec<(f64, f64)>;
+
 /// Every figure as (file name, PNG bytes).
 pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>, String> {
     let split = &d.split;
@@ -355,53 +367,90 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
         ("improved", &d.outcome.improved),
     ];
     let mut out = Vec::new();
-    // FRF.
-    let mut series = Vec::new();
+    // FRF: magnitude and phase (the measured phase with the channel delay removed).
     let f_max = (0.45 * rec.rate_hz).min(30.0);
+    let delay = d.mismatch.delay_s;
+    let mut magnitude = Vec::new();
+    let mut phase = Vec::new();
+    let curve = |frf: &Frf, delay_s: f64| -> (Points, Points) {
+        let wrapped: Vec<Option<f64>> = frf
+            .frequency_hz
+            .iter()
+            .zip(&frf.h1)
+            .map(|(f, h)| {
+                let shift = Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * f * delay_s);
+                (h.norm() > 0.0).then(|| (h * shift).arg())
+            })
+            .collect();
+        let unwrapped = unwrap_radians(&wrapped);
+        let keep = |f: f64| f > 0.2 && f <= f_max;
+        let mag = frf
+            .frequency_hz
+            .iter()
+            .zip(&frf.magnitude)
+            .filter(|(f, _)| keep(**f))
+            .map(|(&f, &h)| (f, h))
+            .collect();
+        let ph = frf
+            .frequency_hz
+            .iter()
+            .zip(&unwrapped)
+            .filter(|(f, _)| keep(**f))
+            .filter_map(|(&f, p)| p.map(|p| (f, p.to_degrees())))
+            .collect();
+        (mag, ph)
+    };
     for (i, (name, c)) in models.iter().enumerate() {
         if let Some((m, s)) = frfs(rec, c, split) {
-            if i == 0 {
-                series.push(Series {
-                    label: "measured |H1|".into(),
-                    color: COLORS[0],
-                    points: m
-                        .frequency_hz
-                        .iter()
-                        .zip(&m.magnitude)
-                        .filter(|(f, _)| **f > 0.2 && **f <= f_max)
-                        .map(|(&f, &h)| (f, h))
-                        .collect(),
+            let mut add = |label: String, color, (mag, ph): (Vec<_>, Vec<_>)| {
+                magnitude.push(Series {
+                    label: label.clone(),
+                    color,
+                    points: mag,
                     dots: false,
                 });
+                phase.push(Series {
+                    label,
+                    color,
+                    points: ph,
+                    dots: false,
+                });
+            };
+            if i == 0 {
+                add("measured".into(), COLORS[0], curve(&m, delay));
             }
-            series.push(Series {
-                label: format!("{name} |H1|"),
-                color: COLORS[i + 1],
-                points: s
-                    .frequency_hz
-                    .iter()
-                    .zip(&s.magnitude)
-                    .filter(|(f, _)| **f > 0.2 && **f <= f_max)
-                    .map(|(&f, &h)| (f, h))
-                    .collect(),
-                dots: false,
-            });
+            add(name.to_string(), COLORS[i + 1], curve(&s, 0.0));
         }
     }
+    let spans: Vec<(f64, f64)> = d
+        .mismatch
+        .frequency_bands_hz
+        .iter()
+        .map(|b| (b[0], b[1]))
+        .collect();
     let frf_panel = Panel {
-        title: "FRF road_height → body_accel (bands of mismatch shaded)".into(),
+        title: "FRF road_height → body_accel, |H1| (bands of mismatch shaded)".into(),
         x_desc: "frequency [Hz]".into(),
         y_desc: "|H| [(m/s²)/m]".into(),
         log_y: true,
-        series,
-        spans: d
-            .mismatch
-            .frequency_bands_hz
-            .iter()
-            .map(|b| (b[0], b[1]))
-            .collect(),
+        series: magnitude,
+        spans: spans.clone(),
     };
-    out.push(("frf.png".to_string(), render_png(&[frf_panel])?));
+    let phase_panel = Panel {
+        title: format!(
+            "phase of H1 (measured with the channel delay of {:.2} ms removed)",
+            1e3 * delay
+        ),
+        x_desc: "frequency [Hz]".into(),
+        y_desc: "phase [deg]".into(),
+        log_y: false,
+        series: phase,
+        spans,
+    };
+    out.push((
+        "frf.png".to_string(),
+        render_png(&[frf_panel, phase_panel])?,
+    ));
     // Restoring-force maps.
     let range = split.fit_start..rec.len();
     let mut vel_series = Vec::new();
