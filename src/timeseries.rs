@@ -1,6 +1,7 @@
-//! Time-series CSV files: road inputs read by `qcar simulate` and trajectories written by it.
-//! Errors name the file, the line and the column; nothing is written unless the whole output is
-//! ready.
+//! Time-series CSV files: the project's one column reader ([`parse_table`]) behind road inputs
+//! (`qcar simulate`), recordings (`qcar diagnose`), spectra and study inputs, and trajectories
+//! written by `qcar simulate`. Errors name the file, the line and the column; nothing is written
+//! unless the whole output is ready.
 
 use std::path::Path;
 
@@ -22,83 +23,32 @@ pub fn read_inputs(path: &Path) -> Result<InputSeries, CsvError> {
 
 /// [`read_inputs`] on text already in memory; `origin` names it in errors.
 pub fn parse_inputs(text: &str, origin: &str) -> Result<InputSeries, CsvError> {
-    let comment_lines = text
-        .lines()
-        .take_while(|l| l.trim_start().starts_with('#'))
-        .count();
-    let body: String = text
-        .lines()
-        .skip(comment_lines)
-        .map(|l| format!("{l}\n"))
-        .collect();
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(body.as_bytes());
-    let headers = reader
-        .headers()
-        .map_err(|e| CsvError(format!("{origin}: bad header: {e}")))?
-        .clone();
-    let column = |name: &str| headers.iter().position(|h| h == name);
-    let required = |name: &str| {
-        column(name).ok_or_else(|| {
-            CsvError(format!(
-                "{origin}:{}: missing required column '{name}' (header: {})",
-                comment_lines + 1,
-                headers.iter().collect::<Vec<_>>().join(",")
-            ))
+    let table = parse_table(
+        text,
+        origin,
+        &["road_height"],
+        &["road_velocity", "actuator_force"],
+        Sampling::Increasing,
+    )?;
+    let optional = |i: usize, k: usize| table.optional[i].as_ref().map_or(0.0, |c| c[k]);
+    let inputs = (0..table.time.len())
+        .map(|k| Inputs {
+            road_height: table.required[0][k],
+            road_velocity: optional(0, k),
+            actuator_force: optional(1, k),
         })
-    };
-    let (t_col, q_col) = (required("time")?, required("road_height")?);
-    let (v_col, f_col) = (column("road_velocity"), column("actuator_force"));
-
-    let mut series = InputSeries::default();
-    for (i, record) in reader.records().enumerate() {
-        let line = comment_lines + 2 + i;
-        let record = record.map_err(|e| CsvError(format!("{origin}:{line}: {e}")))?;
-        let number = |col: usize| -> Result<f64, CsvError> {
-            let field = record.get(col).unwrap_or("");
-            let value: f64 = field.parse().map_err(|_| {
-                CsvError(format!(
-                    "{origin}:{line}: column '{}': '{field}' is not a number",
-                    &headers[col]
-                ))
-            })?;
-            if value.is_finite() {
-                Ok(value)
-            } else {
-                Err(CsvError(format!(
-                    "{origin}:{line}: column '{}': {field} is not finite",
-                    &headers[col]
-                )))
-            }
-        };
-        let t = number(t_col)?;
-        if let Some(&previous) = series.time.last() {
-            if t <= previous {
-                return Err(CsvError(format!(
-                    "{origin}:{line}: column 'time': {t} does not increase (previous {previous})"
-                )));
-            }
-        }
-        series.time.push(t);
-        series.inputs.push(Inputs {
-            road_height: number(q_col)?,
-            road_velocity: v_col.map(number).transpose()?.unwrap_or(0.0),
-            actuator_force: f_col.map(number).transpose()?.unwrap_or(0.0),
-        });
-    }
-    if series.time.len() < 2 {
-        return Err(CsvError(format!(
-            "{origin}: needs at least two samples, found {}",
-            series.time.len()
-        )));
-    }
-    Ok(series)
+        .collect();
+    Ok(InputSeries {
+        time: table.time,
+        inputs,
+    })
 }
 
 /// Largest relative deviation of a time step from the median step for "uniform sampling"
 /// (diagnosis.md: relative jitter below 1e-6).
 pub const UNIFORM_TOLERANCE: f64 = 1e-6;
+/// Largest rounding of the printed times, relative to the step, allowed for on top of it.
+const MAX_ROUNDING: f64 = 0.01;
 
 /// Columns read from a time-series CSV.
 #[derive(Debug, Clone, PartialEq)]
@@ -135,6 +85,54 @@ pub fn read_columns(path: &Path, names: &[&str]) -> Result<Columns, CsvError> {
 
 /// [`read_columns`] on text in memory; `origin` names it in errors.
 pub fn parse_columns(text: &str, origin: &str, names: &[&str]) -> Result<Columns, CsvError> {
+    let table = parse_table(text, origin, names, &[], Sampling::Uniform)?;
+    Ok(Columns {
+        time: table.time,
+        values: table.required,
+        rate_hz: table.rate_hz,
+        comments: table.comments,
+    })
+}
+
+/// What the `time` column must satisfy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sampling {
+    /// Strictly increasing.
+    Increasing,
+    /// Strictly increasing with a constant step (within [`UNIFORM_TOLERANCE`] beyond the
+    /// printed precision of the times).
+    Uniform,
+}
+
+/// A time-series CSV as read by [`parse_table`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    /// Sample times [s].
+    pub time: Vec<f64>,
+    /// The required columns, in the order asked for.
+    pub required: Vec<Vec<f64>>,
+    /// The optional columns, in the order asked for; `None` where the file has no such column.
+    pub optional: Vec<Option<Vec<f64>>>,
+    /// `(n - 1) / (t_last - t_first)` [Hz].
+    pub rate_hz: f64,
+    /// The `# key: value` comment lines before the header.
+    pub comments: Vec<(String, String)>,
+    /// The 1-based file line of the header and of each row.
+    pub header_line: u64,
+    pub lines: Vec<u64>,
+}
+
+/// The project's one CSV column reader. Leading `#` comment lines (`# key: value` kept as
+/// metadata), one header row, then rows of numbers; blank lines are skipped and other columns
+/// ignored. `time` and every `required` column must be present; every value read must be a finite
+/// number; `time` must satisfy `sampling`. Errors are one line: `origin:LINE: column 'NAME': ...`.
+pub fn parse_table(
+    text: &str,
+    origin: &str,
+    required: &[&str],
+    optional: &[&str],
+    sampling: Sampling,
+) -> Result<Table, CsvError> {
     let err = |line: u64, m: String| CsvError(format!("{origin}:{line}: {m}"));
     let mut offset = 0;
     let mut comments = Vec::new();
@@ -148,45 +146,56 @@ pub fn parse_columns(text: &str, origin: &str, names: &[&str]) -> Result<Columns
         }
     }
     let skipped = text[..offset].matches('\n').count() as u64;
+    let header_line = skipped + 1;
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
+        .flexible(true)
         .from_reader(&text.as_bytes()[offset..]);
     let headers = reader
         .headers()
-        .map_err(|e| err(skipped + 1, format!("bad header: {e}")))?
+        .map_err(|e| err(header_line, format!("bad header: {e}")))?
         .clone();
-    let mut columns = Vec::with_capacity(names.len() + 1);
-    for name in std::iter::once(&"time").chain(names) {
-        let col = headers.iter().position(|h| h == *name).ok_or_else(|| {
+    let position = |name: &str| headers.iter().position(|h| h == name);
+    let mut columns = Vec::with_capacity(1 + required.len() + optional.len());
+    for name in std::iter::once(&"time").chain(required) {
+        columns.push(position(name).ok_or_else(|| {
             err(
-                skipped + 1,
+                header_line,
                 format!(
                     "missing column '{name}' (header: {})",
                     headers.iter().collect::<Vec<_>>().join(",")
                 ),
             )
-        })?;
-        columns.push(col);
+        })?);
     }
+    let present: Vec<Option<usize>> = optional.iter().map(|n| position(n)).collect();
+    columns.extend(present.iter().flatten());
+
     let mut data: Vec<Vec<f64>> = vec![Vec::new(); columns.len()];
     let mut lines = Vec::new();
+    let mut printed = Vec::new();
     let mut record = csv::StringRecord::new();
     loop {
         let more = reader.read_record(&mut record).map_err(|e| {
             let line = e.position().map_or(0, |p| p.line()) + skipped;
-            match e.kind() {
-                csv::ErrorKind::UnequalLengths {
-                    expected_len, len, ..
-                } => err(line, format!("expected {expected_len} fields, found {len}")),
-                _ => err(line, e.to_string()),
-            }
+            err(line, e.to_string())
         })?;
         if !more {
             break;
         }
         let line = record.position().map_or(0, |p| p.line()) + skipped;
         for (out, &col) in data.iter_mut().zip(&columns) {
-            let field = record.get(col).unwrap_or("");
+            let field = record.get(col).ok_or_else(|| {
+                err(
+                    line,
+                    format!(
+                        "column '{}': missing value ({} fields, the header has {})",
+                        &headers[col],
+                        record.len(),
+                        headers.len()
+                    ),
+                )
+            })?;
             let v: f64 = field.parse().map_err(|_| {
                 err(
                     line,
@@ -201,36 +210,118 @@ pub fn parse_columns(text: &str, origin: &str, names: &[&str]) -> Result<Columns
             }
             out.push(v);
         }
+        let t = data[0][data[0].len() - 1];
+        if let [.., previous, _] = data[0][..] {
+            if t <= previous {
+                return Err(err(
+                    line,
+                    format!("column 'time': {t} does not increase (previous {previous})"),
+                ));
+            }
+        }
+        printed.push(PrintedNumber::of(&record[columns[0]]));
         lines.push(line);
     }
     let time = data.remove(0);
     let n = time.len();
     if n < 2 {
-        return Err(CsvError(format!(
-            "{origin}: needs at least two samples, found {n}"
-        )));
+        return Err(err(
+            lines.last().copied().unwrap_or(header_line),
+            format!("column 'time': needs at least two samples, found {n}"),
+        ));
     }
-    let mut steps: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
-    let middle = steps.len() / 2;
-    let typical = *steps.select_nth_unstable_by(middle, f64::total_cmp).1;
-    if typical <= 0.0 {
-        return Err(err(lines[1], "column 'time' does not increase".into()));
-    }
-    for k in 1..n {
-        let step = time[k] - time[k - 1];
-        if (step - typical).abs() > UNIFORM_TOLERANCE * typical {
-            return Err(err(
-                lines[k],
-                format!("column 'time': step {step} differs from the typical step {typical} (uniform sampling needed)"),
-            ));
+    if sampling == Sampling::Uniform {
+        // The median step is the nominal one, so an odd step is reported at its own line; the
+        // tolerance allows for the rounding of the printed times.
+        let resolution = PrintedNumber::resolutions(&printed, &time);
+        let mut steps: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
+        let middle = steps.len() / 2;
+        let typical = *steps.select_nth_unstable_by(middle, f64::total_cmp).1;
+        for k in 1..n {
+            let step = time[k] - time[k - 1];
+            let deviation = (step - typical).abs();
+            // Rounding slack at most 1 % of the step: coarser times are no time axis.
+            let rounding = (resolution[k] + resolution[k - 1]).min(MAX_ROUNDING * typical);
+            if deviation > UNIFORM_TOLERANCE * typical + rounding {
+                return Err(err(
+                    lines[k],
+                    format!(
+                        "column 'time': non-uniform sampling: step {step} s differs from the typical (median) step {typical} s (relative jitter {:.1e}, limit {UNIFORM_TOLERANCE:e})",
+                        deviation / typical
+                    ),
+                ));
+            }
         }
     }
-    Ok(Columns {
+    let required_count = required.len();
+    let mut rest = data.into_iter();
+    let required_values: Vec<Vec<f64>> = rest.by_ref().take(required_count).collect();
+    let optional_values = present
+        .iter()
+        .map(|p| p.and_then(|_| rest.next()))
+        .collect();
+    Ok(Table {
         rate_hz: (n - 1) as f64 / (time[n - 1] - time[0]),
         time,
-        values: data,
+        required: required_values,
+        optional: optional_values,
         comments,
+        header_line,
+        lines,
     })
+}
+
+/// How a number was printed: decimals after the point, significant digits, integer text.
+#[derive(Debug, Clone, Copy)]
+struct PrintedNumber {
+    decimals: usize,
+    digits: usize,
+    integer: bool,
+}
+
+impl PrintedNumber {
+    fn of(field: &str) -> Self {
+        let mantissa = field.split(['e', 'E']).next().unwrap_or("");
+        Self {
+            decimals: mantissa.split_once('.').map_or(0, |(_, d)| d.len()),
+            digits: mantissa
+                .chars()
+                .filter(char::is_ascii_digit)
+                .skip_while(|&c| c == '0')
+                .count(),
+            integer: !field.contains(['.', 'e', 'E']),
+        }
+    }
+
+    /// The rounding each printed value may carry (half a unit in its last place, at least a few
+    /// ulps). Integer text is exact. Fixed-point text (every value with the same decimals) is
+    /// rounded to that decimal; otherwise (shortest round-trip or %g output) to the most
+    /// significant digits any value of the column shows.
+    fn resolutions(printed: &[Self], values: &[f64]) -> Vec<f64> {
+        let ulps = |v: f64| 4.0 * f64::EPSILON * v.abs();
+        let (min_dec, max_dec) = printed.iter().fold((usize::MAX, 0), |(lo, hi), p| {
+            (lo.min(p.decimals), hi.max(p.decimals))
+        });
+        let digits = printed.iter().map(|p| p.digits).max().unwrap_or(0);
+        let fixed = min_dec == max_dec && max_dec > 0;
+        let integers = printed.iter().all(|p| p.integer);
+        values
+            .iter()
+            .map(|&v| {
+                let half_unit = if integers {
+                    0.0
+                } else if fixed {
+                    0.5 * 10f64.powi(-(max_dec as i32))
+                } else if v == 0.0 || digits == 0 {
+                    0.0
+                } else {
+                    let exponent = v.abs().log10().floor() as i32;
+                    0.5 * 10f64.powi(exponent - digits as i32 + 1)
+                };
+                half_unit.max(ulps(v))
+            })
+            .collect()
+    }
 }
 
 /// The trajectory as CSV text: `time` then every output of model.md, shortest round-trip
@@ -309,6 +400,59 @@ mod tests {
             .unwrap_err()
             .0;
         assert!(e.contains("missing column 'c'"), "{e}");
+    }
+
+    #[test]
+    fn the_time_axis_allows_for_printed_rounding_only() {
+        // 300 Hz printed with 6 decimals: steps of 0.003333 and 0.003334 are one rate.
+        let mut text = String::from("time,a\n");
+        for k in 0..50 {
+            text.push_str(&format!("{:.6},1\n", k as f64 / 300.0));
+        }
+        let c = parse_columns(&text, "r.csv", &["a"]).unwrap();
+        assert!((c.rate_hz - 300.0).abs() < 1e-3);
+        // Full-precision times carry no rounding: a relative jitter of 1e-5 is refused.
+        let mut text = String::from("time,a\n");
+        for k in 0..50 {
+            let t = k as f64 / 300.0 + if k == 20 { 3e-8 } else { 0.0 };
+            text.push_str(&format!("{t},1\n"));
+        }
+        let e = parse_columns(&text, "r.csv", &["a"]).unwrap_err().0;
+        assert!(e.starts_with("r.csv:22: column 'time': non-uniform"), "{e}");
+        // Integer times are exact.
+        let e = parse_columns("time,a\n0,1\n1,1\n2,1\n4,1\n", "r.csv", &["a"])
+            .unwrap_err()
+            .0;
+        assert!(e.starts_with("r.csv:5: column 'time'"), "{e}");
+    }
+
+    #[test]
+    fn optional_columns_are_read_where_present() {
+        let text = "time,b,a\n0,1,2\n0.5,3,4\n";
+        let t = parse_table(
+            text,
+            "r.csv",
+            &["a"],
+            &["x", "b", "y"],
+            Sampling::Increasing,
+        )
+        .unwrap();
+        assert_eq!(t.required, vec![vec![2.0, 4.0]]);
+        assert_eq!(t.optional, vec![None, Some(vec![1.0, 3.0]), None]);
+        assert_eq!((t.header_line, t.lines.clone()), (1, vec![2, 3]));
+        let e = parse_table(
+            "time,b,a\n0,1,2\n0.5,x,4\n",
+            "r.csv",
+            &["a"],
+            &["b"],
+            Sampling::Increasing,
+        )
+        .unwrap_err()
+        .0;
+        assert!(
+            e.starts_with("r.csv:3: column 'b': 'x' is not a number"),
+            "{e}"
+        );
     }
 
     #[test]

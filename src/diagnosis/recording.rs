@@ -6,13 +6,12 @@
 use std::path::Path;
 
 use super::DiagnosisError;
+use crate::timeseries::{self, Sampling};
 
 /// Lowest accepted sampling rate [Hz].
 pub const MIN_RATE_HZ: f64 = 50.0;
 /// Shortest accepted recording [s].
 pub const MIN_DURATION_S: f64 = 20.0;
-/// Largest accepted relative deviation of a sampling interval from the nominal one.
-pub const MAX_JITTER: f64 = 1e-6;
 
 /// A measured output channel of the recording, named as in diagnosis.md and model.md.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -102,208 +101,61 @@ pub fn read(path: &Path) -> Result<Recording, DiagnosisError> {
     parse(&text, &name)
 }
 
-/// [`read`] on text in memory; `origin` names the file in errors.
+/// [`read`] on text in memory; `origin` names the file in errors. The columns come through the
+/// project's one reader ([`timeseries::parse_table`]: finite numbers, uniform time); the rate and
+/// the length are the contract's own limits.
 pub fn parse(text: &str, origin: &str) -> Result<Recording, DiagnosisError> {
-    let err = |line: usize, column: &str, message: String| {
-        DiagnosisError::Input(format!("{origin}:{line}: column '{column}': {message}"))
+    let optional: Vec<&str> = std::iter::once("actuator_force")
+        .chain(Channel::ALL[1..].iter().map(|c| c.name()))
+        .collect();
+    let table = timeseries::parse_table(
+        text,
+        origin,
+        &["road_height", "body_accel"],
+        &optional,
+        Sampling::Uniform,
+    )
+    .map_err(|e| DiagnosisError::Input(e.0))?;
+    let err = |line: u64, message: String| {
+        DiagnosisError::Input(format!("{origin}:{line}: column 'time': {message}"))
     };
-    let mut lines = text.lines().enumerate().peekable();
-    let mut metadata = Vec::new();
-    while let Some((_, l)) = lines.peek() {
-        let t = l.trim_start();
-        if let Some(rest) = t.strip_prefix('#') {
-            if let Some((k, v)) = rest.split_once(':') {
-                metadata.push((k.trim().to_string(), v.trim().to_string()));
-            }
-            lines.next();
-        } else if t.is_empty() {
-            lines.next();
-        } else {
-            break;
-        }
-    }
-    let (header_index, header) = lines.next().ok_or_else(|| {
-        DiagnosisError::Input(format!("{origin}: no header row (the file holds no data)"))
-    })?;
-    let header_line = header_index + 1;
-    let names: Vec<String> = header
-        .split(',')
-        .map(|h| h.trim().trim_matches('"').to_string())
-        .collect();
-    let find = |n: &str| names.iter().position(|h| h == n);
-    let required = |n: &str| {
-        find(n).ok_or_else(|| {
-            err(
-                header_line,
-                n,
-                format!("missing required column (header: {})", names.join(",")),
-            )
-        })
-    };
-    let t_col = required("time")?;
-    let q_col = required("road_height")?;
-    let a_col = required("body_accel")?;
-    let f_col = find("actuator_force");
-    let optional: Vec<(Channel, usize)> = Channel::ALL[1..]
-        .iter()
-        .filter_map(|&c| find(c.name()).map(|i| (c, i)))
-        .collect();
-
-    let mut time = Vec::new();
-    let mut digits = 0;
-    let mut decimals = (usize::MAX, 0);
-    let mut road = Vec::new();
-    let mut force = Vec::new();
-    let mut body = Vec::new();
-    let mut extra: Vec<Vec<f64>> = vec![Vec::new(); optional.len()];
-    let mut last_line = header_line;
-    for (index, l) in lines {
-        let line = index + 1;
-        if l.trim().is_empty() {
-            continue;
-        }
-        last_line = line;
-        let fields: Vec<&str> = l.split(',').map(str::trim).collect();
-        let number = |col: usize| -> Result<f64, DiagnosisError> {
-            let field = fields.get(col).copied().ok_or_else(|| {
-                err(
-                    line,
-                    &names[col],
-                    format!(
-                        "missing value ({} fields, header has {})",
-                        fields.len(),
-                        names.len()
-                    ),
-                )
-            })?;
-            let v: f64 = field
-                .parse()
-                .map_err(|_| err(line, &names[col], format!("'{field}' is not a number")))?;
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(err(line, &names[col], format!("{field} is not finite")))
-            }
-        };
-        let t = number(t_col)?;
-        digits = digits.max(significant_digits(fields[t_col]));
-        let d = fields[t_col].split_once('.').map_or(0, |(_, d)| d.len());
-        decimals = (decimals.0.min(d), decimals.1.max(d));
-        if let Some(&previous) = time.last() {
-            if t <= previous {
-                return Err(err(
-                    line,
-                    "time",
-                    format!("{t} does not increase (previous {previous})"),
-                ));
-            }
-        }
-        time.push(t);
-        road.push(number(q_col)?);
-        body.push(number(a_col)?);
-        force.push(f_col.map(number).transpose()?.unwrap_or(0.0));
-        for (values, &(_, col)) in extra.iter_mut().zip(&optional) {
-            values.push(number(col)?);
-        }
-    }
-    let n = time.len();
-    if n < 2 {
+    let (n, time) = (table.time.len(), &table.time);
+    if table.rate_hz < MIN_RATE_HZ * (1.0 - 1e-9) {
         return Err(err(
-            last_line,
-            "time",
-            format!("needs at least two samples, found {n}"),
-        ));
-    }
-    // Uniform sampling: every interval within MAX_JITTER of the nominal one, beyond the rounding
-    // of the printed times.
-    let dt = (time[n - 1] - time[0]) / (n - 1) as f64;
-    let data_line = |k: usize| data_line_of(text, header_index, k);
-    // Fixed-point text (every time with the same number of decimals) is rounded to that
-    // decimal; otherwise to the column's significant digits.
-    let fixed = decimals.0 == decimals.1 && decimals.1 > 0;
-    let resolution: Vec<f64> = time
-        .iter()
-        .map(|&t| {
-            if fixed {
-                (0.5 * 10f64.powi(-(decimals.1 as i32))).max(4.0 * f64::EPSILON * t.abs())
-            } else {
-                print_resolution(t, digits)
-            }
-        })
-        .collect();
-    for k in 1..n {
-        let interval = time[k] - time[k - 1];
-        let deviation = (interval - dt).abs();
-        if deviation > MAX_JITTER * dt + resolution[k] + resolution[k - 1] {
-            return Err(err(
-                data_line(k),
-                "time",
-                format!(
-                    "non-uniform sampling: interval {interval} s differs from the nominal {dt} s (relative jitter {:.1e}, limit {MAX_JITTER:e})",
-                    deviation / dt
-                ),
-            ));
-        }
-    }
-    let rate_hz = 1.0 / dt;
-    if rate_hz < MIN_RATE_HZ * (1.0 - 1e-9) {
-        return Err(err(
-            data_line(1),
-            "time",
-            format!("sampling rate {rate_hz:.3} Hz is below the minimum {MIN_RATE_HZ} Hz"),
+            table.lines[1],
+            format!(
+                "sampling rate {:.3} Hz is below the minimum {MIN_RATE_HZ} Hz",
+                table.rate_hz
+            ),
         ));
     }
     let duration = time[n - 1] - time[0];
-    if duration < MIN_DURATION_S - 0.5 * dt {
+    if duration < MIN_DURATION_S - 0.5 / table.rate_hz {
         return Err(err(
-            last_line,
-            "time",
+            table.lines[n - 1],
             format!("recording too short: {duration:.3} s, at least {MIN_DURATION_S} s needed"),
         ));
     }
+    let mut required = table.required.into_iter();
+    let (road_height, body) = (required.next().unwrap(), required.next().unwrap());
+    let mut optional = table.optional.into_iter();
+    let actuator_force = optional.next().flatten().unwrap_or_else(|| vec![0.0; n]);
     let mut channels = vec![(Channel::BodyAccel, body)];
-    channels.extend(optional.iter().map(|(c, _)| *c).zip(extra));
+    channels.extend(
+        Channel::ALL[1..]
+            .iter()
+            .zip(optional)
+            .filter_map(|(&c, values)| values.map(|v| (c, v))),
+    );
     Ok(Recording {
         file: origin.to_string(),
-        metadata,
-        time,
-        road_height: road,
-        actuator_force: force,
+        metadata: table.comments,
+        time: table.time,
+        road_height,
+        actuator_force,
         channels,
-        rate_hz,
+        rate_hz: table.rate_hz,
     })
-}
-
-/// Significant digits printed in a number's text (mantissa digits without leading zeros).
-fn significant_digits(field: &str) -> usize {
-    let mantissa = field.split(['e', 'E']).next().unwrap_or("");
-    mantissa
-        .chars()
-        .filter(char::is_ascii_digit)
-        .skip_while(|&c| c == '0')
-        .count()
-}
-
-/// Half a unit in the last place of `value` printed with `digits` significant digits (the
-/// column's precision: the most digits any of its fields shows), at least a few ulps.
-fn print_resolution(value: f64, digits: usize) -> f64 {
-    let ulp = 4.0 * f64::EPSILON * value.abs();
-    if value == 0.0 || digits == 0 {
-        return ulp;
-    }
-    let exponent = value.abs().log10().floor() as i32;
-    (0.5 * 10f64.powi(exponent - digits as i32 + 1)).max(ulp)
-}
-
-/// The 1-based file line of data row `k` (0-based), skipping blank lines after the header.
-fn data_line_of(text: &str, header_index: usize, k: usize) -> usize {
-    text.lines()
-        .enumerate()
-        .skip(header_index + 1)
-        .filter(|(_, l)| !l.trim().is_empty())
-        .nth(k)
-        .map(|(i, _)| i + 1)
-        .unwrap_or(header_index + 2 + k)
 }
 
 #[cfg(test)]
@@ -336,7 +188,7 @@ mod tests {
     #[test]
     fn errors_name_file_line_and_column() {
         let e = error("time,road_height\n0,0\n");
-        assert!(e.starts_with("r.csv:1: column 'body_accel'"), "{e}");
+        assert!(e.starts_with("r.csv:1: missing column 'body_accel'"), "{e}");
         let mut t = rows(2001, 100.0);
         t = t.replacen("0.05,0.001,0.1", "0.05,NaN,0.1", 1);
         let e = error(&t);

@@ -110,125 +110,22 @@ pub fn read_signals(path: &Path, input: &str, output: &str) -> Result<Signals, S
     parse_signals(&text, &name, input, output)
 }
 
-/// [`read_signals`] on text in memory; `origin` names it in errors.
+/// [`read_signals`] on text in memory; `origin` names it in errors (the project's one column
+/// reader, [`crate::timeseries::parse_columns`]: finite numbers, uniform time).
 pub fn parse_signals(
     text: &str,
     origin: &str,
     input: &str,
     output: &str,
 ) -> Result<Signals, SpectraError> {
-    let err =
-        |line: u64, message: String| SpectraError::Input(format!("{origin}:{line}: {message}"));
-    let mut offset = 0;
-    let mut comment_lines = 0u64;
-    for line in text.split_inclusive('\n') {
-        if !line.trim_start().starts_with('#') {
-            break;
-        }
-        offset += line.len();
-        comment_lines += 1;
-    }
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(&text.as_bytes()[offset..]);
-    let headers = reader
-        .headers()
-        .map_err(|e| err(comment_lines + 1, format!("bad header: {e}")))?
-        .clone();
-    let header_line = comment_lines + 1;
-    let column = |name: &str| {
-        headers.iter().position(|h| h == name).ok_or_else(|| {
-            err(
-                header_line,
-                format!(
-                    "missing column '{name}' (header: {})",
-                    headers.iter().collect::<Vec<_>>().join(",")
-                ),
-            )
-        })
-    };
-    let columns = [column("time")?, column(input)?, column(output)?];
-
-    let mut time = Vec::new();
-    let mut x = Vec::new();
-    let mut y = Vec::new();
-    let mut lines = Vec::new();
-    let mut record = csv::StringRecord::new();
-    loop {
-        let more = reader.read_record(&mut record).map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line()) + comment_lines;
-            match e.kind() {
-                csv::ErrorKind::UnequalLengths {
-                    expected_len, len, ..
-                } => err(line, format!("expected {expected_len} fields, found {len}")),
-                _ => err(line, e.to_string()),
-            }
-        })?;
-        if !more {
-            break;
-        }
-        let line = record.position().map_or(0, |p| p.line()) + comment_lines;
-        let mut values = [0.0; 3];
-        for (value, &col) in values.iter_mut().zip(&columns) {
-            let field = record.get(col).unwrap_or("");
-            let v: f64 = field.parse().map_err(|_| {
-                err(
-                    line,
-                    format!("column '{}': '{field}' is not a number", &headers[col]),
-                )
-            })?;
-            if !v.is_finite() {
-                return Err(err(
-                    line,
-                    format!("column '{}': {field} is not finite", &headers[col]),
-                ));
-            }
-            *value = v;
-        }
-        if let Some(&previous) = time.last() {
-            if values[0] <= previous {
-                return Err(err(
-                    line,
-                    format!(
-                        "column 'time': {} does not increase (previous {previous})",
-                        values[0]
-                    ),
-                ));
-            }
-        }
-        time.push(values[0]);
-        x.push(values[1]);
-        y.push(values[2]);
-        lines.push(line);
-    }
-    let n = time.len();
-    if n < 2 {
-        return Err(SpectraError::Input(format!(
-            "{origin}: needs at least two samples, found {n}"
-        )));
-    }
-    // The median step: an odd step is reported at its own line.
-    let mut steps: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
-    let middle = steps.len() / 2;
-    let typical = *steps.select_nth_unstable_by(middle, f64::total_cmp).1;
-    for k in 1..n {
-        let step = time[k] - time[k - 1];
-        if (step - typical).abs() > UNIFORM_TOLERANCE * typical {
-            return Err(err(
-                lines[k],
-                format!(
-                    "column 'time': step {step} differs from the typical (median) step \
-                     {typical} (non-uniform sampling; spectra need a constant rate)"
-                ),
-            ));
-        }
-    }
-    let rate_hz = (n - 1) as f64 / (time[n - 1] - time[0]);
+    let columns = crate::timeseries::parse_columns(text, origin, &[input, output])
+        .map_err(|e| SpectraError::Input(e.0))?;
+    let mut values = columns.values.into_iter();
     Ok(Signals {
-        time,
-        input: x,
-        output: y,
-        rate_hz,
+        time: columns.time,
+        input: values.next().unwrap_or_default(),
+        output: values.next().unwrap_or_default(),
+        rate_hz: columns.rate_hz,
     })
 }
 
@@ -576,7 +473,10 @@ mod tests {
         let e = parse_signals("time,x,y\n0,1,2\n0.1,1\n", "a.csv", "x", "y")
             .unwrap_err()
             .to_string();
-        assert!(e.starts_with("a.csv:3: expected 3 fields, found 2"), "{e}");
+        assert!(
+            e.starts_with("a.csv:3: column 'y': missing value (2 fields, the header has 3)"),
+            "{e}"
+        );
         assert!(e.lines().count() == 1);
         let e = parse_signals("time,x,y\n0,1,2\n", "a.csv", "x", "y")
             .unwrap_err()

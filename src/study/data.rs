@@ -45,6 +45,6 @@ mod tests {
         assert!(e("time,a\n0,1\n0.1,inf\n").contains("not finite"));
         assert!(e("time,a\n0,1\n0.1,1\n0.3,1\n0.4,1\n").starts_with("r.csv:4: column 'time'"));
         assert!(e("time,a\n0,1\n").contains("at least two samples"));
-        assert!(e("time,a\n0,1\n0.1\n").contains("expected 2 fields"));
+        assert!(e("time,a\n0,1\n0.1\n").contains("column 'a': missing value"));
     }
 }
