@@ -256,120 +256,53 @@ pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
 // Getting and setting variables
 // ---------------------------------------------------------------------------------------------
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetReal(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut fmi2Real,
-) -> fmi2Status {
-    guard(c, &table::GET_REAL, |inst| {
-        let (vrs, out) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
+/// Typed getters and setters, one per row: the value references and the values array
+/// (`$slice`: `slice` for a setter's input, `slice_mut` for a getter's output) as slices for
+/// `$body`, inside `guard`.
+macro_rules! accessors {
+    ($($name:ident, $call:ident, $values:ty, $slice:ident,
+       |$inst:ident, $vrs:ident, $vals:tt| $body:expr;)*) => {$(
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(
+            c: fmi2Component,
+            vr: *const fmi2ValueReference,
+            nvr: usize,
+            value: $values,
+        ) -> fmi2Status {
+            guard(c, &table::$call, |$inst| {
+                let ($vrs, $vals) = (slice(vr, nvr, "vr")?, $slice(value, nvr, "value")?);
+                $body
+            })
+            .fmi2()
+        }
+    )*};
+}
+
+accessors! {
+    fmi2GetReal, GET_REAL, *mut fmi2Real, slice_mut, |inst, vrs, out| {
         inst.get(vrs, VarType::Real, |i, x| out[i] = x)
-    })
-    .fmi2()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetInteger(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut fmi2Integer,
-) -> fmi2Status {
-    guard(c, &table::GET_INTEGER, |inst| {
-        let (vrs, out) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
+    };
+    fmi2GetInteger, GET_INTEGER, *mut fmi2Integer, slice_mut, |inst, vrs, out| {
         inst.get(vrs, VarType::Integer, |i, x| out[i] = x as fmi2Integer)
-    })
-    .fmi2()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetBoolean(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut fmi2Boolean,
-) -> fmi2Status {
-    guard(c, &table::GET_BOOLEAN, |inst| {
-        let (vrs, out) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
-        inst.get(vrs, VarType::Boolean, |i, x| {
-            out[i] = fmi2Boolean::from(x != 0.0)
-        })
-    })
-    .fmi2()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetString(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut fmi2String,
-) -> fmi2Status {
-    guard(c, &table::GET_STRING, |inst| {
-        let (vrs, _) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
+    };
+    fmi2GetBoolean, GET_BOOLEAN, *mut fmi2Boolean, slice_mut, |inst, vrs, out| {
+        inst.get(vrs, VarType::Boolean, |i, x| out[i] = fmi2Boolean::from(x != 0.0))
+    };
+    fmi2GetString, GET_STRING, *mut fmi2String, slice_mut, |inst, vrs, _| {
         inst.no_such_type(vrs, "String")
-    })
-    .fmi2()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetReal(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Real,
-) -> fmi2Status {
-    guard(c, &table::SET_REAL, |inst| {
-        let (vrs, values) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
+    };
+    fmi2SetReal, SET_REAL, *const fmi2Real, slice, |inst, vrs, values| {
         inst.set(vrs, VarType::Real, |i| values[i])
-    })
-    .fmi2()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetInteger(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Integer,
-) -> fmi2Status {
-    guard(c, &table::SET_INTEGER, |inst| {
-        let (vrs, values) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
+    };
+    fmi2SetInteger, SET_INTEGER, *const fmi2Integer, slice, |inst, vrs, values| {
         inst.set(vrs, VarType::Integer, |i| f64::from(values[i]))
-    })
-    .fmi2()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetBoolean(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Boolean,
-) -> fmi2Status {
-    guard(c, &table::SET_BOOLEAN, |inst| {
-        let (vrs, values) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
-        inst.set(vrs, VarType::Boolean, |i| {
-            f64::from(u8::from(values[i] != 0))
-        })
-    })
-    .fmi2()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetString(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2String,
-) -> fmi2Status {
-    guard(c, &table::SET_STRING, |inst| {
-        let (vrs, _) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
+    };
+    fmi2SetBoolean, SET_BOOLEAN, *const fmi2Boolean, slice, |inst, vrs, values| {
+        inst.set(vrs, VarType::Boolean, |i| f64::from(u8::from(values[i] != 0)))
+    };
+    fmi2SetString, SET_STRING, *const fmi2String, slice, |inst, vrs, _| {
         inst.no_such_type(vrs, "String")
-    })
-    .fmi2()
+    };
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -381,136 +381,67 @@ unsafe fn arrays_mut<'a, T>(
     ))
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetFloat64(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut fmi3Float64,
-    nValues: usize,
-) -> fmi3Status {
-    guard(instance, &table::GET_FLOAT64, |inst| {
-        let (vrs, out) = arrays_mut(valueReferences, nValueReferences, values, nValues)?;
-        inst.get(vrs, VarType::Real, |i, x| out[i] = x)
-    })
-    .fmi3()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetInt32(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut fmi3Int32,
-    nValues: usize,
-) -> fmi3Status {
-    guard(instance, &table::GET_INT32, |inst| {
-        let (vrs, out) = arrays_mut(valueReferences, nValueReferences, values, nValues)?;
-        inst.get(vrs, VarType::Integer, |i, x| out[i] = x as fmi3Int32)
-    })
-    .fmi3()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetBoolean(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut fmi3Boolean,
-    nValues: usize,
-) -> fmi3Status {
-    guard(instance, &table::GET_BOOLEAN, |inst| {
-        let (vrs, out) = arrays_mut(valueReferences, nValueReferences, values, nValues)?;
-        inst.get(vrs, VarType::Boolean, |i, x| out[i] = x != 0.0)
-    })
-    .fmi3()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetFloat64(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *const fmi3Float64,
-    nValues: usize,
-) -> fmi3Status {
-    guard(instance, &table::SET_FLOAT64, |inst| {
-        let (vrs, values) = arrays(valueReferences, nValueReferences, values, nValues)?;
-        inst.set(vrs, VarType::Real, |i| values[i])
-    })
-    .fmi3()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetInt32(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *const fmi3Int32,
-    nValues: usize,
-) -> fmi3Status {
-    guard(instance, &table::SET_INT32, |inst| {
-        let (vrs, values) = arrays(valueReferences, nValueReferences, values, nValues)?;
-        inst.set(vrs, VarType::Integer, |i| f64::from(values[i]))
-    })
-    .fmi3()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetBoolean(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
+/// `arrays` of C bools read as bytes: a byte other than 0/1 must not become an invalid Rust bool.
+unsafe fn bool_byte_arrays<'a>(
+    vr: *const fmi3ValueReference,
+    nvr: usize,
     values: *const fmi3Boolean,
-    nValues: usize,
-) -> fmi3Status {
-    guard(instance, &table::SET_BOOLEAN, |inst| {
-        // Read the C bools as bytes: a byte other than 0/1 must not become an invalid Rust bool.
-        let (vrs, values) = arrays(
-            valueReferences,
-            nValueReferences,
-            values.cast::<u8>(),
-            nValues,
-        )?;
-        inst.set(vrs, VarType::Boolean, |i| {
-            f64::from(u8::from(values[i] != 0))
-        })
-    })
-    .fmi3()
+    n_values: usize,
+) -> Result<(&'a [u32], &'a [u8]), Failure> {
+    arrays(vr, nvr, values.cast::<u8>(), n_values)
+}
+
+/// Typed getters and setters, one per row: the value references and the values array
+/// (`$arrays`: `arrays` for a setter's input, `arrays_mut` for a getter's output) as slices for
+/// `$body`, inside `guard`.
+macro_rules! accessors {
+    ($($name:ident, $call:ident, $values:ty, $arrays:ident,
+       |$inst:ident, $vrs:ident, $vals:tt| $body:expr;)*) => {$(
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(
+            instance: fmi3Instance,
+            valueReferences: *const fmi3ValueReference,
+            nValueReferences: usize,
+            values: $values,
+            nValues: usize,
+        ) -> fmi3Status {
+            guard(instance, &table::$call, |$inst| {
+                let ($vrs, $vals) = $arrays(valueReferences, nValueReferences, values, nValues)?;
+                $body
+            })
+            .fmi3()
+        }
+    )*};
+}
+
+accessors! {
+    fmi3GetFloat64, GET_FLOAT64, *mut fmi3Float64, arrays_mut, |inst, vrs, out| {
+        inst.get(vrs, VarType::Real, |i, x| out[i] = x)
+    };
+    fmi3GetInt32, GET_INT32, *mut fmi3Int32, arrays_mut, |inst, vrs, out| {
+        inst.get(vrs, VarType::Integer, |i, x| out[i] = x as fmi3Int32)
+    };
+    fmi3GetBoolean, GET_BOOLEAN, *mut fmi3Boolean, arrays_mut, |inst, vrs, out| {
+        inst.get(vrs, VarType::Boolean, |i, x| out[i] = x != 0.0)
+    };
+    fmi3SetFloat64, SET_FLOAT64, *const fmi3Float64, arrays, |inst, vrs, values| {
+        inst.set(vrs, VarType::Real, |i| values[i])
+    };
+    fmi3SetInt32, SET_INT32, *const fmi3Int32, arrays, |inst, vrs, values| {
+        inst.set(vrs, VarType::Integer, |i| f64::from(values[i]))
+    };
+    fmi3SetBoolean, SET_BOOLEAN, *const fmi3Boolean, bool_byte_arrays, |inst, vrs, values| {
+        inst.set(vrs, VarType::Boolean, |i| f64::from(u8::from(values[i] != 0)))
+    };
 }
 
 /// Getters and setters of the types this FMU has no variables of: every value reference is
 /// refused (unknown, or of another type); none is OK.
 macro_rules! no_such_type {
     ($($get:ident, $set:ident, $get_call:ident, $set_call:ident, $ty:ty, $name:literal;)*) => {$(
-        #[no_mangle]
-        pub unsafe extern "C" fn $get(
-            instance: fmi3Instance,
-            valueReferences: *const fmi3ValueReference,
-            nValueReferences: usize,
-            values: *mut $ty,
-            nValues: usize,
-        ) -> fmi3Status {
-            guard(instance, &table::$get_call, |inst| {
-                let (vrs, _) = arrays_mut(valueReferences, nValueReferences, values, nValues)?;
-                inst.no_such_type(vrs, $name)
-            })
-            .fmi3()
-        }
-
-        #[no_mangle]
-        pub unsafe extern "C" fn $set(
-            instance: fmi3Instance,
-            valueReferences: *const fmi3ValueReference,
-            nValueReferences: usize,
-            values: *const $ty,
-            nValues: usize,
-        ) -> fmi3Status {
-            guard(instance, &table::$set_call, |inst| {
-                let (vrs, _) = arrays(valueReferences, nValueReferences, values, nValues)?;
-                inst.no_such_type(vrs, $name)
-            })
-            .fmi3()
+        accessors! {
+            $get, $get_call, *mut $ty, arrays_mut, |inst, vrs, _| inst.no_such_type(vrs, $name);
+            $set, $set_call, *const $ty, arrays, |inst, vrs, _| inst.no_such_type(vrs, $name);
         }
     )*};
 }
