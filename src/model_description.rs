@@ -1,10 +1,12 @@
 //! The FMI 2.0 and FMI 3.0 `modelDescription.xml`, generated from the variable table
-//! ([`crate::variables`]) and nothing else, so that the descriptions, the FMI layers and the
-//! documentation can never disagree on a name, a value reference, a unit or a start value.
+//! ([`crate::variables`]) and the log categories ([`crate::fmi::Category`]) and nothing else, so
+//! that the descriptions, the FMI layers and the documentation can never disagree on a name, a
+//! value reference, a unit, a start value or a log category.
 //!
 //! Both generators are pure and deterministic (no date, no host name): the FMI 3.0 output is
 //! committed as `modelDescription.xml` at the repository root and a test compares it byte for byte.
 
+use crate::fmi::{Category, Version};
 use crate::variables::{
     by_name, start_value, Causality, Slot, VarType, Variability, Variable, INSTANTIATION_TOKEN,
     MODEL_IDENTIFIER, MODEL_VERSION, UNITS, VARIABLES,
@@ -23,32 +25,6 @@ pub const MODEL_DESCRIPTION: &str = "Nonlinear quarter car (wheel and body masse
 
 /// `generationTool`: the crate that generated the XML (no date, so the output is reproducible).
 const GENERATION_TOOL: &str = concat!("qcar ", env!("CARGO_PKG_VERSION"));
-
-/// FMI 2.0 log categories (standard names of the FMI 2.0 specification, section 2.2.4).
-pub const LOG_CATEGORIES_FMI2: &[(&str, &str)] = &[
-    (
-        "logEvents",
-        "Initialization, steps, state changes and parameter changes",
-    ),
-    ("logStatusWarning", "Calls that return fmi2Warning"),
-    ("logStatusDiscard", "Calls that return fmi2Discard"),
-    ("logStatusError", "Calls that return fmi2Error"),
-    ("logStatusFatal", "Calls that return fmi2Fatal"),
-    ("logStatusPending", "Calls that return fmi2Pending"),
-    ("logAll", "Every message"),
-];
-
-/// FMI 3.0 log categories (the FMI 3.0 names; FMI 3.0 has no Pending status and no `logAll`).
-pub const LOG_CATEGORIES_FMI3: &[(&str, &str)] = &[
-    (
-        "logEvents",
-        "Initialization, steps, state changes and parameter changes",
-    ),
-    ("logStatusWarning", "Calls that return fmi3Warning"),
-    ("logStatusDiscard", "Calls that return fmi3Discard"),
-    ("logStatusError", "Calls that return fmi3Error"),
-    ("logStatusFatal", "Calls that return fmi3Fatal"),
-];
 
 /// Escapes text for element content or a double-quoted attribute value (so `'` stays as is).
 pub fn escape(text: &str) -> String {
@@ -284,12 +260,15 @@ fn unit_definitions(xml: &mut Xml) {
     xml.close("UnitDefinitions");
 }
 
-fn log_categories(xml: &mut Xml, categories: &[(&str, &str)]) {
+fn log_categories(xml: &mut Xml, version: Version) {
     xml.open("LogCategories", vec![]);
-    for (name, description) in categories {
+    for category in Category::of(version) {
         xml.empty(
             "Category",
-            attrs(&[("name", name), ("description", description)]),
+            attrs(&[
+                ("name", category.name()),
+                ("description", &category.description(version)),
+            ]),
         );
     }
     xml.close("LogCategories");
@@ -383,7 +362,7 @@ pub fn fmi3_model_description() -> String {
         ]),
     );
     unit_definitions(&mut xml);
-    log_categories(&mut xml, LOG_CATEGORIES_FMI3);
+    log_categories(&mut xml, Version::Fmi3);
     default_experiment(&mut xml);
 
     xml.open("ModelVariables", vec![]);
@@ -442,7 +421,7 @@ pub fn fmi2_model_description() -> String {
     ]));
     xml.empty_long("CoSimulation", cs);
     unit_definitions(&mut xml);
-    log_categories(&mut xml, LOG_CATEGORIES_FMI2);
+    log_categories(&mut xml, Version::Fmi2);
     default_experiment(&mut xml);
 
     xml.open("ModelVariables", vec![]);

@@ -47,17 +47,12 @@ impl Category {
     }
 
     pub fn name(self) -> &'static str {
-        match self {
-            Category::Events => "logEvents",
-            Category::StatusWarning => "logStatusWarning",
-            Category::StatusDiscard => "logStatusDiscard",
-            Category::StatusError => "logStatusError",
-            Category::StatusFatal => "logStatusFatal",
-            Category::StatusPending => "logStatusPending",
-            Category::All => "logAll",
-        }
+        self.c_name()
+            .to_str()
+            .expect("the category names are ASCII")
     }
 
+    /// The names of the FMI 2.0 specification (section 2.2.4), which FMI 3.0 keeps.
     fn c_name(self) -> &'static std::ffi::CStr {
         match self {
             Category::Events => c"logEvents",
@@ -67,6 +62,24 @@ impl Category {
             Category::StatusFatal => c"logStatusFatal",
             Category::StatusPending => c"logStatusPending",
             Category::All => c"logAll",
+        }
+    }
+
+    /// The category's description in the version's modelDescription.
+    pub fn description(self, version: Version) -> String {
+        let prefix = match version {
+            Version::Fmi2 => "fmi2",
+            Version::Fmi3 => "fmi3",
+        };
+        let status = |name: &str| format!("Calls that return {prefix}{name}");
+        match self {
+            Category::Events => "Initialization, steps, state changes and parameter changes".into(),
+            Category::StatusWarning => status("Warning"),
+            Category::StatusDiscard => status("Discard"),
+            Category::StatusError => status("Error"),
+            Category::StatusFatal => status("Fatal"),
+            Category::StatusPending => status("Pending"),
+            Category::All => "Every message".into(),
         }
     }
 
