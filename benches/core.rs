@@ -7,31 +7,9 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use qcar::model::integrator::rk4_step;
 use qcar::model::{simulate, static_equilibrium, InputSeries, Inputs, Params};
 
-fn c_params(p: &Params) -> qcar_cref::CParams {
-    let eq = static_equilibrium(p).unwrap();
-    qcar_cref::CParams {
-        m1: p.m1,
-        m2: p.m2,
-        c1: p.c1,
-        c2: p.c2,
-        c3: p.c3,
-        c4: p.c4,
-        c5: p.c5,
-        x1: p.x1,
-        x2: p.x2,
-        x3: p.x3,
-        x4: p.x4,
-        x5: p.x5,
-        x6: p.x6,
-        sigma_dz: p.sigma_dz,
-        k1: p.k1,
-        k2: p.k2,
-        k3: p.k3,
-        g: p.gravity,
-        s0: eq.s0,
-        d0: eq.d0,
-    }
-}
+#[path = "c-loop/from_qcar.rs"]
+mod from_qcar;
+use from_qcar::c_params;
 
 fn road(n: usize) -> Vec<f64> {
     (0..n)
@@ -48,7 +26,7 @@ fn bench_step(c: &mut Criterion) {
     group.bench_function("rust_core", |b| {
         b.iter(|| rk4_step(&p, &eq, black_box(&x), 0.0, 1e-3, &|_| black_box(held)))
     });
-    let cp = c_params(&p);
+    let cp = c_params(&p, &eq);
     group.bench_function("c_loop", |b| {
         b.iter(|| {
             let mut y = black_box(x);
@@ -71,7 +49,7 @@ fn bench_simulation(c: &mut Criterion) {
     group.bench_function("rust_core", |b| {
         b.iter(|| simulate(&p, black_box(&series)).unwrap())
     });
-    let cp = c_params(&p);
+    let cp = c_params(&p, &static_equilibrium(&p).unwrap());
     group.bench_function("c_loop_states_only", |b| {
         b.iter(|| {
             let mut x = [q[0], 0.0, q[0], 0.0];

@@ -4,6 +4,10 @@
 use qcar::model::integrator::rk4_step;
 use qcar::model::{static_equilibrium, Inputs, Params};
 
+#[path = "../benches/c-loop/from_qcar.rs"]
+mod from_qcar;
+use from_qcar::c_params;
+
 #[test]
 fn c_reference_step_equals_the_core_step() {
     for p in [
@@ -17,28 +21,7 @@ fn c_reference_step_equals_the_core_step() {
         },
     ] {
         let eq = static_equilibrium(&p).unwrap();
-        let cp = qcar_cref::CParams {
-            m1: p.m1,
-            m2: p.m2,
-            c1: p.c1,
-            c2: p.c2,
-            c3: p.c3,
-            c4: p.c4,
-            c5: p.c5,
-            x1: p.x1,
-            x2: p.x2,
-            x3: p.x3,
-            x4: p.x4,
-            x5: p.x5,
-            x6: p.x6,
-            sigma_dz: p.sigma_dz,
-            k1: p.k1,
-            k2: p.k2,
-            k3: p.k3,
-            g: p.gravity,
-            s0: eq.s0,
-            d0: eq.d0,
-        };
+        let cp = c_params(&p, &eq);
         let mut x = [0.0; 4];
         let mut y = x;
         for k in 0..2000 {

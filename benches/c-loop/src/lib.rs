@@ -1,7 +1,8 @@
 //! A C implementation of the quarter car's RK4 step (base model, tanh mode 0), the speed
 //! reference of the core benchmark. Benchmark-only: nothing in qcar depends on it.
 
-/// Mirrors `qcar_params` in rk4.c.
+/// Mirrors `qcar_params` in rk4.c; `from_qcar.rs` (next to `src/`, outside this crate) fills it
+/// from qcar's parameters.
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
 pub struct CParams {
