@@ -18,8 +18,9 @@ use std::ptr;
 use fmi_sys::fmi2::*;
 
 use super::shared::{
-    deserialize_fmu_state, free_fmu_state, free_instance, get_fmu_state, serialize_fmu_state,
-    set_debug_logging, snapshot,
+    deserialize_fmu_state, free_fmu_state, free_instance, get_boolean, get_fmu_state, get_integer,
+    get_real, no_variables_of, serialize_fmu_state, set_boolean, set_debug_logging, set_integer,
+    set_real, snapshot,
 };
 use super::state::SERIALIZED_SIZE;
 use super::{
@@ -27,7 +28,6 @@ use super::{
     Log,
 };
 use super::{Status, Version};
-use crate::variables::VarType;
 
 /// The allowed-state table: one row per function.
 mod table {
@@ -256,12 +256,11 @@ pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
 // Getting and setting variables
 // ---------------------------------------------------------------------------------------------
 
-/// Typed getters and setters, one per row: the value references and the values array
-/// (`$slice`: `slice` for a setter's input, `slice_mut` for a getter's output) as slices for
-/// `$body`, inside `guard`.
+/// Typed getters and setters, one per row: `$body` (from `shared`) gets the value references
+/// and the values array (`$slice`: `slice` for a setter's input, `slice_mut` for a getter's
+/// output) as slices, inside `guard`.
 macro_rules! accessors {
-    ($($name:ident, $call:ident, $values:ty, $slice:ident,
-       |$inst:ident, $vrs:ident, $vals:tt| $body:expr;)*) => {$(
+    ($($name:ident, $call:ident, $values:ty, $slice:ident, $body:expr;)*) => {$(
         #[no_mangle]
         pub unsafe extern "C" fn $name(
             c: fmi2Component,
@@ -269,9 +268,9 @@ macro_rules! accessors {
             nvr: usize,
             value: $values,
         ) -> fmi2Status {
-            guard(c, &table::$call, |$inst| {
-                let ($vrs, $vals) = (slice(vr, nvr, "vr")?, $slice(value, nvr, "value")?);
-                $body
+            guard(c, &table::$call, |inst| {
+                let (vrs, values) = (slice(vr, nvr, "vr")?, $slice(value, nvr, "value")?);
+                $body(inst, vrs, values)
             })
             .fmi2()
         }
@@ -279,30 +278,14 @@ macro_rules! accessors {
 }
 
 accessors! {
-    fmi2GetReal, GET_REAL, *mut fmi2Real, slice_mut, |inst, vrs, out| {
-        inst.get(vrs, VarType::Real, |i, x| out[i] = x)
-    };
-    fmi2GetInteger, GET_INTEGER, *mut fmi2Integer, slice_mut, |inst, vrs, out| {
-        inst.get(vrs, VarType::Integer, |i, x| out[i] = x as fmi2Integer)
-    };
-    fmi2GetBoolean, GET_BOOLEAN, *mut fmi2Boolean, slice_mut, |inst, vrs, out| {
-        inst.get(vrs, VarType::Boolean, |i, x| out[i] = fmi2Boolean::from(x != 0.0))
-    };
-    fmi2GetString, GET_STRING, *mut fmi2String, slice_mut, |inst, vrs, _| {
-        inst.no_such_type(vrs, "String")
-    };
-    fmi2SetReal, SET_REAL, *const fmi2Real, slice, |inst, vrs, values| {
-        inst.set(vrs, VarType::Real, |i| values[i])
-    };
-    fmi2SetInteger, SET_INTEGER, *const fmi2Integer, slice, |inst, vrs, values| {
-        inst.set(vrs, VarType::Integer, |i| f64::from(values[i]))
-    };
-    fmi2SetBoolean, SET_BOOLEAN, *const fmi2Boolean, slice, |inst, vrs, values| {
-        inst.set(vrs, VarType::Boolean, |i| f64::from(u8::from(values[i] != 0)))
-    };
-    fmi2SetString, SET_STRING, *const fmi2String, slice, |inst, vrs, _| {
-        inst.no_such_type(vrs, "String")
-    };
+    fmi2GetReal, GET_REAL, *mut fmi2Real, slice_mut, get_real;
+    fmi2GetInteger, GET_INTEGER, *mut fmi2Integer, slice_mut, get_integer;
+    fmi2GetBoolean, GET_BOOLEAN, *mut fmi2Boolean, slice_mut, get_boolean;
+    fmi2GetString, GET_STRING, *mut fmi2String, slice_mut, no_variables_of("String");
+    fmi2SetReal, SET_REAL, *const fmi2Real, slice, set_real;
+    fmi2SetInteger, SET_INTEGER, *const fmi2Integer, slice, set_integer;
+    fmi2SetBoolean, SET_BOOLEAN, *const fmi2Boolean, slice, set_boolean;
+    fmi2SetString, SET_STRING, *const fmi2String, slice, no_variables_of("String");
 }
 
 // ---------------------------------------------------------------------------------------------

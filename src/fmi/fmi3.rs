@@ -20,8 +20,9 @@ use fmi_sys::fmi3::*;
 
 use super::instance::{N_EVENT_INDICATORS, N_STATES};
 use super::shared::{
-    deserialize_fmu_state, free_fmu_state, free_instance, get_fmu_state, serialize_fmu_state,
-    set_debug_logging, snapshot,
+    deserialize_fmu_state, free_fmu_state, free_instance, get_boolean, get_fmu_state, get_integer,
+    get_real, no_variables_of, serialize_fmu_state, set_boolean, set_debug_logging, set_integer,
+    set_real, snapshot,
 };
 use super::state::SERIALIZED_SIZE;
 use super::{
@@ -29,7 +30,6 @@ use super::{
     Log,
 };
 use super::{Status, Version};
-use crate::variables::VarType;
 
 /// The allowed-state table: one row per function.
 mod table {
@@ -391,12 +391,11 @@ unsafe fn bool_byte_arrays<'a>(
     arrays(vr, nvr, values.cast::<u8>(), n_values)
 }
 
-/// Typed getters and setters, one per row: the value references and the values array
-/// (`$arrays`: `arrays` for a setter's input, `arrays_mut` for a getter's output) as slices for
-/// `$body`, inside `guard`.
+/// Typed getters and setters, one per row: `$body` (from `shared`) gets the value references
+/// and the values array (`$arrays`: `arrays` for a setter's input, `arrays_mut` for a getter's
+/// output) as slices, inside `guard`.
 macro_rules! accessors {
-    ($($name:ident, $call:ident, $values:ty, $arrays:ident,
-       |$inst:ident, $vrs:ident, $vals:tt| $body:expr;)*) => {$(
+    ($($name:ident, $call:ident, $values:ty, $arrays:ident, $body:expr;)*) => {$(
         #[no_mangle]
         pub unsafe extern "C" fn $name(
             instance: fmi3Instance,
@@ -405,9 +404,9 @@ macro_rules! accessors {
             values: $values,
             nValues: usize,
         ) -> fmi3Status {
-            guard(instance, &table::$call, |$inst| {
-                let ($vrs, $vals) = $arrays(valueReferences, nValueReferences, values, nValues)?;
-                $body
+            guard(instance, &table::$call, |inst| {
+                let (vrs, values) = $arrays(valueReferences, nValueReferences, values, nValues)?;
+                $body(inst, vrs, values)
             })
             .fmi3()
         }
@@ -415,33 +414,20 @@ macro_rules! accessors {
 }
 
 accessors! {
-    fmi3GetFloat64, GET_FLOAT64, *mut fmi3Float64, arrays_mut, |inst, vrs, out| {
-        inst.get(vrs, VarType::Real, |i, x| out[i] = x)
-    };
-    fmi3GetInt32, GET_INT32, *mut fmi3Int32, arrays_mut, |inst, vrs, out| {
-        inst.get(vrs, VarType::Integer, |i, x| out[i] = x as fmi3Int32)
-    };
-    fmi3GetBoolean, GET_BOOLEAN, *mut fmi3Boolean, arrays_mut, |inst, vrs, out| {
-        inst.get(vrs, VarType::Boolean, |i, x| out[i] = x != 0.0)
-    };
-    fmi3SetFloat64, SET_FLOAT64, *const fmi3Float64, arrays, |inst, vrs, values| {
-        inst.set(vrs, VarType::Real, |i| values[i])
-    };
-    fmi3SetInt32, SET_INT32, *const fmi3Int32, arrays, |inst, vrs, values| {
-        inst.set(vrs, VarType::Integer, |i| f64::from(values[i]))
-    };
-    fmi3SetBoolean, SET_BOOLEAN, *const fmi3Boolean, bool_byte_arrays, |inst, vrs, values| {
-        inst.set(vrs, VarType::Boolean, |i| f64::from(u8::from(values[i] != 0)))
-    };
+    fmi3GetFloat64, GET_FLOAT64, *mut fmi3Float64, arrays_mut, get_real;
+    fmi3GetInt32, GET_INT32, *mut fmi3Int32, arrays_mut, get_integer;
+    fmi3GetBoolean, GET_BOOLEAN, *mut fmi3Boolean, arrays_mut, get_boolean;
+    fmi3SetFloat64, SET_FLOAT64, *const fmi3Float64, arrays, set_real;
+    fmi3SetInt32, SET_INT32, *const fmi3Int32, arrays, set_integer;
+    fmi3SetBoolean, SET_BOOLEAN, *const fmi3Boolean, bool_byte_arrays, set_boolean;
 }
 
-/// Getters and setters of the types this FMU has no variables of: every value reference is
-/// refused (unknown, or of another type); none is OK.
+/// Getters and setters of the types this FMU has no variables of.
 macro_rules! no_such_type {
     ($($get:ident, $set:ident, $get_call:ident, $set_call:ident, $ty:ty, $name:literal;)*) => {$(
         accessors! {
-            $get, $get_call, *mut $ty, arrays_mut, |inst, vrs, _| inst.no_such_type(vrs, $name);
-            $set, $set_call, *const $ty, arrays, |inst, vrs, _| inst.no_such_type(vrs, $name);
+            $get, $get_call, *mut $ty, arrays_mut, no_variables_of($name);
+            $set, $set_call, *const $ty, arrays, no_variables_of($name);
         }
     )*};
 }

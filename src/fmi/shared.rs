@@ -1,11 +1,13 @@
 //! Pieces of the C API that both FMI versions share word for word: debug-logging categories
-//! from C strings, freeing an instance, and the FMU state pointer functions.
+//! from C strings, freeing an instance, the bodies of the typed getters and setters, and the FMU
+//! state pointer functions.
 
 use std::ffi::{c_char, c_void};
 use std::ptr;
 
 use super::state::{Snapshot, SERIALIZED_SIZE};
-use super::{refuse, shield, slice, slice_mut, text, Failure, Instance, Status, Version};
+use super::{refuse, shield, slice, slice_mut, text, Failure, Instance, Outcome, Status, Version};
+use crate::variables::VarType;
 
 /// `SetDebugLogging` with C category names.
 ///
@@ -43,6 +45,48 @@ pub unsafe fn free_instance(c: *mut c_void, version: Version) {
             }
         }
     })
+}
+
+// The bodies of the typed getters and setters: FMI 2 Real is FMI 3 Float64, Integer is Int32, and
+// a Boolean is an fmi2Boolean int or an fmi3Boolean read as a byte.
+
+pub fn get_real(inst: &mut Instance, vrs: &[u32], out: &mut [f64]) -> Outcome {
+    inst.get(vrs, VarType::Real, |i, x| out[i] = x)
+}
+
+pub fn get_integer(inst: &mut Instance, vrs: &[u32], out: &mut [i32]) -> Outcome {
+    inst.get(vrs, VarType::Integer, |i, x| out[i] = x as i32)
+}
+
+pub fn get_boolean<B: From<bool>>(inst: &mut Instance, vrs: &[u32], out: &mut [B]) -> Outcome {
+    inst.get(vrs, VarType::Boolean, |i, x| out[i] = B::from(x != 0.0))
+}
+
+pub fn set_real(inst: &mut Instance, vrs: &[u32], values: &[f64]) -> Outcome {
+    inst.set(vrs, VarType::Real, |i| values[i])
+}
+
+pub fn set_integer(inst: &mut Instance, vrs: &[u32], values: &[i32]) -> Outcome {
+    inst.set(vrs, VarType::Integer, |i| f64::from(values[i]))
+}
+
+/// Any nonzero C boolean is true.
+pub fn set_boolean<B: Copy + PartialEq + Default>(
+    inst: &mut Instance,
+    vrs: &[u32],
+    values: &[B],
+) -> Outcome {
+    inst.set(vrs, VarType::Boolean, |i| {
+        f64::from(u8::from(values[i] != B::default()))
+    })
+}
+
+/// The body of a getter or setter of a type this FMU has no variables of: every value reference
+/// is refused (unknown, or of another type); none is OK.
+pub fn no_variables_of<V>(
+    type_name: &str,
+) -> impl FnOnce(&mut Instance, &[u32], V) -> Outcome + '_ {
+    move |inst, vrs, _| inst.no_such_type(vrs, type_name)
 }
 
 /// The snapshot behind an `FMUstate` pointer.
