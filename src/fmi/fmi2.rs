@@ -18,8 +18,9 @@ use std::ptr;
 use fmi_sys::fmi2::*;
 
 use super::shared::{
-    deserialize_fmu_state, free_fmu_state, free_instance, get_fmu_state, serialize_fmu_state,
-    set_debug_logging, snapshot,
+    deserialize_fmu_state, free_fmu_state, free_instance, get_boolean, get_fmu_state, get_integer,
+    get_real, no_variables_of, serialize_fmu_state, set_boolean, set_debug_logging, set_integer,
+    set_real, snapshot,
 };
 use super::state::SERIALIZED_SIZE;
 use super::{
@@ -27,7 +28,6 @@ use super::{
     Log,
 };
 use super::{Status, Version};
-use crate::variables::VarType;
 
 /// The allowed-state table: one row per function.
 mod table {
@@ -256,120 +256,36 @@ pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
 // Getting and setting variables
 // ---------------------------------------------------------------------------------------------
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetReal(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut fmi2Real,
-) -> fmi2Status {
-    guard(c, &table::GET_REAL, |inst| {
-        let (vrs, out) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
-        inst.get(vrs, VarType::Real, |i, x| out[i] = x)
-    })
-    .fmi2()
+/// Typed getters and setters, one per row: `$body` (from `shared`) gets the value references
+/// and the values array (`$slice`: `slice` for a setter's input, `slice_mut` for a getter's
+/// output) as slices, inside `guard`.
+macro_rules! accessors {
+    ($($name:ident, $call:ident, $values:ty, $slice:ident, $body:expr;)*) => {$(
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(
+            c: fmi2Component,
+            vr: *const fmi2ValueReference,
+            nvr: usize,
+            value: $values,
+        ) -> fmi2Status {
+            guard(c, &table::$call, |inst| {
+                let (vrs, values) = (slice(vr, nvr, "vr")?, $slice(value, nvr, "value")?);
+                $body(inst, vrs, values)
+            })
+            .fmi2()
+        }
+    )*};
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetInteger(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut fmi2Integer,
-) -> fmi2Status {
-    guard(c, &table::GET_INTEGER, |inst| {
-        let (vrs, out) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
-        inst.get(vrs, VarType::Integer, |i, x| out[i] = x as fmi2Integer)
-    })
-    .fmi2()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetBoolean(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut fmi2Boolean,
-) -> fmi2Status {
-    guard(c, &table::GET_BOOLEAN, |inst| {
-        let (vrs, out) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
-        inst.get(vrs, VarType::Boolean, |i, x| {
-            out[i] = fmi2Boolean::from(x != 0.0)
-        })
-    })
-    .fmi2()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetString(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut fmi2String,
-) -> fmi2Status {
-    guard(c, &table::GET_STRING, |inst| {
-        let (vrs, _) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
-        inst.no_such_type(vrs, "String")
-    })
-    .fmi2()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetReal(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Real,
-) -> fmi2Status {
-    guard(c, &table::SET_REAL, |inst| {
-        let (vrs, values) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
-        inst.set(vrs, VarType::Real, |i| values[i])
-    })
-    .fmi2()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetInteger(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Integer,
-) -> fmi2Status {
-    guard(c, &table::SET_INTEGER, |inst| {
-        let (vrs, values) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
-        inst.set(vrs, VarType::Integer, |i| f64::from(values[i]))
-    })
-    .fmi2()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetBoolean(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Boolean,
-) -> fmi2Status {
-    guard(c, &table::SET_BOOLEAN, |inst| {
-        let (vrs, values) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
-        inst.set(vrs, VarType::Boolean, |i| {
-            f64::from(u8::from(values[i] != 0))
-        })
-    })
-    .fmi2()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetString(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2String,
-) -> fmi2Status {
-    guard(c, &table::SET_STRING, |inst| {
-        let (vrs, _) = (slice(vr, nvr, "vr")?, slice(value, nvr, "value")?);
-        inst.no_such_type(vrs, "String")
-    })
-    .fmi2()
+accessors! {
+    fmi2GetReal, GET_REAL, *mut fmi2Real, slice_mut, get_real;
+    fmi2GetInteger, GET_INTEGER, *mut fmi2Integer, slice_mut, get_integer;
+    fmi2GetBoolean, GET_BOOLEAN, *mut fmi2Boolean, slice_mut, get_boolean;
+    fmi2GetString, GET_STRING, *mut fmi2String, slice_mut, no_variables_of("String");
+    fmi2SetReal, SET_REAL, *const fmi2Real, slice, set_real;
+    fmi2SetInteger, SET_INTEGER, *const fmi2Integer, slice, set_integer;
+    fmi2SetBoolean, SET_BOOLEAN, *const fmi2Boolean, slice, set_boolean;
+    fmi2SetString, SET_STRING, *const fmi2String, slice, no_variables_of("String");
 }
 
 // ---------------------------------------------------------------------------------------------

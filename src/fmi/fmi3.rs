@@ -20,8 +20,9 @@ use fmi_sys::fmi3::*;
 
 use super::instance::{N_EVENT_INDICATORS, N_STATES};
 use super::shared::{
-    deserialize_fmu_state, free_fmu_state, free_instance, get_fmu_state, serialize_fmu_state,
-    set_debug_logging, snapshot,
+    deserialize_fmu_state, free_fmu_state, free_instance, get_boolean, get_fmu_state, get_integer,
+    get_real, no_variables_of, serialize_fmu_state, set_boolean, set_debug_logging, set_integer,
+    set_real, snapshot,
 };
 use super::state::SERIALIZED_SIZE;
 use super::{
@@ -29,7 +30,6 @@ use super::{
     Log,
 };
 use super::{Status, Version};
-use crate::variables::VarType;
 
 /// The allowed-state table: one row per function.
 mod table {
@@ -381,136 +381,53 @@ unsafe fn arrays_mut<'a, T>(
     ))
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetFloat64(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut fmi3Float64,
-    nValues: usize,
-) -> fmi3Status {
-    guard(instance, &table::GET_FLOAT64, |inst| {
-        let (vrs, out) = arrays_mut(valueReferences, nValueReferences, values, nValues)?;
-        inst.get(vrs, VarType::Real, |i, x| out[i] = x)
-    })
-    .fmi3()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetInt32(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut fmi3Int32,
-    nValues: usize,
-) -> fmi3Status {
-    guard(instance, &table::GET_INT32, |inst| {
-        let (vrs, out) = arrays_mut(valueReferences, nValueReferences, values, nValues)?;
-        inst.get(vrs, VarType::Integer, |i, x| out[i] = x as fmi3Int32)
-    })
-    .fmi3()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetBoolean(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut fmi3Boolean,
-    nValues: usize,
-) -> fmi3Status {
-    guard(instance, &table::GET_BOOLEAN, |inst| {
-        let (vrs, out) = arrays_mut(valueReferences, nValueReferences, values, nValues)?;
-        inst.get(vrs, VarType::Boolean, |i, x| out[i] = x != 0.0)
-    })
-    .fmi3()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetFloat64(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *const fmi3Float64,
-    nValues: usize,
-) -> fmi3Status {
-    guard(instance, &table::SET_FLOAT64, |inst| {
-        let (vrs, values) = arrays(valueReferences, nValueReferences, values, nValues)?;
-        inst.set(vrs, VarType::Real, |i| values[i])
-    })
-    .fmi3()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetInt32(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *const fmi3Int32,
-    nValues: usize,
-) -> fmi3Status {
-    guard(instance, &table::SET_INT32, |inst| {
-        let (vrs, values) = arrays(valueReferences, nValueReferences, values, nValues)?;
-        inst.set(vrs, VarType::Integer, |i| f64::from(values[i]))
-    })
-    .fmi3()
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetBoolean(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
+/// `arrays` of C bools read as bytes: a byte other than 0/1 must not become an invalid Rust bool.
+unsafe fn bool_byte_arrays<'a>(
+    vr: *const fmi3ValueReference,
+    nvr: usize,
     values: *const fmi3Boolean,
-    nValues: usize,
-) -> fmi3Status {
-    guard(instance, &table::SET_BOOLEAN, |inst| {
-        // Read the C bools as bytes: a byte other than 0/1 must not become an invalid Rust bool.
-        let (vrs, values) = arrays(
-            valueReferences,
-            nValueReferences,
-            values.cast::<u8>(),
-            nValues,
-        )?;
-        inst.set(vrs, VarType::Boolean, |i| {
-            f64::from(u8::from(values[i] != 0))
-        })
-    })
-    .fmi3()
+    n_values: usize,
+) -> Result<(&'a [u32], &'a [u8]), Failure> {
+    arrays(vr, nvr, values.cast::<u8>(), n_values)
 }
 
-/// Getters and setters of the types this FMU has no variables of: every value reference is
-/// refused (unknown, or of another type); none is OK.
-macro_rules! no_such_type {
-    ($($get:ident, $set:ident, $get_call:ident, $set_call:ident, $ty:ty, $name:literal;)*) => {$(
+/// Typed getters and setters, one per row: `$body` (from `shared`) gets the value references
+/// and the values array (`$arrays`: `arrays` for a setter's input, `arrays_mut` for a getter's
+/// output) as slices, inside `guard`.
+macro_rules! accessors {
+    ($($name:ident, $call:ident, $values:ty, $arrays:ident, $body:expr;)*) => {$(
         #[no_mangle]
-        pub unsafe extern "C" fn $get(
+        pub unsafe extern "C" fn $name(
             instance: fmi3Instance,
             valueReferences: *const fmi3ValueReference,
             nValueReferences: usize,
-            values: *mut $ty,
+            values: $values,
             nValues: usize,
         ) -> fmi3Status {
-            guard(instance, &table::$get_call, |inst| {
-                let (vrs, _) = arrays_mut(valueReferences, nValueReferences, values, nValues)?;
-                inst.no_such_type(vrs, $name)
+            guard(instance, &table::$call, |inst| {
+                let (vrs, values) = $arrays(valueReferences, nValueReferences, values, nValues)?;
+                $body(inst, vrs, values)
             })
             .fmi3()
         }
+    )*};
+}
 
-        #[no_mangle]
-        pub unsafe extern "C" fn $set(
-            instance: fmi3Instance,
-            valueReferences: *const fmi3ValueReference,
-            nValueReferences: usize,
-            values: *const $ty,
-            nValues: usize,
-        ) -> fmi3Status {
-            guard(instance, &table::$set_call, |inst| {
-                let (vrs, _) = arrays(valueReferences, nValueReferences, values, nValues)?;
-                inst.no_such_type(vrs, $name)
-            })
-            .fmi3()
+accessors! {
+    fmi3GetFloat64, GET_FLOAT64, *mut fmi3Float64, arrays_mut, get_real;
+    fmi3GetInt32, GET_INT32, *mut fmi3Int32, arrays_mut, get_integer;
+    fmi3GetBoolean, GET_BOOLEAN, *mut fmi3Boolean, arrays_mut, get_boolean;
+    fmi3SetFloat64, SET_FLOAT64, *const fmi3Float64, arrays, set_real;
+    fmi3SetInt32, SET_INT32, *const fmi3Int32, arrays, set_integer;
+    fmi3SetBoolean, SET_BOOLEAN, *const fmi3Boolean, bool_byte_arrays, set_boolean;
+}
+
+/// Getters and setters of the types this FMU has no variables of.
+macro_rules! no_such_type {
+    ($($get:ident, $set:ident, $get_call:ident, $set_call:ident, $ty:ty, $name:literal;)*) => {$(
+        accessors! {
+            $get, $get_call, *mut $ty, arrays_mut, no_variables_of($name);
+            $set, $set_call, *const $ty, arrays, no_variables_of($name);
         }
     )*};
 }
