@@ -90,6 +90,21 @@ fn pct(v: Option<f64>) -> String {
     v.map_or_else(|| "n/a".into(), |v| format!("{v:+.1} %"))
 }
 
+/// A testable claim's verdict: confirmed if the rule holds, else contradicted.
+fn judged(claim: &'static str, source: &'static str, confirmed: bool, evidence: String) -> Verdict {
+    let label = if confirmed {
+        Label::Confirmed
+    } else {
+        Label::Contradicted
+    };
+    Verdict {
+        claim,
+        source,
+        label,
+        evidence,
+    }
+}
+
 fn untestable(claim: &'static str, source: &'static str, what: &str) -> Verdict {
     Verdict {
         claim,
@@ -134,16 +149,12 @@ fn frequency_range(m: &Measurements) -> Verdict {
     else {
         return untestable(claim, source, "the short record's bins");
     };
-    let label = if low > PAPER_LOW_HZ * 1.5 {
-        Label::Contradicted
-    } else {
-        Label::Confirmed
-    };
-    Verdict {
+    let confirmed = low <= PAPER_LOW_HZ * 1.5;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "With the averaging the paper needs, the lowest non-zero bin is {} Hz (256-point \
              segments) and bins are that far apart; the whole record holds {} cycles of 0.1 Hz; \
              50 Hz is the Nyquist frequency ({} Hz) itself, where the anti-aliasing margin is \
@@ -152,7 +163,7 @@ fn frequency_range(m: &Measurements) -> Verdict {
             fx(Some(cycles), 2),
             fx(Some(nyq), 0)
         ),
-    }
+    )
 }
 
 fn tanh_cubic(m: &Measurements) -> Verdict {
@@ -162,16 +173,12 @@ fn tanh_cubic(m: &Measurements) -> Verdict {
     let (Some(cubic), Some(tanh)) = (m.get(CUBIC_AT_18), m.get(TANH_AT_18)) else {
         return untestable(claim, source, "the formula");
     };
-    let label = if (cubic - tanh).abs() > 0.1 * tanh.abs() {
-        Label::Contradicted
-    } else {
-        Label::Confirmed
-    };
-    Verdict {
+    let confirmed = (cubic - tanh).abs() <= 0.1 * tanh.abs();
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "At u = 1.8 the cubic gives {} against tanh {}: wrong in sign beyond u = sqrt(3). \
              In these runs the largest |u| = |d/(3 sigma_dz)| is {} for paper-table1 and {} for \
              plausible.",
@@ -180,7 +187,7 @@ fn tanh_cubic(m: &Measurements) -> Verdict {
             fx(m.get(TANH_ARG_PAPER), 2),
             fx(m.get(TANH_ARG_PLAUSIBLE), 2)
         ),
-    }
+    )
 }
 
 fn coherence_range(m: &Measurements) -> Verdict {
@@ -189,16 +196,12 @@ fn coherence_range(m: &Measurements) -> Verdict {
     let Some(min) = m.get(COH_SHORT_FULL) else {
         return untestable(claim, source, "the short-record coherence");
     };
-    let label = if (min - PAPER_COHERENCE_MIN).abs() <= RANGE_TOLERANCE {
-        Label::Confirmed
-    } else {
-        Label::Contradicted
-    };
-    Verdict {
+    let confirmed = (min - PAPER_COHERENCE_MIN).abs() <= RANGE_TOLERANCE;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "With the paper's record (1024 points, 256-point segments, {} averages) the minimum \
              coherence over 0.5-50 Hz is {} at {} Hz (plausible, group 1); the long record's \
              minimum in 0.5-5 Hz is {}.",
@@ -207,7 +210,7 @@ fn coherence_range(m: &Measurements) -> Verdict {
             fx(m.get(COH_SHORT_FULL_HZ), 2),
             fx(m.get(COH_LONG_MODEL_LF), 3)
         ),
-    }
+    )
 }
 
 fn coherence_nonlinear(m: &Measurements) -> Verdict {
@@ -227,35 +230,28 @@ fn coherence_nonlinear(m: &Measurements) -> Verdict {
         fx(m.get(COH_LONG_MODEL_HF_HZ), 1),
         fx(m.get(COH_LONG_LINEAR_HF), 3)
     );
-    if linear <= model + BIAS_MARGIN {
-        Verdict {
-            claim,
-            source,
-            label: Label::Contradicted,
-            evidence: format!(
-                "In the paper's short record the linear copy of the model dips as low ({} at {} \
-                 Hz) as the model ({} at {} Hz, 0.5-5 Hz): the dip is the bias of a {}-average, \
-                 256-point estimate, not nonlinearity. {high}",
-                fx(Some(linear), 3),
-                fx(m.get(COH_SHORT_LINEAR_HZ), 2),
-                fx(Some(model), 3),
-                fx(m.get(COH_SHORT_MODEL_HZ), 2),
-                fx(m.get(ND_SHORT), 0)
-            ),
-        }
+    // As low as the model: the dip is the estimator's bias, not nonlinearity.
+    let bias = linear <= model + BIAS_MARGIN;
+    let evidence = if bias {
+        format!(
+            "In the paper's short record the linear copy of the model dips as low ({} at {} \
+             Hz) as the model ({} at {} Hz, 0.5-5 Hz): the dip is the bias of a {}-average, \
+             256-point estimate, not nonlinearity. {high}",
+            fx(Some(linear), 3),
+            fx(m.get(COH_SHORT_LINEAR_HZ), 2),
+            fx(Some(model), 3),
+            fx(m.get(COH_SHORT_MODEL_HZ), 2),
+            fx(m.get(ND_SHORT), 0)
+        )
     } else {
-        Verdict {
-            claim,
-            source,
-            label: Label::Confirmed,
-            evidence: format!(
-                "The model's short-record minimum {} (0.5-5 Hz) lies more than {BIAS_MARGIN} below \
-                 the linear copy's {}. {high}",
-                fx(Some(model), 3),
-                fx(Some(linear), 3)
-            ),
-        }
-    }
+        format!(
+            "The model's short-record minimum {} (0.5-5 Hz) lies more than {BIAS_MARGIN} below \
+             the linear copy's {}. {high}",
+            fx(Some(model), 3),
+            fx(Some(linear), 3)
+        )
+    };
+    judged(claim, source, !bias, evidence)
 }
 
 fn coherence_wear(m: &Measurements) -> Verdict {
@@ -280,16 +276,12 @@ fn coherence_wear(m: &Measurements) -> Verdict {
         ),
         _ => String::new(),
     };
-    let label = if d > SIGMAS * s {
-        Label::Confirmed
-    } else {
-        Label::Contradicted
-    };
-    Verdict {
+    let confirmed = d > SIGMAS * s;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "Long record: the largest |coherence group 2 - group 1| over 0.5-50 Hz is {} at {} Hz, \
              against one sigma of {} ({} sigma); the coherence stays near 1 in both groups \
              outside the resonances.{short}",
@@ -298,7 +290,7 @@ fn coherence_wear(m: &Measurements) -> Verdict {
             fx(Some(s), 4),
             fx(Some(d / s), 1)
         ),
-    }
+    )
 }
 
 fn xcorr_decay(m: &Measurements) -> Verdict {
@@ -307,16 +299,12 @@ fn xcorr_decay(m: &Measurements) -> Verdict {
     let (Some(peak), Some(tail)) = (m.get(XCORR_PEAK_LONG), m.get(XCORR_TAIL_LONG)) else {
         return untestable(claim, source, "the cross-correlation");
     };
-    let label = if tail <= DECAY_RATIO * peak {
-        Label::Confirmed
-    } else {
-        Label::Contradicted
-    };
-    Verdict {
+    let confirmed = tail <= DECAY_RATIO * peak;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "Plausible, long record: |r| peaks at {} (lag {} s) and stays below {} beyond {} s \
              (threshold {DECAY_RATIO} of the peak); short record: peak {}, tail {}. With Table 1 \
              as printed (nearly undamped) the correlation rings on: short-record peak {}, tail {}.",
@@ -329,7 +317,7 @@ fn xcorr_decay(m: &Measurements) -> Verdict {
             fx(m.get(XCORR_PEAK_PAPER), 3),
             fx(m.get(XCORR_TAIL_PAPER), 3)
         ),
-    }
+    )
 }
 
 fn xcorr_stationary(m: &Measurements) -> Verdict {
@@ -354,93 +342,99 @@ fn forced_vibration_wear(m: &Measurements) -> Verdict {
     let Some(change) = m.get(RMS_BODY_CHANGE) else {
         return untestable(claim, source, "the body acceleration of both groups");
     };
-    let label = if change.abs() >= MIN_CHANGE_PCT {
-        Label::Confirmed
-    } else {
-        Label::Contradicted
-    };
-    Verdict {
+    let confirmed = change.abs() >= MIN_CHANGE_PCT;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "rms body acceleration group 1 -> 2: {} (long record, plausible); the \
              cross-correlation curves differ by at most {} in r.",
             pct(Some(change)),
             fx(m.get(XCORR_DIFF_LONG), 3)
         ),
-    }
+    )
 }
 
 fn near(v: f64, target: f64) -> bool {
     (v / target - 1.0).abs() <= FREQUENCY_TOLERANCE
 }
 
-fn resonance_body(m: &Measurements) -> Verdict {
-    let claim = "the sprung mass resonates at approx. 2.5 Hz";
+/// The |H1| peak and the linearization's mode of one mass, for the plausible set (long record)
+/// and Table 1 as printed (short record).
+struct PeakKeys {
+    plausible_peak: &'static str,
+    plausible_mode: &'static str,
+    paper_peak: &'static str,
+    paper_mode: &'static str,
+}
+
+/// A claim that `mass` ("Body", "Wheel") resonates near `target` Hz: confirmed when either
+/// set's peak is within [`FREQUENCY_TOLERANCE`] of it; `remark` follows the measured peaks.
+fn peak_claim(
+    m: &Measurements,
+    claim: &'static str,
+    mass: &str,
+    keys: PeakKeys,
+    target: f64,
+    remark: String,
+) -> Verdict {
     let source = "Fig. 6 text";
-    let (plausible, paper) = (m.get(BODY_PEAK_HZ), m.get(PAPER_BODY_PEAK_HZ));
+    let (plausible, paper) = (m.get(keys.plausible_peak), m.get(keys.paper_peak));
     if plausible.is_none() && paper.is_none() {
-        return untestable(claim, source, "the body peak");
+        return untestable(claim, source, &format!("the {} peak", mass.to_lowercase()));
     }
     let hit = [plausible, paper]
         .iter()
         .flatten()
-        .any(|&f| near(f, PAPER_BODY_HZ));
-    Verdict {
+        .any(|&f| near(f, target));
+    judged(
         claim,
         source,
-        label: if hit {
-            Label::Confirmed
-        } else {
-            Label::Contradicted
-        },
-        evidence: format!(
-            "Body peak of |H1|: {} Hz (plausible, long record; mode {} Hz) and {} Hz (Table 1 as \
-             printed, short record; mode {} Hz). 2.5 Hz is close only to the uncoupled estimate \
-             sqrt(c1/m2)/2pi = {} Hz.",
+        hit,
+        format!(
+            "{mass} peak of |H1|: {} Hz (plausible, long record; mode {} Hz) and {} Hz (Table 1 as \
+             printed, short record; mode {} Hz). {remark}",
             fx(plausible, 2),
-            fx(m.get(BODY_MODE_HZ), 2),
+            fx(m.get(keys.plausible_mode), 2),
             fx(paper, 2),
-            fx(m.get(PAPER_BODY_MODE_HZ), 2),
-            fx(m.get(UNCOUPLED_BODY_HZ), 2)
+            fx(m.get(keys.paper_mode), 2),
         ),
-    }
+    )
+}
+
+fn resonance_body(m: &Measurements) -> Verdict {
+    let remark = format!(
+        "2.5 Hz is close only to the uncoupled estimate sqrt(c1/m2)/2pi = {} Hz.",
+        fx(m.get(UNCOUPLED_BODY_HZ), 2)
+    );
+    let keys = PeakKeys {
+        plausible_peak: BODY_PEAK_HZ,
+        plausible_mode: BODY_MODE_HZ,
+        paper_peak: PAPER_BODY_PEAK_HZ,
+        paper_mode: PAPER_BODY_MODE_HZ,
+    };
+    let claim = "the sprung mass resonates at approx. 2.5 Hz";
+    peak_claim(m, claim, "Body", keys, PAPER_BODY_HZ, remark)
 }
 
 fn resonance_wheel(m: &Measurements) -> Verdict {
+    let remark = format!(
+        "With m1/m2 = {} no linear quarter car has a wheel/body ratio below {}, so 2.5 and 7.5 Hz \
+         (ratio 3) cannot both be resonances; 7.5 Hz matches only the uncoupled \
+         sqrt((c1+c3)/m1)/2pi = {} Hz of the printed c3.",
+        fx(m.get(MASS_RATIO), 3),
+        fx(m.get(MIN_MODE_RATIO), 2),
+        fx(m.get(UNCOUPLED_WHEEL_HZ), 2)
+    );
+    let keys = PeakKeys {
+        plausible_peak: WHEEL_PEAK_HZ,
+        plausible_mode: WHEEL_MODE_HZ,
+        paper_peak: PAPER_WHEEL_PEAK_HZ,
+        paper_mode: PAPER_WHEEL_MODE_HZ,
+    };
     let claim = "the unsprung mass resonates at approx. 7.5 Hz";
-    let source = "Fig. 6 text";
-    let (plausible, paper) = (m.get(WHEEL_PEAK_HZ), m.get(PAPER_WHEEL_PEAK_HZ));
-    if plausible.is_none() && paper.is_none() {
-        return untestable(claim, source, "the wheel peak");
-    }
-    let hit = [plausible, paper]
-        .iter()
-        .flatten()
-        .any(|&f| near(f, PAPER_WHEEL_HZ));
-    Verdict {
-        claim,
-        source,
-        label: if hit {
-            Label::Confirmed
-        } else {
-            Label::Contradicted
-        },
-        evidence: format!(
-            "Wheel peak of |H1|: {} Hz (plausible, long record; mode {} Hz) and {} Hz (Table 1 as \
-             printed, short record; mode {} Hz). With m1/m2 = {} no linear quarter car has a \
-             wheel/body ratio below {}, so 2.5 and 7.5 Hz (ratio 3) cannot both be resonances; \
-             7.5 Hz matches only the uncoupled sqrt((c1+c3)/m1)/2pi = {} Hz of the printed c3.",
-            fx(plausible, 2),
-            fx(m.get(WHEEL_MODE_HZ), 2),
-            fx(paper, 2),
-            fx(m.get(PAPER_WHEEL_MODE_HZ), 2),
-            fx(m.get(MASS_RATIO), 3),
-            fx(m.get(MIN_MODE_RATIO), 2),
-            fx(m.get(UNCOUPLED_WHEEL_HZ), 2)
-        ),
-    }
+    peak_claim(m, claim, "Wheel", keys, PAPER_WHEEL_HZ, remark)
 }
 
 fn well_chosen(m: &Measurements) -> Verdict {
@@ -450,16 +444,12 @@ fn well_chosen(m: &Measurements) -> Verdict {
         return untestable(claim, source, "the linearization of Table 1");
     };
     let failed = m.get(PAPER_FAILED_RUNS).unwrap_or(0.0);
-    let label = if zb < MIN_PLAUSIBLE_DAMPING {
-        Label::Contradicted
-    } else {
-        Label::Confirmed
-    };
-    Verdict {
+    let confirmed = zb >= MIN_PLAUSIBLE_DAMPING;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "Table 1 as printed is effectively undamped: modal damping ratios {} (body) and {} \
              (wheel) against about 0.2-0.4 designed into a passenger car (threshold \
              {MIN_PLAUSIBLE_DAMPING}); its damper injects energy, and {} of its 4 runs could not \
@@ -468,7 +458,7 @@ fn well_chosen(m: &Measurements) -> Verdict {
             fx(Some(zw), 4),
             fx(Some(failed), 0)
         ),
-    }
+    )
 }
 
 fn resonance_wear(m: &Measurements) -> Verdict {
@@ -479,16 +469,12 @@ fn resonance_wear(m: &Measurements) -> Verdict {
     else {
         return untestable(claim, source, "the modes of both groups");
     };
-    let label = if dw.abs() >= bin || db.abs() >= bin {
-        Label::Confirmed
-    } else {
-        Label::Contradicted
-    };
-    Verdict {
+    let confirmed = dw.abs() >= bin || db.abs() >= bin;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "Modal frequency change group 1 -> 2: body {} Hz, wheel {} Hz; |H1| peaks of the long \
              record (bins {} Hz apart): body {} Hz, wheel {} Hz; body damping ratio {} -> {}. \
              The paper's record has bins {} Hz apart and resolved {} of 2 body peaks, so it \
@@ -503,7 +489,7 @@ fn resonance_wear(m: &Measurements) -> Verdict {
             fx(m.get(BIN_SHORT), 3),
             fx(m.get(BODY_RESOLVED_SHORT), 0)
         ),
-    }
+    )
 }
 
 fn amplitude_wear(m: &Measurements) -> Verdict {
@@ -512,16 +498,12 @@ fn amplitude_wear(m: &Measurements) -> Verdict {
     let (Some(b), Some(bs)) = (m.get(BODY_DGAIN_LONG), m.get(BODY_DGAIN_SIGMA)) else {
         return untestable(claim, source, "the body peak of both groups");
     };
-    let label = if b.abs() > SIGMAS * bs {
-        Label::Confirmed
-    } else {
-        Label::Contradicted
-    };
-    Verdict {
+    let confirmed = b.abs() > SIGMAS * bs;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "Body peak |H1| {} (one sigma {}), wheel peak {} (one sigma {}), long record. Only \
              the body change is the damper's: linearized, the worn damper alone moves the body \
              peak by {} and the wheel peak by {}, while the softer tire alone moves the wheel \
@@ -534,7 +516,7 @@ fn amplitude_wear(m: &Measurements) -> Verdict {
             pct(m.get(WHEEL_DGAIN_DAMPER)),
             pct(m.get(WHEEL_DGAIN_TIRE))
         ),
-    }
+    )
 }
 
 fn phase_wear(m: &Measurements) -> Verdict {
@@ -543,23 +525,19 @@ fn phase_wear(m: &Measurements) -> Verdict {
     let (Some(d), Some(s)) = (m.get(PHASE_DIFF), m.get(PHASE_DIFF_SIGMA)) else {
         return untestable(claim, source, "the phase of both groups");
     };
-    let label = if d > SIGMAS * s && d >= MIN_PHASE_DEG {
-        Label::Confirmed
-    } else {
-        Label::Contradicted
-    };
-    Verdict {
+    let confirmed = d > SIGMAS * s && d >= MIN_PHASE_DEG;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "Largest phase difference group 1 -> 2 over 0.5-20 Hz: {} deg at {} Hz, against one \
              sigma of {} deg (long record).",
             fx(Some(d), 1),
             fx(m.get(PHASE_DIFF_HZ), 2),
             fx(Some(s), 2)
         ),
-    }
+    )
 }
 
 fn error_figures(m: &Measurements) -> Verdict {
@@ -568,16 +546,12 @@ fn error_figures(m: &Measurements) -> Verdict {
     let Some(short) = m.get(PSD_ERR_SHORT) else {
         return untestable(claim, source, "the short record's averages");
     };
-    let label = if (short - 0.10).abs() > ERROR_TOLERANCE {
-        Label::Contradicted
-    } else {
-        Label::Confirmed
-    };
-    Verdict {
+    let confirmed = (short - 0.10).abs() <= ERROR_TOLERANCE;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "One record of 1024 points cannot give 256 averages: that needs {}-point segments \
              (25 Hz bins), and even then 1/sqrt(256) = {}, not 0.10. With 256-point segments it \
              gives nd = {} and 1/sqrt(nd) = {} ({} with the overlap correction). The three \
@@ -594,7 +568,7 @@ fn error_figures(m: &Measurements) -> Verdict {
             fx(m.get(BP_100_BIAS_RECT), 4),
             fx(m.get(BP_100_BIAS_HANN), 4)
         ),
-    }
+    )
 }
 
 fn errors_small(m: &Measurements) -> Verdict {
@@ -603,16 +577,12 @@ fn errors_small(m: &Measurements) -> Verdict {
     let Some(short) = m.get(PSD_ERR_SHORT) else {
         return untestable(claim, source, "the short record's averages");
     };
-    let label = if short > SMALL_ERROR {
-        Label::Contradicted
-    } else {
-        Label::Confirmed
-    };
-    Verdict {
+    let confirmed = short <= SMALL_ERROR;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "For the record the paper analyses the PSD random error is {} (one standard deviation \
              of {} % of the value) and the |H| random error at the body resonance {}; the long \
              record ({} averages) brings the PSD error to {}.",
@@ -622,7 +592,7 @@ fn errors_small(m: &Measurements) -> Verdict {
             fx(m.get(ND_LONG), 0),
             fx(m.get(PSD_ERR_LONG), 3)
         ),
-    }
+    )
 }
 
 fn comfort_wear(m: &Measurements) -> Verdict {
@@ -631,16 +601,12 @@ fn comfort_wear(m: &Measurements) -> Verdict {
     let (Some(g1), Some(g2), Some(change)) = (m.get(AW_G1), m.get(AW_G2), m.get(AW_CHANGE)) else {
         return untestable(claim, source, "the comfort of both groups");
     };
-    let label = if change.abs() >= MIN_CHANGE_PCT {
-        Label::Confirmed
-    } else {
-        Label::Contradicted
-    };
-    Verdict {
+    let confirmed = change.abs() >= MIN_CHANGE_PCT;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "ISO 2631-1 weighted rms a_w {} from {} to {} m/s² ({}), VDV {}, rms suspension \
              travel {}, rms dynamic tire load {} (plausible, long record, group 1 -> 2).",
             direction(change),
@@ -651,7 +617,7 @@ fn comfort_wear(m: &Measurements) -> Verdict {
             pct(m.get(STROKE_CHANGE)),
             pct(m.get(TIRE_LOAD_CHANGE))
         ),
-    }
+    )
 }
 
 fn comfort_worse(m: &Measurements) -> Verdict {
@@ -660,16 +626,12 @@ fn comfort_worse(m: &Measurements) -> Verdict {
     let (Some(aw), Some(vdv)) = (m.get(AW_CHANGE), m.get(VDV_CHANGE)) else {
         return untestable(claim, source, "the comfort of both groups");
     };
-    let label = if aw >= MIN_CHANGE_PCT {
-        Label::Confirmed
-    } else {
-        Label::Contradicted
-    };
-    Verdict {
+    let confirmed = aw >= MIN_CHANGE_PCT;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "By ISO 2631-1 the worn car rides {}: a_w {}, VDV {} (threshold {MIN_CHANGE_PCT} %). \
              Linearized on the same road, a_w changes by {} with the damper worn alone, {} with \
              the tire alone and {} with the spring alone ({} all together): {}. Wear shows \
@@ -691,7 +653,7 @@ fn comfort_worse(m: &Measurements) -> Verdict {
             pct(m.get(STROKE_CHANGE)),
             pct(m.get(TIRE_LOAD_CHANGE))
         ),
-    }
+    )
 }
 
 /// Which single element's wear moves the linearized a_w most.
@@ -724,23 +686,19 @@ fn comfort_strong(m: &Measurements) -> Verdict {
         crate::comfort::comfort_wording(g1),
         crate::comfort::comfort_wording(g2),
     );
-    let label = if change.abs() >= STRONG_CHANGE_PCT || w1 != w2 {
-        Label::Confirmed
-    } else {
-        Label::Contradicted
-    };
-    Verdict {
+    let confirmed = change.abs() >= STRONG_CHANGE_PCT || w1 != w2;
+    judged(
         claim,
         source,
-        label,
-        evidence: format!(
+        confirmed,
+        format!(
             "a_w {} by {} % (threshold for \"strongly\": {STRONG_CHANGE_PCT} % or a change of \
              the ISO 2631-1 wording); the wording is \"{w1}\" before and \"{w2}\" after \
              200 000 km.",
             direction(change),
             fx(Some(change.abs()), 1)
         ),
-    }
+    )
 }
 
 /// The verdict table (`tables/verdicts`).
