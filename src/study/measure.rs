@@ -239,105 +239,75 @@ pub fn measure(results: &Results, modes: &[ModeRow], wear: &[WearRow]) -> Measur
     let file = |set, group, record| spectra_file(results, set, group, record);
     let freq = |a: &RunAnalysis| a.spectra.spectra.frequency_hz.clone();
 
-    // Coherence.
+    // Coherence: the minimum in a band of one run, for some also where it lies.
     let dip = |set, group, record, band| {
         results
             .ok(set, group, record)
             .and_then(|a| band_min(&freq(a), &a.spectra.coherence, band))
     };
-    let d = dip(Plausible, 1, Short, DIP_BAND_HZ);
-    let q = "minimum coherence 0.5-5 Hz";
-    m.put(
-        COH_SHORT_MODEL,
-        format!("{q}, plausible, group 1, short record"),
-        d.map(|d| d.1),
-        "",
-        file(Plausible, 1, Short),
-    );
-    m.put(
-        COH_SHORT_MODEL_HZ,
-        "its frequency",
-        d.map(|d| d.0),
-        "Hz",
-        file(Plausible, 1, Short),
-    );
-    let d = dip(Plausible, 2, Short, DIP_BAND_HZ);
-    m.put(
-        COH_SHORT_MODEL_G2,
-        format!("{q}, plausible, group 2, short record"),
-        d.map(|d| d.1),
-        "",
-        file(Plausible, 2, Short),
-    );
-    let d = dip(LinearCopy, 1, Short, DIP_BAND_HZ);
-    m.put(
-        COH_SHORT_LINEAR,
-        format!("{q}, linear copy, group 1, short record"),
-        d.map(|d| d.1),
-        "",
-        file(LinearCopy, 1, Short),
-    );
-    m.put(
-        COH_SHORT_LINEAR_HZ,
-        "its frequency",
-        d.map(|d| d.0),
-        "Hz",
-        file(LinearCopy, 1, Short),
-    );
-    let d = dip(PaperTable1, 1, Short, DIP_BAND_HZ);
-    m.put(
-        COH_SHORT_PAPER,
-        format!("{q}, paper-table1, group 1, short record"),
-        d.map(|d| d.1),
-        "",
-        file(PaperTable1, 1, Short),
-    );
-    let d = dip(Plausible, 1, Short, FULL_BAND_HZ);
-    m.put(
-        COH_SHORT_FULL,
-        "minimum coherence 0.5-50 Hz, plausible, group 1, short record",
-        d.map(|d| d.1),
-        "",
-        file(Plausible, 1, Short),
-    );
-    m.put(
-        COH_SHORT_FULL_HZ,
-        "its frequency",
-        d.map(|d| d.0),
-        "Hz",
-        file(Plausible, 1, Short),
-    );
-    let d = dip(Plausible, 1, Long, DIP_BAND_HZ);
-    m.put(
-        COH_LONG_MODEL_LF,
-        format!("{q}, plausible, group 1, long record"),
-        d.map(|d| d.1),
-        "",
-        file(Plausible, 1, Long),
-    );
-    let d = dip(Plausible, 1, Long, HIGH_BAND_HZ);
-    m.put(
-        COH_LONG_MODEL_HF,
-        "minimum coherence 10-50 Hz, plausible, group 1, long record",
-        d.map(|d| d.1),
-        "",
-        file(Plausible, 1, Long),
-    );
-    m.put(
-        COH_LONG_MODEL_HF_HZ,
-        "its frequency",
-        d.map(|d| d.0),
-        "Hz",
-        file(Plausible, 1, Long),
-    );
-    let d = dip(LinearCopy, 1, Long, HIGH_BAND_HZ);
-    m.put(
-        COH_LONG_LINEAR_HF,
-        "minimum coherence 10-50 Hz, linear copy, group 1, long record",
-        d.map(|d| d.1),
-        "",
-        file(LinearCopy, 1, Long),
-    );
+    for (key, hz_key, set, group, record, band) in [
+        (
+            COH_SHORT_MODEL,
+            Some(COH_SHORT_MODEL_HZ),
+            Plausible,
+            1,
+            Short,
+            DIP_BAND_HZ,
+        ),
+        (COH_SHORT_MODEL_G2, None, Plausible, 2, Short, DIP_BAND_HZ),
+        (
+            COH_SHORT_LINEAR,
+            Some(COH_SHORT_LINEAR_HZ),
+            LinearCopy,
+            1,
+            Short,
+            DIP_BAND_HZ,
+        ),
+        (COH_SHORT_PAPER, None, PaperTable1, 1, Short, DIP_BAND_HZ),
+        (
+            COH_SHORT_FULL,
+            Some(COH_SHORT_FULL_HZ),
+            Plausible,
+            1,
+            Short,
+            FULL_BAND_HZ,
+        ),
+        (COH_LONG_MODEL_LF, None, Plausible, 1, Long, DIP_BAND_HZ),
+        (
+            COH_LONG_MODEL_HF,
+            Some(COH_LONG_MODEL_HF_HZ),
+            Plausible,
+            1,
+            Long,
+            HIGH_BAND_HZ,
+        ),
+        (COH_LONG_LINEAR_HF, None, LinearCopy, 1, Long, HIGH_BAND_HZ),
+    ] {
+        let d = dip(set, group, record, band);
+        // The quantity's words, where the manifest's name has a hyphen.
+        let set_words = match set {
+            LinearCopy => "linear copy",
+            _ => set.name(),
+        };
+        let (lo, hi, r) = (band.0, band.1, record.name());
+        m.put(
+            key,
+            format!("minimum coherence {lo}-{hi} Hz, {set_words}, group {group}, {r} record"),
+            d.map(|d| d.1),
+            "",
+            file(set, group, record),
+        );
+        if let Some(hz_key) = hz_key {
+            let frequency = d.map(|d| d.0);
+            m.put(
+                hz_key,
+                "its frequency",
+                frequency,
+                "Hz",
+                file(set, group, record),
+            );
+        }
+    }
     for (record, keys) in [
         (Long, [COH_DIFF_LONG, COH_DIFF_LONG_HZ, COH_DIFF_LONG_SIGMA]),
         (
