@@ -10,8 +10,9 @@ use std::sync::Mutex;
 use super::linear::{linear_model, LinearModel};
 use super::manifest::{MileageEntry, ParamSet, Record, RunEntry, Study};
 use super::{data, StudyError};
-use crate::comfort::{comfort, Comfort};
+use crate::comfort::Comfort;
 use crate::model::Params;
+use crate::ride::{ride_metrics, standard_deviation};
 use crate::spectral::report::{analyse, Analysis};
 use crate::spectral::welch::{AutoSpectrum, Welch, WelchSettings};
 
@@ -165,11 +166,6 @@ fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|a| a * a).sum::<f64>() / v.len().max(1) as f64).sqrt()
 }
 
-fn standard_deviation(v: &[f64]) -> f64 {
-    let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
-    rms(&v.iter().map(|a| a - mean).collect::<Vec<_>>())
-}
-
 fn check_rate(path: &str, rate: f64, expected: f64) -> Result<(), StudyError> {
     if (rate / expected - 1.0).abs() > 1e-6 {
         return Err(StudyError::Input(format!(
@@ -252,17 +248,20 @@ fn analyse_run(study: &Study, entry: &RunEntry, params: &Params) -> Result<RunRe
                 tire_force: pick(tire),
             };
             let max_travel = travel.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            Ok(RunAnalysis {
-                samples: c.time.len(),
-                rate_hz: c.rate_hz,
-                comfort: comfort(y, c.rate_hz),
-                rms_body_accel: rms(y),
-                rms_susp_travel: rms(travel),
-                rms_tire_load: standard_deviation(tire),
-                max_tanh_argument: max_travel / (3.0 * params.sigma_dz),
-                spectra,
-                trace,
-            })
+            ride_metrics(params, c.rate_hz, y, travel, tire)
+                .map(|ride| RunAnalysis {
+                    samples: c.time.len(),
+                    rate_hz: c.rate_hz,
+                    comfort: ride.comfort,
+                    rms_body_accel: rms(y),
+                    // About the static equilibrium (travel 0), not the mean as in ride_metrics.
+                    rms_susp_travel: rms(travel),
+                    rms_tire_load: ride.rms_dynamic_tire_load,
+                    max_tanh_argument: max_travel / (3.0 * params.sigma_dz),
+                    spectra,
+                    trace,
+                })
+                .map_err(|e| format!("no ride metrics: {e}"))
         }
         (None, None) => unreachable!("validated: a file or an error"),
     };
@@ -288,11 +287,15 @@ fn analyse_mileage(
             if let Some(road) = &study.manifest.roads.mileage {
                 check_rate(&path.display().to_string(), c.rate_hz, road.rate_hz)?;
             }
-            Ok(MileageAnalysis {
-                comfort: comfort(&c.values[0], c.rate_hz),
-                rms_susp_travel: rms(&c.values[1]),
-                rms_tire_load: standard_deviation(&c.values[2]),
-            })
+            let [body, travel, tire] = [0, 1, 2].map(|i| &c.values[i]);
+            ride_metrics(params, c.rate_hz, body, travel, tire)
+                .map(|ride| MileageAnalysis {
+                    comfort: ride.comfort,
+                    // About the static equilibrium, as for the study's runs.
+                    rms_susp_travel: rms(travel),
+                    rms_tire_load: ride.rms_dynamic_tire_load,
+                })
+                .map_err(|e| format!("no ride metrics: {e}"))
         }
         (None, None) => unreachable!("validated: a file or an error"),
     };
