@@ -9,6 +9,7 @@ pub mod model;
 pub mod model_description;
 pub mod modes;
 pub mod paramfile;
+pub mod plot;
 pub mod ride;
 pub mod road;
 pub mod spectral;

@@ -1,14 +1,21 @@
 //! The PNG figures of the diagnosis report, rendered in memory (plotters' bitmap backend, encoded
 //! with `png`), text in the embedded DejaVu Sans as in `spectral::plot`.
 
-use std::sync::OnceLock;
-
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use crate::plot::{draw_legend, framed_chart, line_legend, render_grid, tick, AxisLabels, Frame};
+
 const WIDTH: u32 = 1000;
 const PANEL_HEIGHT: u32 = 420;
-const FONT: &str = "sans-serif";
+const FRAME: Frame = Frame {
+    caption: 17,
+    margin: 12,
+    x_label_area: 42,
+    y_label_area: 80,
+    labels: 13,
+    axis_desc: 14,
+};
 
 /// One line (or dots) of a panel.
 pub struct Series {
@@ -34,18 +41,6 @@ pub const COLORS: [RGBColor; 4] = [
     RGBColor(31, 119, 180),
     RGBColor(44, 160, 44),
 ];
-
-fn register_font() -> Result<(), String> {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()
-    });
-    if ok {
-        Ok(())
-    } else {
-        Err("the embedded DejaVu Sans font could not be loaded".into())
-    }
-}
 
 fn ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     let (mut x0, mut x1, mut y0, mut y1) = (
@@ -86,44 +81,15 @@ fn ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
 
 /// Panels stacked vertically, as PNG bytes.
 pub fn render_png(panels: &[Panel]) -> Result<Vec<u8>, String> {
-    register_font()?;
-    let height = PANEL_HEIGHT * panels.len() as u32;
-    let mut rgb = vec![0u8; (WIDTH * height * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut rgb, (WIDTH, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        for (area, panel) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {
-            let (x, (y0, y1)) = ranges(panel);
-            if panel.log_y {
-                draw(area, panel, x, (y0..y1).log_scale(), (y0, y1))?;
-            } else {
-                draw(area, panel, x, y0..y1, (y0, y1))?;
-            }
+    let grid = (panels.len(), 1);
+    render_grid(panels, grid, (WIDTH, PANEL_HEIGHT), |area, panel| {
+        let (x, (y0, y1)) = ranges(panel);
+        if panel.log_y {
+            draw(area, panel, x, (y0..y1).log_scale(), (y0, y1))
+        } else {
+            draw(area, panel, x, y0..y1, (y0, y1))
         }
-        root.present().map_err(|e| e.to_string())?;
-    }
-    let mut bytes = Vec::new();
-    {
-        let mut encoder = png::Encoder::new(&mut bytes, WIDTH, height);
-        encoder.set_color(png::ColorType::Rgb);
-        encoder.set_depth(png::BitDepth::Eight);
-        let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
-        writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
-        writer.finish().map_err(|e| e.to_string())?;
-    }
-    Ok(bytes)
-}
-
-fn tick(v: f64) -> String {
-    if v.abs() < 1e-12 {
-        return "0".into();
-    }
-    let r: f64 = format!("{v:.3e}").parse().unwrap_or(v);
-    if (1e-3..1e5).contains(&r.abs()) {
-        format!("{r}")
-    } else {
-        format!("{r:e}")
-    }
+    })
 }
 
 fn draw<DB, Y>(
@@ -139,24 +105,14 @@ where
     Y::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    let mut chart = ChartBuilder::on(area)
-        .caption(&panel.title, (FONT, 17))
-        .margin(12)
-        .x_label_area_size(42)
-        .y_label_area_size(80)
-        .build_cartesian_2d(x.0..x.1, y)
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc(panel.x_desc.as_str())
-        .y_desc(panel.y_desc.as_str())
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .label_style((FONT, 13))
-        .axis_desc_style((FONT, 14))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(e)?;
+    let ticks = |v: &f64| tick(*v, 1e-12, 4);
+    let labels = AxisLabels {
+        x_desc: &panel.x_desc,
+        y_desc: &panel.y_desc,
+        x_ticks: &ticks,
+        y_ticks: &ticks,
+    };
+    let mut chart = framed_chart(area, &FRAME, &panel.title, &labels, x.0..x.1, y)?;
     for &(a, b) in &panel.spans {
         chart
             .draw_series(std::iter::once(Rectangle::new(
@@ -187,18 +143,8 @@ where
                 .draw_series(LineSeries::new(pts, color.stroke_width(2)))
                 .map_err(e)?
                 .label(s.label.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+                .legend(line_legend(color, 2));
         }
     }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(e)?;
-    Ok(())
+    draw_legend(&mut chart, FRAME.labels, false)
 }

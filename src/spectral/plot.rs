@@ -1,32 +1,34 @@
-//! The PNG figures of `qcar spectra`, rendered in memory (plotters' bitmap backend, encoded with
-//! the `png` crate) so that nothing is written before every figure is ready.
-//!
-//! Text uses DejaVu Sans embedded in the binary by the `dejavu` crate (Bitstream Vera / DejaVu
-//! licence, permissive), drawn by plotters' `ab_glyph` rasterizer: no system font library or font
-//! file is needed at build or run time.
+//! The PNG figures of `qcar spectra`, rendered in memory by the shared [`crate::plot`] so that
+//! nothing is written before every figure is ready.
 //!
 //! Figures: `psd.png` (input and output PSDs, log scale, one panel each), `coherence.png`,
 //! `transfer.png` (|H1| and |H2|, log scale, peaks marked), `phase.png` (H1, degrees) and
 //! `xcorr.png` (normalized cross-correlation against lag). Undefined values are gaps.
-
-use std::sync::OnceLock;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::report::Analysis;
 use super::SpectraError;
+use crate::plot::{
+    draw_legend, framed_chart, line_legend, linear_axis, log_axis, marker_legend, render_grid,
+    Axis, AxisLabels, Frame,
+};
 
 const WIDTH: u32 = 1000;
 const PANEL_HEIGHT: u32 = 450;
-const FONT: &str = "sans-serif";
-
-/// The y axis of a panel.
-#[derive(Clone, Copy)]
-enum Scale {
-    Linear(f64, f64),
-    Log(f64, f64),
-}
+const FRAME: Frame = Frame {
+    caption: 18,
+    margin: 12,
+    x_label_area: 45,
+    y_label_area: 80,
+    labels: 14,
+    axis_desc: 15,
+};
+/// Significant digits of the tick labels.
+const TICK_DIGITS: usize = 6;
+/// A log axis spans at most this many decades below its largest value.
+const LOG_DECADES: f64 = 12.0;
 
 /// One line of a panel; `None` points are gaps.
 struct Series {
@@ -41,7 +43,7 @@ struct Panel {
     x_desc: String,
     y_desc: String,
     x: (f64, f64),
-    y: Scale,
+    y: Axis,
     series: Vec<Series>,
     markers: Vec<(f64, f64)>,
     /// The legend in the lower right corner (else upper right).
@@ -54,7 +56,7 @@ pub fn figures(
     input: &str,
     output: &str,
 ) -> Result<Vec<(String, Vec<u8>)>, SpectraError> {
-    register_font()?;
+    crate::plot::register_font().map_err(SpectraError::Output)?;
     let f = &a.spectra.frequency_hz;
     let f_max = f.last().copied().unwrap_or(1.0).max(f64::MIN_POSITIVE);
     let freq = (0.0, f_max);
@@ -74,7 +76,7 @@ pub fn figures(
         x_desc: "frequency [Hz]".into(),
         y_desc: format!("G [{}/Hz]", squared(&unit_of(name))),
         x: freq,
-        y: log_range(values.iter().map(|&v| Some(v))),
+        y: log_axis(values.iter().copied(), LOG_DECADES),
         series: vec![Series {
             label: name.to_string(),
             color,
@@ -83,7 +85,14 @@ pub fn figures(
         markers: vec![],
         legend_below: false,
     };
-    let h_range = log_range(a.h1_magnitude.iter().chain(&a.h2_magnitude).copied());
+    let h_range = log_axis(
+        a.h1_magnitude
+            .iter()
+            .chain(&a.h2_magnitude)
+            .flatten()
+            .copied(),
+        LOG_DECADES,
+    );
     let lags = &a.xcorr.lag_s;
     let lag_range = (
         lags.first().copied().unwrap_or(-1.0),
@@ -94,7 +103,7 @@ pub fn figures(
     } else {
         (-1.0, 1.0)
     };
-    let phase_range = linear_range(a.h1_phase_deg.iter().copied());
+    let phase_range = linear_axis(a.h1_phase_deg.iter().flatten().copied());
     let figures = vec![
         (
             "psd.png",
@@ -110,7 +119,7 @@ pub fn figures(
                 x_desc: "frequency [Hz]".into(),
                 y_desc: "γ² [-]".into(),
                 x: freq,
-                y: Scale::Linear(0.0, 1.05),
+                y: Axis::Linear(0.0, 1.05),
                 series: vec![Series {
                     label: "γ²".into(),
                     color: BLUE,
@@ -178,7 +187,7 @@ pub fn figures(
                 x_desc: "lag [s]".into(),
                 y_desc: "r [-]".into(),
                 x: lag_range,
-                y: Scale::Linear(-1.05, 1.05),
+                y: Axis::Linear(-1.05, 1.05),
                 series: vec![Series {
                     label: "r(τ)".into(),
                     color: BLUE,
@@ -230,93 +239,18 @@ fn squared(unit: &str) -> String {
     format!("{}²", grouped(unit))
 }
 
-/// Registers the embedded DejaVu Sans as plotters' `sans-serif` (once per process).
-fn register_font() -> Result<(), SpectraError> {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()
-    });
-    if ok {
-        Ok(())
-    } else {
-        Err(SpectraError::Output(
-            "the embedded DejaVu Sans font could not be loaded".into(),
-        ))
-    }
-}
-
-/// A log axis over the positive finite values, at most 12 decades below the largest.
-fn log_range(values: impl Iterator<Item = Option<f64>>) -> Scale {
-    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
-    for v in values.flatten().filter(|v| v.is_finite() && *v > 0.0) {
-        lo = lo.min(v);
-        hi = hi.max(v);
-    }
-    if hi <= 0.0 {
-        return Scale::Log(0.1, 10.0);
-    }
-    let lo = lo.max(hi * 1e-12);
-    if lo >= hi {
-        Scale::Log(hi / 10.0, hi * 10.0)
-    } else {
-        Scale::Log(lo / 1.5, hi * 1.5)
-    }
-}
-
-/// A linear axis over the finite values with a 5 % margin.
-fn linear_range(values: impl Iterator<Item = Option<f64>>) -> Scale {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for v in values.flatten().filter(|v| v.is_finite()) {
-        lo = lo.min(v);
-        hi = hi.max(v);
-    }
-    if lo >= hi {
-        let c = if lo.is_finite() { lo } else { 0.0 };
-        return Scale::Linear(c - 1.0, c + 1.0);
-    }
-    let margin = 0.05 * (hi - lo);
-    Scale::Linear(lo - margin, hi + margin)
-}
-
-/// A tick label: values within 1e-9 of the axis span from 0 are "0"; otherwise the value
-/// rounded to 6 significant digits in its shortest form (exponent form outside 1e-3 ..< 1e5).
-fn tick(v: f64, span: f64) -> String {
-    if v == 0.0 || v.abs() < 1e-9 * span {
-        return "0".into();
-    }
-    let rounded: f64 = format!("{v:.5e}").parse().unwrap_or(v);
-    if (1e-3..1e5).contains(&rounded.abs()) {
-        format!("{rounded}")
-    } else {
-        format!("{rounded:e}")
-    }
-}
-
-/// Panels stacked vertically into one RGB image, encoded as PNG.
+/// Panels stacked vertically into one image, encoded as PNG.
 fn render_png(panels: &[Panel]) -> Result<Vec<u8>, String> {
-    let height = PANEL_HEIGHT * panels.len() as u32;
-    let mut rgb = vec![0u8; (WIDTH * height * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut rgb, (WIDTH, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        for (area, panel) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {
-            match panel.y {
-                Scale::Linear(lo, hi) => draw_panel(area, panel, lo..hi)?,
-                Scale::Log(lo, hi) => draw_panel(area, panel, (lo..hi).log_scale())?,
-            }
-        }
-        root.present().map_err(|e| e.to_string())?;
-    }
-    let mut png_bytes = Vec::new();
-    {
-        let mut encoder = png::Encoder::new(&mut png_bytes, WIDTH, height);
-        encoder.set_color(png::ColorType::Rgb);
-        encoder.set_depth(png::BitDepth::Eight);
-        let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
-        writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
-        writer.finish().map_err(|e| e.to_string())?;
-    }
-    Ok(png_bytes)
+    let grid = (panels.len(), 1);
+    render_grid(
+        panels,
+        grid,
+        (WIDTH, PANEL_HEIGHT),
+        |area, panel| match panel.y {
+            Axis::Linear(lo, hi) => draw_panel(area, panel, lo..hi),
+            Axis::Log(lo, hi) => draw_panel(area, panel, (lo..hi).log_scale()),
+        },
+    )
 }
 
 /// One chart with its lines, legend and peak markers.
@@ -327,31 +261,16 @@ where
     Y::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    let x_span = (panel.x.1 - panel.x.0).abs();
-    let y_span = match panel.y {
-        Scale::Linear(lo, hi) => (hi - lo).abs(),
-        Scale::Log(..) => 0.0,
+    let x_ticks = Axis::Linear(panel.x.0, panel.x.1).ticks(TICK_DIGITS);
+    let y_ticks = panel.y.ticks(TICK_DIGITS);
+    let labels = AxisLabels {
+        x_desc: &panel.x_desc,
+        y_desc: &panel.y_desc,
+        x_ticks: &x_ticks,
+        y_ticks: &y_ticks,
     };
-    let x_ticks = move |v: &f64| tick(*v, x_span);
-    let y_ticks = move |v: &f64| tick(*v, y_span);
-    let mut chart = ChartBuilder::on(area)
-        .caption(&panel.title, (FONT, 18))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d(panel.x.0..panel.x.1, y)
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc(panel.x_desc.as_str())
-        .y_desc(panel.y_desc.as_str())
-        .x_label_formatter(&x_ticks)
-        .y_label_formatter(&y_ticks)
-        .label_style((FONT, 14))
-        .axis_desc_style((FONT, 15))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(e)?;
+    let x = panel.x.0..panel.x.1;
+    let mut chart = framed_chart(area, &FRAME, &panel.title, &labels, x, y)?;
     for series in &panel.series {
         let style = ShapeStyle::from(&series.color).stroke_width(2);
         let mut first = true;
@@ -364,10 +283,9 @@ where
                 .draw_series(LineSeries::new(points, style))
                 .map_err(e)?;
             if first {
-                let color = series.color;
-                drawn.label(series.label.as_str()).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+                drawn
+                    .label(series.label.as_str())
+                    .legend(line_legend(series.color, 2));
                 first = false;
             }
         }
@@ -382,21 +300,9 @@ where
             )
             .map_err(e)?
             .label("peaks")
-            .legend(|(x, y)| Circle::new((x + 10, y), 4, BLACK.stroke_width(2)));
+            .legend(marker_legend);
     }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 14))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(if panel.legend_below {
-            SeriesLabelPosition::LowerRight
-        } else {
-            SeriesLabelPosition::UpperRight
-        })
-        .draw()
-        .map_err(e)?;
-    Ok(())
+    draw_legend(&mut chart, FRAME.labels, panel.legend_below)
 }
 
 #[cfg(test)]
@@ -431,6 +337,7 @@ mod tests {
 
     #[test]
     fn tick_labels_are_short() {
+        let tick = |v: f64, span: f64| Axis::Linear(0.0, span).ticks(TICK_DIGITS)(&v);
         assert_eq!(tick(9.999999999e-5, 0.0), "1e-4");
         assert_eq!(tick(200.0, 400.0), "200");
         assert_eq!(tick(-1e-17, 400.0), "0");

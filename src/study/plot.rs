@@ -1,41 +1,24 @@
-//! A small chart description and its PNG rendering (plotters' bitmap backend, the `png` crate,
-//! DejaVu Sans embedded by the `dejavu` crate, as [`crate::spectral::plot`] does): panels in a
+//! A small chart description and its PNG rendering (the shared [`crate::plot`]): panels in a
 //! grid, each with linear or log axes, solid or dashed lines, shaded bands (±1 sigma), markers
 //! and a legend. Points outside a panel's range, and non-positive values on a log axis, are
 //! gaps, so nothing is drawn over the margins; bands are clipped to the range.
 
-use std::sync::OnceLock;
-
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-const FONT: &str = "sans-serif";
+use crate::plot::{draw_legend, framed_chart, marker_legend, render_grid, AxisLabels, Frame, FONT};
+pub use crate::plot::{linear_axis, log_axis, Axis};
 
-/// An axis.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Axis {
-    Linear(f64, f64),
-    Log(f64, f64),
-}
-
-impl Axis {
-    fn range(self) -> (f64, f64) {
-        match self {
-            Axis::Linear(a, b) | Axis::Log(a, b) => (a, b),
-        }
-    }
-
-    /// Whether `v` can be drawn on the axis (inside the range; positive on a log axis).
-    pub fn contains(self, v: f64) -> bool {
-        let (a, b) = self.range();
-        v.is_finite() && v >= a && v <= b && !(matches!(self, Axis::Log(..)) && v <= 0.0)
-    }
-
-    fn clamp(self, v: f64) -> f64 {
-        let (a, b) = self.range();
-        v.clamp(a, b)
-    }
-}
+const FRAME: Frame = Frame {
+    caption: 17,
+    margin: 10,
+    x_label_area: 42,
+    y_label_area: 72,
+    labels: 13,
+    axis_desc: 14,
+};
+/// Significant digits of the tick labels.
+const TICK_DIGITS: usize = 4;
 
 /// How a line is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -122,100 +105,22 @@ impl Chart {
     }
 }
 
-/// Registers the embedded DejaVu Sans as plotters' `sans-serif` (once per process).
-fn register_font() -> Result<(), String> {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()
-    });
-    ok.then_some(())
-        .ok_or_else(|| "the embedded DejaVu Sans font could not be loaded".to_string())
-}
-
-/// A log axis over the positive values, at most `decades` below the largest.
-pub fn log_axis(values: impl IntoIterator<Item = f64>, decades: f64) -> Axis {
-    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
-    for v in values.into_iter().filter(|v| v.is_finite() && *v > 0.0) {
-        lo = lo.min(v);
-        hi = hi.max(v);
-    }
-    if hi <= 0.0 {
-        return Axis::Log(0.1, 10.0);
-    }
-    let lo = lo.max(hi * 10f64.powf(-decades));
-    if lo >= hi {
-        Axis::Log(hi / 10.0, hi * 10.0)
-    } else {
-        Axis::Log(lo / 1.5, hi * 1.5)
-    }
-}
-
-/// A linear axis over the values with a 5 % margin.
-pub fn linear_axis(values: impl IntoIterator<Item = f64>) -> Axis {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for v in values.into_iter().filter(|v| v.is_finite()) {
-        lo = lo.min(v);
-        hi = hi.max(v);
-    }
-    if lo >= hi {
-        let c = if lo.is_finite() { lo } else { 0.0 };
-        return Axis::Linear(c - 1.0, c + 1.0);
-    }
-    let margin = 0.05 * (hi - lo);
-    Axis::Linear(lo - margin, hi + margin)
-}
-
-/// A tick label: 0 near zero, else 4 significant digits in the shortest form.
-fn tick(v: f64, span: f64) -> String {
-    if v == 0.0 || v.abs() < 1e-9 * span {
-        return "0".into();
-    }
-    let rounded: f64 = format!("{v:.3e}").parse().unwrap_or(v);
-    if (1e-3..1e5).contains(&rounded.abs()) {
-        format!("{rounded}")
-    } else {
-        format!("{rounded:e}")
-    }
-}
-
 /// The charts in a grid of `columns`, each panel `panel` pixels, as PNG bytes.
 pub fn render(charts: &[Chart], columns: usize, panel: (u32, u32)) -> Result<Vec<u8>, String> {
-    register_font()?;
     let columns = columns.max(1);
     let rows = charts.len().div_ceil(columns).max(1);
-    let (width, height) = (panel.0 * columns as u32, panel.1 * rows as u32);
-    let mut rgb = vec![0u8; (width * height * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut rgb, (width, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        for (area, chart) in root.split_evenly((rows, columns)).iter().zip(charts) {
-            let (x0, x1) = chart.x.range();
-            let (y0, y1) = chart.y.range();
-            match (chart.x, chart.y) {
-                (Axis::Linear(..), Axis::Linear(..)) => draw(area, chart, x0..x1, y0..y1)?,
-                (Axis::Linear(..), Axis::Log(..)) => {
-                    draw(area, chart, x0..x1, (y0..y1).log_scale())?
-                }
-                (Axis::Log(..), Axis::Linear(..)) => {
-                    draw(area, chart, (x0..x1).log_scale(), y0..y1)?
-                }
-                (Axis::Log(..), Axis::Log(..)) => {
-                    draw(area, chart, (x0..x1).log_scale(), (y0..y1).log_scale())?
-                }
+    render_grid(charts, (rows, columns), panel, |area, chart| {
+        let (x0, x1) = chart.x.range();
+        let (y0, y1) = chart.y.range();
+        match (chart.x, chart.y) {
+            (Axis::Linear(..), Axis::Linear(..)) => draw(area, chart, x0..x1, y0..y1),
+            (Axis::Linear(..), Axis::Log(..)) => draw(area, chart, x0..x1, (y0..y1).log_scale()),
+            (Axis::Log(..), Axis::Linear(..)) => draw(area, chart, (x0..x1).log_scale(), y0..y1),
+            (Axis::Log(..), Axis::Log(..)) => {
+                draw(area, chart, (x0..x1).log_scale(), (y0..y1).log_scale())
             }
         }
-        root.present().map_err(|e| e.to_string())?;
-    }
-    let mut png_bytes = Vec::new();
-    {
-        let mut encoder = png::Encoder::new(&mut png_bytes, width, height);
-        encoder.set_color(png::ColorType::Rgb);
-        encoder.set_depth(png::BitDepth::Eight);
-        let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
-        writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
-        writer.finish().map_err(|e| e.to_string())?;
-    }
-    Ok(png_bytes)
+    })
 }
 
 /// Splits a line into runs of points inside both axes.
@@ -247,30 +152,14 @@ where
     Y::CoordDescType: plotters::coord::ranged1d::ValueFormatter<f64>,
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    let span = |a: Axis| match a {
-        Axis::Linear(lo, hi) => (hi - lo).abs(),
-        Axis::Log(..) => 0.0,
+    let (x_ticks, y_ticks) = (chart.x.ticks(TICK_DIGITS), chart.y.ticks(TICK_DIGITS));
+    let labels = AxisLabels {
+        x_desc: &chart.x_label,
+        y_desc: &chart.y_label,
+        x_ticks: &x_ticks,
+        y_ticks: &y_ticks,
     };
-    let (x_span, y_span) = (span(chart.x), span(chart.y));
-    let x_ticks = move |v: &f64| tick(*v, x_span);
-    let y_ticks = move |v: &f64| tick(*v, y_span);
-    let mut ctx = ChartBuilder::on(area)
-        .caption(&chart.title, (FONT, 17))
-        .margin(10)
-        .x_label_area_size(42)
-        .y_label_area_size(72)
-        .build_cartesian_2d(x, y)
-        .map_err(e)?;
-    ctx.configure_mesh()
-        .x_desc(chart.x_label.as_str())
-        .y_desc(chart.y_label.as_str())
-        .x_label_formatter(&x_ticks)
-        .y_label_formatter(&y_ticks)
-        .label_style((FONT, 13))
-        .axis_desc_style((FONT, 14))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(e)?;
+    let mut ctx = framed_chart(area, &FRAME, &chart.title, &labels, x, y)?;
     for band in &chart.bands {
         let pts: Vec<(f64, f64, f64)> = band
             .points
@@ -348,26 +237,14 @@ where
             )
             .map_err(e)?;
         if let Some(label) = &chart.marker_label {
-            drawn
-                .label(label.as_str())
-                .legend(|(x, y)| Circle::new((x + 10, y), 4, BLACK.stroke_width(2)));
+            drawn.label(label.as_str()).legend(marker_legend);
         }
     }
     let labelled = chart.lines.iter().any(|l| l.label.is_some())
         || chart.bands.iter().any(|b| b.label.is_some())
         || (chart.marker_label.is_some() && !chart.markers.is_empty());
     if labelled {
-        ctx.configure_series_labels()
-            .label_font((FONT, 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(if chart.legend_below {
-                SeriesLabelPosition::LowerRight
-            } else {
-                SeriesLabelPosition::UpperRight
-            })
-            .draw()
-            .map_err(e)?;
+        draw_legend(&mut ctx, FRAME.labels, chart.legend_below)?;
     }
     if let Some(note) = &chart.note {
         let plot = ctx.plotting_area();
@@ -437,17 +314,5 @@ mod tests {
         ));
         let png = render(&[c, d], 2, (600, 400)).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
-    }
-
-    #[test]
-    fn axes_and_ticks() {
-        assert_eq!(
-            log_axis([1.0, 100.0, -3.0], 6.0),
-            Axis::Log(1.0 / 1.5, 150.0)
-        );
-        assert_eq!(log_axis([1e-12, 1.0], 3.0), Axis::Log(1e-3 / 1.5, 1.5));
-        assert_eq!(linear_axis([0.0, 10.0]), Axis::Linear(-0.5, 10.5));
-        assert_eq!(tick(0.30000000000000004, 1.0), "0.3");
-        assert_eq!(tick(1e-20, 1.0), "0");
     }
 }
