@@ -131,6 +131,9 @@ pub struct AxisLabels<'a> {
     pub y_ticks: &'a dyn Fn(&f64) -> String,
 }
 
+/// A chart over Cartesian coordinates `x`, `y` on a backend `DB`.
+pub type Chart2d<'a, DB, X, Y> = ChartContext<'a, DB, Cartesian2d<X, Y>>;
+
 /// A chart on `area` with its caption and mesh drawn, ready for its series.
 pub fn framed_chart<'a, DB, X, Y>(
     area: &'a DrawingArea<DB, Shift>,
@@ -139,7 +142,7 @@ pub fn framed_chart<'a, DB, X, Y>(
     labels: &AxisLabels,
     x: X,
     y: Y,
-) -> Result<ChartContext<'a, DB, Cartesian2d<X::CoordDescType, Y::CoordDescType>>, String>
+) -> Result<Chart2d<'a, DB, X::CoordDescType, Y::CoordDescType>, String>
 where
     DB: DrawingBackend,
     X: AsRangedCoord<Value = f64>,
