@@ -42,6 +42,9 @@ pub const COLORS: [RGBColor; 4] = [
     RGBColor(44, 160, 44),
 ];
 
+/// Confidence bounds and other secondary lines.
+pub const LIGHT_GREY: RGBColor = RGBColor(175, 175, 175);
+
 fn ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
@@ -139,11 +142,13 @@ where
                 .label(s.label.as_str())
                 .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
         } else {
-            chart
+            let drawn = chart
                 .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                .map_err(e)?
-                .label(s.label.as_str())
-                .legend(line_legend(color, 2));
+                .map_err(e)?;
+            // An unlabelled series (the second line of a pair) stays out of the legend.
+            if !s.label.is_empty() {
+                drawn.label(s.label.as_str()).legend(line_legend(color, 2));
+            }
         }
     }
     draw_legend(&mut chart, FRAME.labels, false)

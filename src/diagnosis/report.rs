@@ -14,7 +14,7 @@ use crate::timeseries::format_number;
 
 use super::compare::{psd, rms, Comparison, Frf};
 use super::locate::{frfs, residual_forces, Mismatch};
-use super::plot::{render_png, Panel, Series, COLORS};
+use super::plot::{render_png, Panel, Series, COLORS, LIGHT_GREY};
 use super::recording::Recording;
 use super::{Diagnosis, DiagnosisError};
 use crate::spectral::estimates::unwrap_radians;
@@ -331,7 +331,7 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
 }
 
 const FIGURES: [(&str, &str); 4] = [
-    ("frf.png", "FRF road → body_accel, magnitude and phase: measured, baseline, wear-refitted, improved"),
+    ("frf.png", "FRF road → body_accel, magnitude and phase: measured (with its 95 % bounds from the coherence), baseline, wear-refitted, improved"),
     ("restoring_force.png", "Residual suspension force against suspension velocity and travel, before and after the findings"),
     ("residual_spectra.png", "Residual spectra of body_accel against the noise floor"),
     ("time_windows.png", "Normalized residual over time, windows of concentrated residual shaded"),
@@ -372,7 +372,8 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
     let delay = d.mismatch.delay_s;
     let mut magnitude = Vec::new();
     let mut phase = Vec::new();
-    let curve = |frf: &Frf, delay_s: f64| -> (Points, Points) {
+    // `sigmas` shifts the curve by that many standard errors (confidence bounds).
+    let curve = |frf: &Frf, delay_s: f64, sigmas: f64| -> (Points, Points) {
         let wrapped: Vec<Option<f64>> = frf
             .frequency_hz
             .iter()
@@ -382,21 +383,27 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
                 (h.norm() > 0.0).then(|| (h * shift).arg())
             })
             .collect();
+        let error = |k: usize| {
+            let e = frf.error[k];
+            if sigmas == 0.0 {
+                0.0
+            } else if e.is_finite() {
+                sigmas * e
+            } else {
+                f64::NAN
+            }
+        };
         let unwrapped = unwrap_radians(&wrapped);
         let keep = |f: f64| f > 0.2 && f <= f_max;
-        let mag = frf
-            .frequency_hz
-            .iter()
-            .zip(&frf.magnitude)
-            .filter(|(f, _)| keep(**f))
-            .map(|(&f, &h)| (f, h))
+        let bins = (0..frf.frequency_hz.len()).filter(|&k| keep(frf.frequency_hz[k]));
+        let mag = bins
+            .clone()
+            .map(|k| (frf.frequency_hz[k], frf.magnitude[k] * error(k).exp()))
             .collect();
-        let ph = frf
-            .frequency_hz
-            .iter()
-            .zip(&unwrapped)
-            .filter(|(f, _)| keep(**f))
-            .filter_map(|(&f, p)| p.map(|p| (f, p.to_degrees())))
+        let ph = bins
+            .filter_map(|k| {
+                unwrapped[k].map(|p| (frf.frequency_hz[k], (p + error(k)).to_degrees()))
+            })
             .collect();
         (mag, ph)
     };
@@ -417,9 +424,12 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
                 });
             };
             if i == 0 {
-                add("measured".into(), COLORS[0], curve(&m, delay));
+                // 95 % bounds of the measured FRF from its coherence (Bendat and Piersol).
+                add("measured ±2σ".into(), LIGHT_GREY, curve(&m, delay, 2.0));
+                add(String::new(), LIGHT_GREY, curve(&m, delay, -2.0));
+                add("measured".into(), COLORS[0], curve(&m, delay, 0.0));
             }
-            add(name.to_string(), COLORS[i + 1], curve(&s, 0.0));
+            add(name.to_string(), COLORS[i + 1], curve(&s, 0.0, 0.0));
         }
     }
     let spans: Vec<(f64, f64)> = d
