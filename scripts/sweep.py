@@ -15,7 +15,8 @@ whose rate would take a factor to 0 or below before --max-km is simulated up to 
 later runs are recorded as `worn_out`.
 
 Each run's ride metrics come from `qcar metrics` (the project's Rust numerics). Results: one JSON
-file per run under OUT/runs (written as each run finishes, atomically, so --resume skips it),
+file per run under OUT/runs (written as each run finishes, atomically, so --resume skips it;
+a run made by another build of the FMU or qcar, told by their sha256, is redone),
 then OUT/results.csv (and .parquet if pyarrow is there), percentiles.csv (10/50/90 % across the
 fleet per scenario and mileage), crossings.csv (mileage at which the median and the worst 10 %
 cross each limit), plots (OUT/plots/<scenario>.png) and summary.md.
@@ -27,6 +28,7 @@ cross each limit), plots (OUT/plots/<scenario>.png) and summary.md.
 
 import argparse
 import csv
+import hashlib
 import json
 import logging
 import math
@@ -273,8 +275,21 @@ def write_atomically(path, text):
     os.replace(tmp, path)
 
 
-def existing_result(out, run):
-    """The stored record of `run`, or None; a file of other inputs means another sweep's output."""
+def tool_fingerprint(fmu, qcar):
+    """sha256 of the FMU and of the qcar binary a result is made with: after a rebuild, --resume
+    redoes the runs the old build made instead of mixing two builds in one sweep."""
+    def sha256(path):
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+        return h.hexdigest()
+    return {"fmu_sha256": sha256(fmu), "qcar_sha256": sha256(qcar)}
+
+
+def existing_result(out, run, tools=None):
+    """The stored record of `run`, or None (missing, or made by another build than `tools`); a file
+    of other inputs means another sweep's output."""
     path = result_path(out, run["run_id"])
     if not os.path.exists(path):
         return None
@@ -286,6 +301,8 @@ def existing_result(out, run):
     if record.get("inputs") != run_inputs(run):
         raise UsageError(f"{path} was made with other settings (seed, parameters, road or record): "
                          "resume with the same options, or use another --out")
+    if tools is not None and record.get("tools") != tools:
+        return None
     return record
 
 
@@ -644,18 +661,23 @@ def main(argv=None):
     if os.path.isdir(runs_dir) and os.listdir(runs_dir) and not args.resume:
         raise UsageError(f"{out} already holds a sweep: pass --resume to continue it, or use another --out")
     records = {}
+    tools = tool_fingerprint(args.fmu, args.qcar)
+    rebuilt = 0
     if args.resume and os.path.isdir(runs_dir):
         for run in plan:
-            rec = existing_result(out, run)
+            rec = existing_result(out, run, tools)
             if rec is not None:
                 records[run["run_id"]] = rec
+            elif os.path.exists(result_path(out, run["run_id"])):
+                rebuilt += 1
     for folder in ("runs", "roads", "plots"):
         os.makedirs(os.path.join(out, folder), exist_ok=True)
     make_roads(args, plan, out)
     todo = [run for run in plan if run["run_id"] not in records]
     reused = len(records)
     print(f"sweep.py: {len(plan)} runs ({args.vehicles} vehicles x {len(args.kms)} mileages x "
-          f"{len(args.scenarios)} scenarios), {reused} already done, {len(todo)} to run", flush=True)
+          f"{len(args.scenarios)} scenarios), {reused} already done, {len(todo)} to run"
+          + (f" ({rebuilt} made by another FMU or qcar build, redone)" if rebuilt else ""), flush=True)
 
     cluster_name = "no cluster (nothing to run)"
     if todo:
@@ -666,6 +688,7 @@ def main(argv=None):
                      for run in todo]
 
             def store(record):
+                record["tools"] = tools
                 write_atomically(result_path(out, record["run_id"]), json.dumps(record, indent=1) + "\n")
                 records[record["run_id"]] = record
 

@@ -17,6 +17,7 @@ import os
 import shutil
 import subprocess
 import sys
+import zipfile
 
 import numpy as np
 import pytest
@@ -227,6 +228,26 @@ def test_resume_redoes_nothing_and_only_what_is_missing(small_sweep, tmp_path):
     # Without --resume an existing sweep is not overwritten.
     proc = sweep(out)
     assert proc.returncode != 0 and "--resume" in proc.stderr
+
+
+def test_resume_redoes_the_runs_of_another_build(small_sweep, tmp_path, fmu3_path):
+    """A rebuilt FMU (here: the same FMU with one more documentation file, so another sha256)
+    makes --resume redo every run, with the same results."""
+    out = tmp_path / "out"
+    shutil.copytree(small_sweep, out)
+    rebuilt = tmp_path / "QuarterCar-rebuilt.fmu"
+    with zipfile.ZipFile(fmu3_path) as src, zipfile.ZipFile(rebuilt, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item in src.infolist():
+            dst.writestr(item, src.read(item.filename))
+        dst.writestr("documentation/rebuilt.txt", "another build\n")
+    proc = sweep(out, "--resume", "--fmu", str(rebuilt))
+    assert proc.returncode == 0, proc.stderr
+    assert f"0 already done, {RUNS} to run ({RUNS} made by another FMU or qcar build, redone)" in proc.stdout
+    records = [json.loads(p.read_text()) for p in run_files(out)]
+    assert all(len(r["tools"]["fmu_sha256"]) == 64 for r in records)
+    assert results(out) == results(small_sweep)
+    proc = sweep(out, "--resume", "--fmu", str(rebuilt))
+    assert proc.returncode == 0 and f"{RUNS} already done, 0 to run" in proc.stdout, proc.stdout
 
 
 def test_a_killed_worker_loses_nothing(small_sweep, tmp_path):
