@@ -15,7 +15,7 @@ use crate::timeseries::format_number;
 use super::compare::{psd, rms, Comparison, Frf};
 use super::locate::{frfs, residual_forces, Mismatch};
 use super::plot::{render_png, Panel, Series, COLORS, LIGHT_GREY};
-use super::recording::Recording;
+use super::recording::{Channel, Recording};
 use super::{Diagnosis, DiagnosisError};
 use crate::spectral::estimates::unwrap_radians;
 use crate::spectral::welch::Complex64;
@@ -468,7 +468,11 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
     for (i, (name, c)) in models.iter().enumerate().skip(1) {
         let (susp, _) = residual_forces(rec, c, range.clone());
         let v: Vec<f64> = range.clone().map(|k| -c.sim.compression_rate[k]).collect();
-        let x: Vec<f64> = c.sim.susp_travel[range.clone()].to_vec();
+        // Travel as located (measured when recorded, see locate::locate).
+        let x: Vec<f64> = rec
+            .channel(Channel::SuspTravel)
+            .unwrap_or(&c.sim.susp_travel)[range.clone()]
+        .to_vec();
         vel_series.push(Series {
             label: name.to_string(),
             color: COLORS[i + 1],
