@@ -8,6 +8,7 @@ pub mod fmi;
 pub mod model;
 pub mod model_description;
 pub mod modes;
+pub mod output;
 pub mod paramfile;
 pub mod plot;
 pub mod ride;

@@ -587,21 +587,9 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
     Ok(out)
 }
 
-/// Writes every file into `dir` (created if needed), each atomically.
+/// Writes every file into `dir` all or nothing ([`crate::output::write_all`]).
 pub fn write(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<(), DiagnosisError> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| DiagnosisError::Output(format!("{}: cannot create: {e}", dir.display())))?;
-    for (name, bytes) in files {
-        let path = dir.join(name);
-        let tmp = path.with_extension("partial");
-        std::fs::write(&tmp, bytes)
-            .and_then(|_| std::fs::rename(&tmp, &path))
-            .map_err(|e| {
-                let _ = std::fs::remove_file(&tmp);
-                DiagnosisError::Output(format!("{}: cannot write: {e}", path.display()))
-            })?;
-    }
-    Ok(())
+    crate::output::write_all(dir, files).map_err(DiagnosisError::Output)
 }
 
 /// Every output file of a diagnosis, rendered in memory.
