@@ -219,7 +219,10 @@ pub fn parse_table(
                 ));
             }
         }
-        printed.push(PrintedNumber::of(&record[columns[0]]));
+        if sampling == Sampling::Uniform {
+            // only the uniform-time check needs how the times were printed
+            printed.push(PrintedNumber::of(&record[columns[0]]));
+        }
         lines.push(line);
     }
     let time = data.remove(0);
