@@ -20,7 +20,7 @@ fn road(n: usize) -> Vec<f64> {
 fn bench_step(c: &mut Criterion) {
     let p = Params::plausible();
     let eq = static_equilibrium(&p).unwrap();
-    let x = [0.001, 0.02, -0.003, 0.01];
+    let x = [0.001, 0.02, -0.003, 0.01, 0.0];
     let held = Inputs::road(0.004);
     let mut group = c.benchmark_group("rk4_step");
     group.bench_function("rust_core", |b| {
@@ -29,7 +29,7 @@ fn bench_step(c: &mut Criterion) {
     let cp = c_params(&p, &eq);
     group.bench_function("c_loop", |b| {
         b.iter(|| {
-            let mut y = black_box(x);
+            let mut y = black_box([x[0], x[1], x[2], x[3]]);
             qcar_cref::rk4_step(&cp, &mut y, black_box(0.004), 1e-3);
             y
         })

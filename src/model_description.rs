@@ -486,25 +486,23 @@ mod tests {
     #[test]
     fn derivatives_point_at_the_model_states_in_state_order() {
         let mut model = Model::initialize(Params::plausible(), 0.0, Inputs::road(0.0)).unwrap();
-        let state = [0.011, 0.022, 0.033, 0.044];
+        let state = [0.011, 0.022, 0.033, 0.044, 55.0];
         model.set_state(state).unwrap();
         let outputs = model.outputs().values();
         let derivatives = state_derivatives();
         assert_eq!(
             derivatives.iter().map(|v| v.vr).collect::<Vec<_>>(),
-            [30, 31, 32, 33]
+            [30, 31, 32, 33, 34]
         );
         for (i, derivative) in derivatives.iter().enumerate() {
             assert_eq!(derivative.slot, Slot::Derivative(i));
             let state_var = state_of(derivative).unwrap();
-            let Slot::Output(k) = state_var.slot else {
-                panic!("{} is not an output", state_var.name)
+            let value = match state_var.slot {
+                Slot::Output(k) => outputs[k],
+                Slot::State(k) => model.state()[k],
+                _ => panic!("{} is not a state", state_var.name),
             };
-            assert_eq!(
-                outputs[k], state[i],
-                "{} -> {}",
-                derivative.name, state_var.name
-            );
+            assert_eq!(value, state[i], "{} -> {}", derivative.name, state_var.name);
         }
         // FMI 2.0 indices are 1-based positions: time is 1, body_accel 2, ..., wheel_pos 5.
         assert_eq!(fmi2_index(by_name("time").unwrap()), 1);

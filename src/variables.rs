@@ -8,7 +8,7 @@ use crate::model::{Params, TanhMode};
 pub const MODEL_IDENTIFIER: &str = "QuarterCar";
 /// FMI 2 `guid` and FMI 3 `instantiationToken`. Change it whenever the variable table changes
 /// incompatibly (value references, types), so an FMU never runs a foreign description.
-pub const INSTANTIATION_TOKEN: &str = "{6f0b7d2e-1c4a-4a8e-9a51-7a3c2d9e0b11}";
+pub const INSTANTIATION_TOKEN: &str = "{6f0b7d2e-1c4a-4a8e-9a51-7a3c2d9e0b12}";
 /// Model version written into both descriptions.
 pub const MODEL_VERSION: &str = env!("CARGO_PKG_VERSION");
 
@@ -45,7 +45,9 @@ pub enum Slot {
     Input(Input),
     /// Index into [`crate::model::Outputs::NAMES`].
     Output(usize),
-    /// Derivative of continuous state `i` (`[z1, v1, z2, v2]` order).
+    /// Continuous state `i` that is not an output (the actuator's lag state).
+    State(usize),
+    /// Derivative of continuous state `i` (`[z1, v1, z2, v2, Fa]` order).
     Derivative(usize),
 }
 
@@ -86,6 +88,8 @@ pub enum Param {
     TireLiftOff,
     TireDamping,
     PayloadMass,
+    ActuatorGain,
+    ActuatorLag,
 }
 
 impl Param {
@@ -119,6 +123,8 @@ impl Param {
             Param::TireLiftOff => f64::from(u8::from(p.tire_lift_off)),
             Param::TireDamping => p.tire_damping,
             Param::PayloadMass => p.payload_mass,
+            Param::ActuatorGain => p.actuator_gain,
+            Param::ActuatorLag => p.actuator_lag,
         }
     }
 
@@ -167,6 +173,8 @@ impl Param {
             Param::BumpStopStiffness => &mut p.bump_stop_stiffness,
             Param::TireDamping => &mut p.tire_damping,
             Param::PayloadMass => &mut p.payload_mass,
+            Param::ActuatorGain => &mut p.actuator_gain,
+            Param::ActuatorLag => &mut p.actuator_lag,
         };
         *slot = v;
         Ok(())
@@ -268,6 +276,13 @@ pub const UNITS: &[Unit] = &[
         kg: 1,
         m: -2,
         s: -2,
+        display: &[],
+    },
+    Unit {
+        name: "N/s",
+        kg: 1,
+        m: 1,
+        s: -3,
         display: &[],
     },
     Unit {
@@ -380,6 +395,7 @@ pub const VARIABLES: &[Variable] = &[
     output("damper_force", 10, 9, "N", "Damper force Fd (eq. 5 with k2), compression positive"),
     output("tire_force", 11, 10, "N", "Total tire force Ftire (eq. 6 with k3, tire damping, lift-off clamp)"),
     output("susp_force", 12, 11, "N", "Total suspension force Fs + Fd + Ff + Fb + Fa, pushing body and wheel apart"),
+    var("actuator_applied_force", 13, Causality::Local, Variability::Continuous, Slot::State(4), Some("N"), "Applied actuator force Fa (state of the actuator lag: lag*Fa' = gain*actuator_force - Fa; equal to gain*actuator_force and unused while actuator.lag = 0)"),
     Variable {
         ty: VarType::Real,
         ..var("road_height", 20, Causality::Input, Variability::Continuous, Slot::Input(Input::RoadHeight), Some("m"), "Road height q under the tire, up positive")
@@ -390,6 +406,7 @@ pub const VARIABLES: &[Variable] = &[
     var("der(wheel_vel)", 31, Causality::Local, Variability::Continuous, Slot::Derivative(1), Some("m/s2"), "Derivative of wheel_vel"),
     var("der(body_pos)", 32, Causality::Local, Variability::Continuous, Slot::Derivative(2), Some("m/s"), "Derivative of body_pos"),
     var("der(body_vel)", 33, Causality::Local, Variability::Continuous, Slot::Derivative(3), Some("m/s2"), "Derivative of body_vel"),
+    var("der(actuator_applied_force)", 34, Causality::Local, Variability::Continuous, Slot::Derivative(4), Some("N/s"), "Derivative of actuator_applied_force (0 while actuator.lag = 0)"),
     param("m1", 100, Param::M1, Fixed, Some("kg"), POS, "Unsprung mass (wheel, quarter car)"),
     param("m2", 101, Param::M2, Fixed, Some("kg"), POS, "Sprung mass (body, quarter car), without payload"),
     param("spring.c1", 102, Param::C1, Tunable, Some("N/m"), None, "Spring linear stiffness (eq. 4)"),
@@ -424,7 +441,9 @@ pub const VARIABLES: &[Variable] = &[
         ..param("tire.lift_off", 124, Param::TireLiftOff, Tunable, None, None, "Clamp the total tire force to >= 0 so the wheel can leave the road")
     },
     param("tire.damping", 125, Param::TireDamping, Tunable, Some("N.s/m"), NONNEG, "Tire damping coefficient ct"),
-    param("payload.mass", 126, Param::PayloadMass, Tunable, Some("kg"), NONNEG, "Payload (passengers, luggage) added to the sprung mass"),
+    param("payload.mass", 126, Param::PayloadMass, Tunable, Some("kg"), None, "Payload (passengers, luggage) added to the sprung mass; negative for a body lighter than m2, down to -0.5*m2"),
+    param("actuator.gain", 127, Param::ActuatorGain, Tunable, None, None, "Actuator gain: the applied force follows actuator.gain * actuator_force (either sign)"),
+    param("actuator.lag", 128, Param::ActuatorLag, Tunable, Some("s"), NONNEG, "Actuator first-order lag time constant (0: the force is applied at once)"),
 ];
 
 /// The variable with value reference `vr`.
@@ -507,6 +526,6 @@ mod tests {
             assert_eq!(param.get(&p), value, "{}", v.name);
         }
         assert_eq!(p, Params::paper_table1());
-        assert_eq!(parameters().count(), 27);
+        assert_eq!(parameters().count(), 29);
     }
 }

@@ -22,8 +22,8 @@ fn c_reference_step_equals_the_core_step() {
     ] {
         let eq = static_equilibrium(&p).unwrap();
         let cp = c_params(&p, &eq);
-        let mut x = [0.0; 4];
-        let mut y = x;
+        let mut x = [0.0; 5];
+        let mut y = [0.0; 4];
         for k in 0..2000 {
             let q = 0.02 * (k as f64 * 0.011).sin();
             x = rk4_step(&p, &eq, &x, 0.0, 1e-3, &|_| Inputs::road(q));

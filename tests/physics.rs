@@ -70,6 +70,21 @@ impl Linear {
         -w * w * z[1]
     }
 
+    /// Actuator command (`actuator_force`) to body acceleration at `f` Hz with the actuator's
+    /// gain and first-order lag: the applied force `gain / (1 + j w lag)` pushes body and wheel
+    /// apart (+ on the body, - on the wheel).
+    fn body_accel_per_command(&self, f: f64, gain: f64, lag: f64) -> Complex<f64> {
+        let w = 2.0 * PI * f;
+        let jw = Complex::new(0.0, w);
+        let s = Complex::new(self.ks, 0.0) + jw * self.cs;
+        let kt = Complex::new(self.kt, 0.0);
+        let force = Complex::new(gain, 0.0) / (Complex::new(1.0, 0.0) + jw * lag);
+        let a = Matrix2::new(-w * w * self.m1 + s + kt, -s, -s, -w * w * self.m2 + s);
+        let rhs = nalgebra::Vector2::new(-force, force);
+        let z = a.lu().solve(&rhs).unwrap();
+        -w * w * z[1]
+    }
+
     /// Modal natural frequencies |lambda|/2pi [Hz] and damping ratios, body mode first.
     fn modes(&self) -> [(f64, f64); 2] {
         let (m1, m2, ks, cs, kt) = (self.m1, self.m2, self.ks, self.cs, self.kt);
@@ -166,6 +181,11 @@ fn small_amplitude_response_follows_the_analytic_transfer_function() {
     for p in [
         symmetric(Params::plausible()),
         symmetric(group2(Params::plausible())),
+        // A body 60 kg lighter than the nominal (signed payload).
+        Params {
+            payload_mass: -60.0,
+            ..symmetric(Params::plausible())
+        },
     ] {
         let linear = Linear::of(&p);
         for f in [0.7, 2.0, 5.0, 14.0, 25.0] {
@@ -233,7 +253,7 @@ fn smooth_params() -> Params {
     }
 }
 
-fn final_state(p: &Params, step: f64, duration: f64) -> [f64; 4] {
+fn final_state(p: &Params, step: f64, duration: f64) -> [f64; 5] {
     let p = Params {
         solver_step: step,
         ..p.clone()
@@ -302,7 +322,7 @@ fn energy_balance_holds_to_integrator_accuracy() {
     .unwrap();
 
     let energy = |m: &Model| {
-        let [z1, v1, z2, v2] = *m.state();
+        let [z1, v1, z2, v2, _] = *m.state();
         let q = m.inputs().road_height;
         let s = eq.s0 + z1 - z2;
         let d = eq.d0 + q - z1;
@@ -353,4 +373,150 @@ fn group2_wear_lowers_the_modes_as_seed_findings_says() {
     assert!((-0.2..-0.05).contains(&body_shift), "{new:?} {worn:?}");
     assert!((worn[0].1 - 0.16).abs() < 0.015, "{worn:?}");
     assert!((worn[1].0 - 12.8).abs() < 0.3, "{worn:?}");
+}
+
+/// Steady-state phasor of body_accel per unit command for a sinusoidal actuator command.
+fn actuator_response(p: &Params, f: f64) -> Complex<f64> {
+    let amplitude = 1.0; // 1 N of command: the nonlinear terms stay far below the tolerance
+    let input = |t: f64| Inputs {
+        road_height: 0.0,
+        road_velocity: 0.0,
+        actuator_force: amplitude * (2.0 * PI * f * t).sin(),
+    };
+    let mut model = Model::initialize(p.clone(), 0.0, input(0.0)).unwrap();
+    let h: f64 = 1e-4;
+    let n_settle = (8.0 / h).round() as usize;
+    let n_total = n_settle + ((4.0 * f).ceil() / f / h).round() as usize;
+    let (mut t, mut y) = (Vec::new(), Vec::new());
+    for k in 0..n_total {
+        model.advance_with(h, &input).unwrap();
+        if k + 1 > n_settle {
+            t.push((k + 1) as f64 * h);
+            y.push(model.outputs().body_accel);
+        }
+    }
+    phasor(&t, &y, f) / amplitude * Complex::new(0.0, 1.0)
+}
+
+#[test]
+fn actuator_gain_and_lag_follow_the_analytic_transfer_function() {
+    for (gain, lag) in [(1.0, 0.0), (-2.5, 0.02), (4.0, 0.005)] {
+        let p = Params {
+            actuator_gain: gain,
+            actuator_lag: lag,
+            ..symmetric(Params::plausible())
+        };
+        let linear = Linear::of(&p);
+        for f in [1.0, 2.0, 8.0, 14.0] {
+            let measured = actuator_response(&p, f);
+            let expected = linear.body_accel_per_command(f, gain, lag);
+            let rel = (measured - expected).norm() / expected.norm();
+            assert!(
+                rel < 2e-3,
+                "gain {gain}, lag {lag}, f = {f} Hz: measured {measured}, analytic {expected}, rel {rel}"
+            );
+        }
+    }
+}
+
+#[test]
+fn actuator_lag_state_follows_the_first_order_step_response() {
+    let (gain, lag, command) = (-2.5, 0.02, 100.0);
+    let p = Params {
+        actuator_gain: gain,
+        actuator_lag: lag,
+        ..Params::plausible()
+    };
+    let mut model = Model::initialize(p, 0.0, Inputs::road(0.0)).unwrap();
+    assert_eq!(model.state()[4], 0.0);
+    model
+        .set_inputs(Inputs {
+            actuator_force: command,
+            ..Inputs::road(0.0)
+        })
+        .unwrap();
+    for k in 1..=200 {
+        model.set_time((k - 1) as f64 * 1e-3);
+        model.do_step(1e-3).unwrap();
+        let t = k as f64 * 1e-3;
+        // lag Fa' = gain u - Fa, Fa(0) = 0: Fa = gain u (1 - exp(-t / lag)). RK4's local error
+        // on exp(-h / lag) is (h / lag)^5 / 120 = 3e-9 of gain u per step, accumulating.
+        let exact = gain * command * (1.0 - (-t / lag).exp());
+        let e = model.evaluation();
+        assert!(
+            (e.actuator - exact).abs() < 4e-9 * k as f64 * (gain * command).abs(),
+            "t = {t}: {} vs {exact}",
+            e.actuator
+        );
+        assert_eq!(model.state()[4], e.actuator);
+        // The applied force is part of the suspension force that moves the masses.
+        let o = model.outputs();
+        let rest = o.susp_force - o.spring_force - o.damper_force;
+        assert!(
+            (rest - e.actuator).abs() < 1e-12 * exact.abs(),
+            "{rest} {exact}"
+        );
+    }
+}
+
+#[test]
+fn an_actuator_without_lag_applies_gain_times_command_at_once() {
+    let run = |gain: f64, command: f64| {
+        let p = Params {
+            actuator_gain: gain,
+            ..Params::plausible()
+        };
+        let mut model = Model::initialize(p, 0.0, Inputs::road(0.0)).unwrap();
+        (0..500)
+            .map(|k| {
+                let t = k as f64 * 1e-3;
+                model
+                    .set_inputs(Inputs {
+                        actuator_force: command * (9.0 * t).sin(),
+                        ..Inputs::road(0.0)
+                    })
+                    .unwrap();
+                model.set_time(t);
+                model.do_step(1e-3).unwrap();
+                // The unused lag state stays where it started and has no derivative.
+                assert_eq!(model.derivatives()[4], 0.0);
+                model.outputs().body_accel
+            })
+            .collect::<Vec<_>>()
+    };
+    // gain -2.5 on a command of 40 N is the same force as gain 1 on -100 N (to rounding).
+    let difference = |a: Vec<f64>, b: Vec<f64>| {
+        a.iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let scale = run(1.0, -100.0).iter().map(|v| v.abs()).fold(0.0, f64::max);
+    assert!(difference(run(-2.5, 40.0), run(1.0, -100.0)) < 1e-12 * scale);
+    assert!(difference(run(1.0, 40.0), run(1.0, -100.0)) > 0.5 * scale);
+}
+
+#[test]
+fn switching_the_lag_on_mid_run_starts_from_the_force_applied_so_far() {
+    let p = Params {
+        actuator_gain: 2.0,
+        ..Params::plausible()
+    };
+    let mut model = Model::initialize(p.clone(), 0.0, Inputs::road(0.0)).unwrap();
+    model
+        .set_inputs(Inputs {
+            actuator_force: 50.0,
+            ..Inputs::road(0.0)
+        })
+        .unwrap();
+    model.do_step(0.01).unwrap();
+    model
+        .set_params(Params {
+            actuator_lag: 0.01,
+            ..p
+        })
+        .unwrap();
+    // No jump in the applied force: 2 * 50 N before and after.
+    assert_eq!(model.evaluation().actuator, 100.0);
+    assert_eq!(model.derivatives()[4], 0.0);
 }

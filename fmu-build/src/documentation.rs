@@ -192,14 +192,18 @@ get/set and serialization of the FMU state and directional derivatives.</p>
 road height under the tire. All three are measured from the static equilibrium found at initialization
 (<code>q = 0</code> there).</li>
 <li>Continuous states, in the order Model Exchange exchanges them: <code>wheel_pos</code> z1,
-<code>wheel_vel</code> v1, <code>body_pos</code> z2, <code>body_vel</code> v2.
+<code>wheel_vel</code> v1, <code>body_pos</code> z2, <code>body_vel</code> v2, and
+<code>actuator_applied_force</code> Fa (the state of the actuator's first-order lag; unused, with derivative 0,
+while <code>actuator.lag</code> = 0).
 The initial state is the static equilibrium for the road height at initialization:
-<code>z1 = z2 = road_height(t0)</code>, velocities 0, so a road that does not start at 0 causes no jolt.</li>
+<code>z1 = z2 = road_height(t0)</code>, velocities 0, <code>Fa = actuator.gain * actuator_force(t0)</code>, so a
+road that does not start at 0 causes no jolt.</li>
 <li>Element deformations and forces are <b>compression positive</b>: a positive spring, damper or
 suspension force pushes body and wheel apart; a positive tire force pushes the wheel up.</li>
 <li><code>susp_travel = z2 - z1</code> is <b>positive in rebound</b> (body and wheel moving apart), the
 opposite sign of the suspension compression.</li>
-<li><code>actuator_force</code> acts between body and wheel, positive pushing them apart.</li>
+<li><code>actuator_force</code> is the actuator's command; the applied force <code>Fa</code> acts between body
+and wheel, positive pushing them apart.</li>
 <li><code>body_accel</code> and <code>wheel_accel</code> are z2'' and z1'' with gravity removed (zero at rest).
 <code>tire_compression</code> is the total compression D (static part included), positive in contact.</li>
 </ul>
@@ -219,7 +223,8 @@ Ft = k3 * (c3*D + c4*D^2 + c5*D^3)                                     (eq. 6, t
 The forces of the optional effects below are not scaled by them.</p>
 <p>Equations of motion (eqs. 7 and 8 in this frame), with <code>M2 = m2 + payload.mass</code> and
 <code>g = gravity</code>:</p>
-<pre>Fsusp = Fs + Fd + Ff + Fb + Fa                (Fa = actuator_force)
+<pre>Fsusp = Fs + Fd + Ff + Fb + Fa
+lag * Fa' = gain * actuator_force - Fa        (lag = actuator.lag &gt; 0; Fa = gain * actuator_force if lag = 0)
 Ftire = Ft + ct*Ddot, clamped to &gt;= 0 only if tire.lift_off
 M2 * z2'' = Fsusp - M2*g
 m1 * z1'' = Ftire - Fsusp - m1*g</pre>
@@ -242,14 +247,16 @@ an error status and a log message; the instance then accepts only getters, reset
 <tr><td>bump stop (compression)</td><td><code>bump_stop.gap</code> [m] = {bg} (free travel from the static equilibrium), <code>bump_stop.stiffness</code> kb [N/m] = {bk}</td><td><code>Fb = kb * max(0, d - gap)</code>, added to the suspension force</td></tr>
 <tr><td>tire lift-off</td><td><code>tire.lift_off</code> [Boolean] = {lo}</td><td>total tire force clamped to &gt;= 0: the wheel can leave the road</td></tr>
 <tr><td>tire damping</td><td><code>tire.damping</code> ct [N s/m] = {td}</td><td><code>ct * Ddot</code> added to the tire force (before the clamp)</td></tr>
-<tr><td>payload (passengers, luggage)</td><td><code>payload.mass</code> [kg] = {pm}</td><td>added to the sprung mass: <code>M2 = m2 + payload.mass</code></td></tr>
+<tr><td>payload (passengers, luggage)</td><td><code>payload.mass</code> [kg] = {pm}, from -0.5*m2 (a body lighter than m2) up</td><td>added to the sprung mass: <code>M2 = m2 + payload.mass</code></td></tr>
+<tr><td>actuator (active suspension, rig shaker)</td><td><code>actuator.gain</code> [1] = 1, <code>actuator.lag</code> [s] = 0</td><td>the applied force follows <code>gain * actuator_force</code> through a first-order lag; when the lag is switched on mid-run its state starts at the force applied so far</td></tr>
 </table>
 
 <h2 id="interface">Inputs and outputs</h2>
 <p>Outputs are in SI units; the display units (mm for displacements, g = 9.80665 m/s2 for accelerations)
 are what an importer shows by default. In Model Exchange the derivatives <code>der(wheel_pos)</code>
-(VR 30), <code>der(wheel_vel)</code> (31), <code>der(body_pos)</code> (32) and <code>der(body_vel)</code> (33)
-are also exposed. <code>time</code> has VR 0.</p>
+(VR 30), <code>der(wheel_vel)</code> (31), <code>der(body_pos)</code> (32), <code>der(body_vel)</code> (33) and
+<code>der(actuator_applied_force)</code> (34) are also exposed, with the local state
+<code>actuator_applied_force</code> (VR 13). <code>time</code> has VR 0.</p>
 "##,
         id = MODEL_IDENTIFIER,
         description = escape(MODEL_DESCRIPTION),

@@ -35,7 +35,13 @@ fn attr<'a>(node: Node<'a, '_>, name: &str) -> &'a str {
 
 /// The model's state vector order, `[wheel_pos, wheel_vel, body_pos, body_vel]`: the states the
 /// derivative attributes must name, in `ModelStructure` order.
-const STATES: [&str; 4] = ["wheel_pos", "wheel_vel", "body_pos", "body_vel"];
+const STATES: [&str; 5] = [
+    "wheel_pos",
+    "wheel_vel",
+    "body_pos",
+    "body_vel",
+    "actuator_applied_force",
+];
 
 #[test]
 fn fmi3_lists_every_value_reference_once_and_points_derivatives_at_states() {
@@ -66,7 +72,7 @@ fn fmi3_lists_every_value_reference_once_and_points_derivatives_at_states() {
         .iter()
         .map(|n| attr(*n, "valueReference").parse().unwrap())
         .collect();
-    assert_eq!(derivative_vrs, [30, 31, 32, 33]);
+    assert_eq!(derivative_vrs, [30, 31, 32, 33, 34]);
     for (vr, state) in derivative_vrs.iter().zip(STATES) {
         let target: u32 = attr(by_vr[vr], "derivative").parse().unwrap();
         assert_eq!(attr(by_vr[&target], "name"), state);
@@ -85,7 +91,12 @@ fn fmi3_lists_every_value_reference_once_and_points_derivatives_at_states() {
         .iter()
         .map(|n| attr(*n, "valueReference").parse().unwrap())
         .collect();
-    let expected: Vec<u32> = expected.into_iter().chain(derivative_vrs).collect();
+    // Outputs, the state that is not an output (the actuator lag), then the derivatives.
+    let expected: Vec<u32> = expected
+        .into_iter()
+        .chain([13])
+        .chain(derivative_vrs)
+        .collect();
     assert_eq!(unknowns, expected);
 }
 
@@ -132,7 +143,8 @@ fn fmi2_indices_point_at_the_right_variables() {
             "der(wheel_pos)",
             "der(wheel_vel)",
             "der(body_pos)",
-            "der(body_vel)"
+            "der(body_vel)",
+            "der(actuator_applied_force)"
         ]
     );
     let outputs: Vec<&str> = indices("Outputs").iter().map(|i| name_at(i)).collect();
@@ -150,7 +162,8 @@ fn fmi2_indices_point_at_the_right_variables() {
         initial.windows(2).all(|w| w[0] < w[1]),
         "InitialUnknowns must ascend: {initial:?}"
     );
-    assert_eq!(initial.len(), outputs.len() + derivatives.len());
+    // Outputs, the actuator lag state (a local) and the derivatives.
+    assert_eq!(initial.len(), outputs.len() + 1 + derivatives.len());
 }
 
 #[test]

@@ -14,8 +14,9 @@ use super::jacobian::{self, Known, Unknown};
 use super::state::Snapshot;
 use super::{refuse, Failure, Log, Outcome, Status};
 
-/// Number of continuous states (`[wheel_pos, wheel_vel, body_pos, body_vel]`).
-pub const N_STATES: usize = 4;
+/// Number of continuous states (`[wheel_pos, wheel_vel, body_pos, body_vel,
+/// actuator_applied_force]`).
+pub const N_STATES: usize = crate::model::forces::N_STATES;
 /// Number of event indicators: all forces are continuous in the state.
 pub const N_EVENT_INDICATORS: usize = 0;
 
@@ -402,11 +403,15 @@ impl Instance {
         let mut computed = false;
         for &vr in vrs {
             let v = self.variable(vr, Some(ty), type_name)?;
-            computed |= matches!(v.slot, Slot::Output(_) | Slot::Derivative(_));
+            computed |= matches!(
+                v.slot,
+                Slot::Output(_) | Slot::Derivative(_) | Slot::State(_)
+            );
         }
         let view = if computed { Some(self.view()?) } else { None };
         let outputs = view.as_ref().map(|m| m.outputs().values());
         let derivatives = view.as_ref().map(|m| m.derivatives());
+        let states = view.as_ref().map(|m| *m.state());
         for (i, &vr) in vrs.iter().enumerate() {
             let v = self.variable(vr, Some(ty), type_name)?;
             let value = match v.slot {
@@ -415,6 +420,7 @@ impl Instance {
                 Slot::Input(input) => input_value(self.inputs(), input),
                 Slot::Output(k) => outputs.map_or(f64::NAN, |o| o[k]),
                 Slot::Derivative(k) => derivatives.map_or(f64::NAN, |d| d[k]),
+                Slot::State(k) => states.map_or(f64::NAN, |x| x[k]),
             };
             put(i, value);
         }
@@ -547,10 +553,11 @@ impl Instance {
         Ok(())
     }
 
-    /// `[wheel_pos, wheel_vel, body_pos, body_vel]`; non-finite values are refused.
+    /// `[wheel_pos, wheel_vel, body_pos, body_vel, actuator_applied_force]`; non-finite values
+    /// are refused.
     pub fn set_continuous_states(&mut self, x: &[f64]) -> Outcome {
         Self::check_n_states(x.len())?;
-        let state: State = [x[0], x[1], x[2], x[3]];
+        let state: State = std::array::from_fn(|i| x[i]);
         self.model_mut()?
             .set_state(state)
             .map_err(|e| Failure::Refused(e.to_string()))?;
@@ -906,23 +913,28 @@ mod tests {
         inst.exit_initialization_mode().unwrap();
         assert_eq!(inst.mode(), Mode::EventMode);
         inst.enter_continuous_time_mode().unwrap();
-        let x = [0.01, 0.2, -0.003, 0.1];
+        let x = [0.01, 0.2, -0.003, 0.1, 7.0];
         inst.set_continuous_states(&x).unwrap();
-        let mut back = [0.0; 4];
+        let mut back = [0.0; 5];
         inst.continuous_states(&mut back).unwrap();
         assert_eq!(back, x);
-        let mut der = [0.0; 4];
+        let mut der = [0.0; 5];
         inst.derivatives(&mut der).unwrap();
         assert_eq!(der, inst.model().unwrap().derivatives());
-        let mut by_vr = [0.0; 4];
-        inst.get(&[30, 31, 32, 33], VarType::Real, |i, v| by_vr[i] = v)
+        let mut by_vr = [0.0; 5];
+        inst.get(&[30, 31, 32, 33, 34], VarType::Real, |i, v| by_vr[i] = v)
             .unwrap();
         assert_eq!(by_vr, der);
-        assert!(refused(inst.derivatives(&mut [0.0; 3])).contains('4'));
+        // Without lag the actuator state is unused: its derivative is 0.
+        assert_eq!(der[4], 0.0);
+        assert!(refused(inst.derivatives(&mut [0.0; 4])).contains('5'));
         inst.event_indicators(&[]).unwrap();
-        assert!(refused(inst.set_continuous_states(&[f64::NAN, 0.0, 0.0, 0.0])).contains("finite"));
+        assert!(
+            refused(inst.set_continuous_states(&[f64::NAN, 0.0, 0.0, 0.0, 0.0])).contains("finite")
+        );
         assert_eq!(inst.completed_integrator_step(), Ok(Status::Ok));
-        inst.set_continuous_states(&[2.0, 0.0, 0.0, 0.0]).unwrap();
+        inst.set_continuous_states(&[2.0, 0.0, 0.0, 0.0, 0.0])
+            .unwrap();
         match inst.completed_integrator_step() {
             Err(Failure::Failed(m)) => assert!(m.contains("diverged"), "{m}"),
             other => panic!("{other:?}"),
@@ -953,7 +965,8 @@ mod tests {
         let (mut me, me_log) = instance(Version::Fmi3, Interface::ModelExchange);
         setup(&mut me);
         me.enter_continuous_time_mode().unwrap();
-        me.set_continuous_states(&[0.05, 0.0, 0.0, 0.0]).unwrap();
+        me.set_continuous_states(&[0.05, 0.0, 0.0, 0.0, 0.0])
+            .unwrap();
         assert_eq!(me.completed_integrator_step(), Ok(Status::Warning));
         assert_eq!(me.completed_integrator_step(), Ok(Status::Ok));
         assert_eq!(me_log.borrow().len(), 1);

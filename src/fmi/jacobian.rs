@@ -3,19 +3,20 @@
 //! `forces::evaluate::<Dual64>` is called, and the `.eps` parts are read. One set of equations,
 //! no hand-derived second copy.
 //!
-//! Unknowns: the state derivatives (VRs 30..33) and the outputs (VRs 1..12). Knowns: the states
-//! (`wheel_pos`, `wheel_vel`, `body_pos`, `body_vel`) and the inputs (VRs 20..22).
+//! Unknowns: the state derivatives (VRs 30..34) and the outputs (VRs 1..12). Knowns: the states
+//! (`wheel_pos`, `wheel_vel`, `body_pos`, `body_vel`, `actuator_applied_force`) and the inputs
+//! (VRs 20..22).
 
 use num_dual::Dual64;
 
-use crate::model::forces::{evaluate, output_values, Inputs, State};
+use crate::model::forces::{evaluate, output_values, state_derivative, Inputs, State};
 use crate::model::{Model, Outputs};
 use crate::variables::{by_vr, Input, Slot};
 
 /// A variable the derivative is taken with respect to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Known {
-    /// Continuous state `i` (`[z1, v1, z2, v2]`).
+    /// Continuous state `i` (`[z1, v1, z2, v2, Fa]`).
     State(usize),
     Input(Input),
 }
@@ -36,6 +37,7 @@ pub fn known(vr: u32) -> Result<Known, String> {
     let v = by_vr(vr).ok_or_else(|| format!("unknown value reference {vr}"))?;
     match v.slot {
         Slot::Input(input) => Ok(Known::Input(input)),
+        Slot::State(i) => Ok(Known::State(i)),
         Slot::Output(k) => STATE_OUTPUTS
             .iter()
             .position(|name| *name == Outputs::NAMES[k])
@@ -80,7 +82,7 @@ fn forward(model: &Model, knowns: &[Known], seed: &[f64], unknowns: &[Unknown], 
     }
     let e = evaluate(model.params(), model.equilibrium(), &x, &u);
     let outs = output_values(&x, &e);
-    let ders = [x[1], e.wheel_accel, x[3], e.body_accel];
+    let ders = state_derivative(model.params(), &x, &u, &e);
     for (o, unknown) in out.iter_mut().zip(unknowns) {
         *o = match *unknown {
             Unknown::Output(k) => outs[k].eps,
@@ -135,6 +137,9 @@ mod tests {
             bump_stop_stiffness: 2.0e5,
             tire_damping: 150.0,
             x1: 15.0,
+            actuator_gain: -2.5,
+            actuator_lag: 0.02,
+            payload_mass: -30.0,
             ..Params::plausible()
         };
         let u = Inputs {
@@ -143,7 +148,7 @@ mod tests {
             actuator_force: 25.0,
         };
         let mut m = Model::initialize(p, 0.0, u).unwrap();
-        m.set_state([0.021, 0.35, 0.004, -0.12]).unwrap();
+        m.set_state([0.021, 0.35, 0.004, -0.12, 40.0]).unwrap();
         m
     }
 
@@ -173,7 +178,7 @@ mod tests {
         }
         let e = evaluate(m.params(), m.equilibrium(), &x, &u);
         let outs = output_values(&x, &e);
-        let ders = [x[1], e.wheel_accel, x[3], e.body_accel];
+        let ders = state_derivative(m.params(), &x, &u, &e);
         unknowns
             .iter()
             .map(|un| match *un {
@@ -186,13 +191,17 @@ mod tests {
     #[test]
     fn the_sets_of_knowns_and_unknowns_are_the_documented_ones() {
         let k: Vec<u32> = all_knowns().iter().map(|(vr, _)| *vr).collect();
-        assert_eq!(k, [3, 4, 5, 6, 20, 21, 22]);
+        assert_eq!(k, [3, 4, 5, 6, 13, 20, 21, 22]);
+        assert_eq!(known(13), Ok(Known::State(4)));
         assert_eq!(known(4), Ok(Known::State(0)));
         assert_eq!(known(6), Ok(Known::State(1)));
         assert_eq!(known(3), Ok(Known::State(2)));
         assert_eq!(known(5), Ok(Known::State(3)));
         let u: Vec<u32> = all_unknowns().iter().map(|(vr, _)| *vr).collect();
-        assert_eq!(u, [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 30, 31, 32, 33]);
+        assert_eq!(
+            u,
+            [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 30, 31, 32, 33, 34]
+        );
         assert!(known(100).unwrap_err().contains("m1"));
         assert!(unknown(9999).unwrap_err().contains("9999"));
     }

@@ -6,33 +6,34 @@
 //! importer's settings of the instance it restores into (a state saved by a run that stopped at
 //! 1 s can be continued beyond 1 s).
 //!
-//! Serialized form, format version 1: pointer-free, fixed length ([`SERIALIZED_SIZE`] bytes),
+//! Serialized form, format version 2: pointer-free, fixed length ([`SERIALIZED_SIZE`] bytes),
 //! little-endian, fields in this order:
 //!
 //! | bytes | field |
 //! |---|---|
 //! | 4 | magic `b"QCAR"` |
-//! | u32 | format version (1) |
+//! | u32 | format version (2; version 1 had 27 parameters and 4 states) |
 //! | u8 | mode ([`Mode::code`]: 0 Instantiated, 1 Initialization, 2 Event, 3 Continuous-Time, 4 Step, 5 Terminated, 6 Error) |
 //! | u8 | phase: 0 before initialization, 1 initialized |
 //! | u8 | cubic tanh warning already given (0/1) |
 //! | f64 ×2 | start time, time |
-//! | u32 | number of parameters `n` (27) |
+//! | u32 | number of parameters `n` (29) |
 //! | f64 ×n | the parameters in variable-table order (Integer/Boolean as their codes) |
 //! | f64 ×3 | inputs `road_height`, `road_velocity`, `actuator_force` |
 //! | f64 ×2 | static compressions `s0`, `D0` (0 before initialization) |
-//! | f64 ×4 | state `[wheel_pos, wheel_vel, body_pos, body_vel]` (0 before initialization) |
+//! | f64 ×5 | state `[wheel_pos, wheel_vel, body_pos, body_vel, actuator_applied_force]` (0 before initialization) |
 //!
 //! Deserialization checks the length, magic, version, every code and that every number is
 //! finite, then rebuilds and validates the model (`Model::restore`); bad data is an error.
 
+use crate::model::forces::N_STATES;
 use crate::model::{Equilibrium, Inputs, Model, Params};
 use crate::variables::{parameters, Slot, VARIABLES};
 
 use super::instance::{Core, Mode};
 
 pub const MAGIC: [u8; 4] = *b"QCAR";
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 const fn parameter_count() -> usize {
     let mut n = 0;
@@ -50,7 +51,8 @@ const fn parameter_count() -> usize {
 pub const N_PARAMS: usize = parameter_count();
 
 /// Length of every serialized FMU state.
-pub const SERIALIZED_SIZE: usize = 4 + 4 + 3 + 2 * 8 + 4 + N_PARAMS * 8 + 3 * 8 + 2 * 8 + 4 * 8;
+pub const SERIALIZED_SIZE: usize =
+    4 + 4 + 3 + 2 * 8 + 4 + N_PARAMS * 8 + 3 * 8 + 2 * 8 + N_STATES * 8;
 
 /// Tag of a live snapshot behind an `FMUstate` pointer.
 const LIVE: u64 = u64::from_le_bytes(*b"QCARsnap");
@@ -104,7 +106,7 @@ impl Snapshot {
                 inputs,
                 self.start_time,
                 Equilibrium { s0: 0.0, d0: 0.0 },
-                [0.0; 4],
+                [0.0; N_STATES],
                 false,
             ),
             Core::Running(m) => (
@@ -184,7 +186,7 @@ impl Snapshot {
             actuator_force,
         };
         let [s0, d0] = r.f64s::<2>()?;
-        let state = r.f64s::<4>()?;
+        let state = r.f64s::<N_STATES>()?;
 
         let setup_mode = matches!(
             mode,
@@ -239,6 +241,9 @@ mod tests {
             k2: 0.83,
             tanh_mode: crate::model::TanhMode::Cubic,
             tire_lift_off: true,
+            actuator_gain: 2.0,
+            actuator_lag: 0.01,
+            payload_mass: -20.0,
             ..Params::plausible()
         };
         let mut m = Model::initialize(p, 0.5, Inputs::road(0.01)).unwrap();
@@ -284,7 +289,7 @@ mod tests {
         bad_magic[0] = b'X';
         cases.push((bad_magic, "magic"));
         let mut bad_version = good.clone();
-        bad_version[4] = 2;
+        bad_version[4] = 1;
         cases.push((bad_version, "version"));
         let mut bad_mode = good.clone();
         bad_mode[8] = 42;
@@ -301,7 +306,7 @@ mod tests {
         negative_mass[M1_AT..M1_AT + 8].copy_from_slice(&(-1.0f64).to_le_bytes());
         cases.push((negative_mass, "m1"));
         let mut diverged = good.clone();
-        let state_at = SERIALIZED_SIZE - 32;
+        let state_at = SERIALIZED_SIZE - 8 * N_STATES;
         diverged[state_at..state_at + 8].copy_from_slice(&5.0f64.to_le_bytes());
         cases.push((diverged, "diverged"));
         for (bytes, expected) in cases {

@@ -12,15 +12,20 @@ use super::params::{Params, TanhMode};
 pub trait Scalar: DualNum<Primitive = f64> + Copy {}
 impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
 
-/// Continuous state `[z1, v1, z2, v2]`: wheel position and velocity, body position and velocity,
-/// from the static equilibrium, up positive.
-pub type State<T = f64> = [T; 4];
+/// Continuous state `[z1, v1, z2, v2, Fa]`: wheel position and velocity, body position and
+/// velocity, from the static equilibrium, up positive, and the applied actuator force of the
+/// actuator's first-order lag (unused, derivative 0, while `actuator.lag` = 0).
+pub type State<T = f64> = [T; N_STATES];
+
+/// Number of continuous states.
+pub const N_STATES: usize = 5;
 
 /// Index of each state in [`State`].
 pub const WHEEL_POS: usize = 0;
 pub const WHEEL_VEL: usize = 1;
 pub const BODY_POS: usize = 2;
 pub const BODY_VEL: usize = 3;
+pub const ACTUATOR_FORCE: usize = 4;
 
 /// The model inputs of model.md at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -29,7 +34,8 @@ pub struct Inputs<T = f64> {
     pub road_height: T,
     /// `road_velocity` qdot [m/s] (feeds tire damping only).
     pub road_velocity: T,
-    /// `actuator_force` Fa [N], positive pushing body and wheel apart.
+    /// `actuator_force` u [N], the actuator's command: the applied force pushing body and wheel
+    /// apart is `actuator.gain * u` (through `actuator.lag`).
     pub actuator_force: T,
 }
 
@@ -70,6 +76,8 @@ pub struct Evaluation<T = f64> {
     pub friction: T,
     /// Bump stop Fb.
     pub bump_stop: T,
+    /// Applied actuator force Fa (the lag state, or `gain * u` without lag).
+    pub actuator: T,
     /// Total suspension force Fsusp = Fs + Fd + Ff + Fb + Fa.
     pub suspension: T,
     /// Total tire force, clamped at 0 with lift-off.
@@ -99,7 +107,7 @@ pub fn evaluate<T: Scalar>(
     x: &State<T>,
     u: &Inputs<T>,
 ) -> Evaluation<T> {
-    let [z1, v1, z2, v2] = *x;
+    let [z1, v1, z2, v2, lagged] = *x;
     let d = z1 - z2;
     let s = d + eq.s0;
     let sdot = v1 - v2;
@@ -124,7 +132,12 @@ pub fn evaluate<T: Scalar>(
     } else {
         T::zero()
     };
-    let suspension = spring + damper + friction + bump_stop + u.actuator_force;
+    let actuator = if p.actuator_lag > 0.0 {
+        lagged
+    } else {
+        u.actuator_force * p.actuator_gain
+    };
+    let suspension = spring + damper + friction + bump_stop + actuator;
 
     let tire_compression = u.road_height - z1 + eq.d0;
     let dd = tire_compression;
@@ -143,6 +156,7 @@ pub fn evaluate<T: Scalar>(
         damper,
         friction,
         bump_stop,
+        actuator,
         suspension,
         tire,
         tire_compression,
@@ -152,7 +166,7 @@ pub fn evaluate<T: Scalar>(
     }
 }
 
-/// The state derivative `[v1, z1'', v2, z2'']`.
+/// The state derivative `[v1, z1'', v2, z2'', Fa']` with `lag Fa' = gain u - Fa` (0 without lag).
 pub fn derivatives<T: Scalar>(
     p: &Params,
     eq: &Equilibrium,
@@ -160,7 +174,28 @@ pub fn derivatives<T: Scalar>(
     u: &Inputs<T>,
 ) -> State<T> {
     let e = evaluate(p, eq, x, u);
-    [x[WHEEL_VEL], e.wheel_accel, x[BODY_VEL], e.body_accel]
+    state_derivative(p, x, u, &e)
+}
+
+/// The state derivative from an evaluation already made at `x`, `u`.
+pub fn state_derivative<T: Scalar>(
+    p: &Params,
+    x: &State<T>,
+    u: &Inputs<T>,
+    e: &Evaluation<T>,
+) -> State<T> {
+    let actuator_rate = if p.actuator_lag > 0.0 {
+        (u.actuator_force * p.actuator_gain - x[ACTUATOR_FORCE]) / p.actuator_lag
+    } else {
+        T::zero()
+    };
+    [
+        x[WHEEL_VEL],
+        e.wheel_accel,
+        x[BODY_VEL],
+        e.body_accel,
+        actuator_rate,
+    ]
 }
 
 /// Static suspension force at rest (`sdot = 0`, `d = 0`): spring plus the damper's constant term.
@@ -176,7 +211,7 @@ pub fn tire_polynomial(p: &Params, d: f64) -> f64 {
 /// Every output of model.md, in `Outputs::NAMES` order, for any scalar: the one reading of state
 /// and evaluation that the simulation's outputs, the linearization and the FMI Jacobian share.
 pub fn output_values<T: Scalar>(x: &State<T>, e: &Evaluation<T>) -> [T; 12] {
-    let [z1, v1, z2, v2] = *x;
+    let [z1, v1, z2, v2, _] = *x;
     [
         e.body_accel,
         e.wheel_accel,

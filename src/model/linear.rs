@@ -46,12 +46,15 @@ pub struct Linearization {
 }
 
 /// The parameters the linearization is taken of: the damper slope set to the mean of compression
-/// and rebound (the piecewise-linear damper has no derivative at `sdot = 0`).
+/// and rebound (the piecewise-linear damper has no derivative at `sdot = 0`), and the actuator
+/// without its lag (`Fa = gain * u`: the passive car's modes; the lag only filters the actuator
+/// input column).
 pub fn mean_slope_params(p: &Params) -> Params {
     let mean = 0.5 * (p.x2 + p.x3);
     Params {
         x2: mean,
         x3: mean,
+        actuator_lag: 0.0,
         ..p.clone()
     }
 }
@@ -68,7 +71,7 @@ pub fn linearize(p: &Params) -> Result<Linearization, ModelError> {
                 Dual64::from(0.0)
             }
         };
-        let x: State<Dual64> = [seed(0), seed(1), seed(2), seed(3)];
+        let x: State<Dual64> = [seed(0), seed(1), seed(2), seed(3), Dual64::from(0.0)];
         let u = Inputs {
             road_height: seed(4),
             road_velocity: seed(5),

@@ -60,6 +60,8 @@ pub struct Params {
     pub tire_lift_off: bool,
     pub tire_damping: f64,
     pub payload_mass: f64,
+    pub actuator_gain: f64,
+    pub actuator_lag: f64,
 }
 
 /// The named parameter sets of model.md.
@@ -103,6 +105,8 @@ impl Params {
             tire_lift_off: false,
             tire_damping: 0.0,
             payload_mass: 0.0,
+            actuator_gain: 1.0,
+            actuator_lag: 0.0,
         }
     }
 
@@ -165,6 +169,8 @@ impl Params {
             ("bump_stop.stiffness", self.bump_stop_stiffness),
             ("tire.damping", self.tire_damping),
             ("payload.mass", self.payload_mass),
+            ("actuator.gain", self.actuator_gain),
+            ("actuator.lag", self.actuator_lag),
         ];
         for (name, value) in all {
             if !value.is_finite() {
@@ -196,7 +202,7 @@ impl Params {
             ("bump_stop.gap", self.bump_stop_gap),
             ("bump_stop.stiffness", self.bump_stop_stiffness),
             ("tire.damping", self.tire_damping),
-            ("payload.mass", self.payload_mass),
+            ("actuator.lag", self.actuator_lag),
         ];
         for (name, value) in non_negative {
             if value < 0.0 {
@@ -204,6 +210,14 @@ impl Params {
                     "{name} = {value} must be >= 0"
                 )));
             }
+        }
+        // A body lighter than the nominal is a negative payload, down to half the nominal mass.
+        if self.payload_mass < -0.5 * self.m2 {
+            return Err(ModelError::NonPhysical(format!(
+                "payload.mass = {} must be >= -0.5 * m2 = {}",
+                self.payload_mass,
+                -0.5 * self.m2
+            )));
         }
         Ok(())
     }

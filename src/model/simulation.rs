@@ -2,7 +2,10 @@
 //! that the CLI, the FMU's step, the tests and the benchmarks share.
 
 use super::equilibrium::static_equilibrium;
-use super::forces::{evaluate, output_values, Equilibrium, Evaluation, Inputs, State};
+use super::forces::{
+    evaluate, output_values, state_derivative, Equilibrium, Evaluation, Inputs, State,
+    ACTUATOR_FORCE,
+};
 use super::integrator::{advance, check_state};
 use super::params::{Params, TanhMode};
 use super::ModelError;
@@ -93,15 +96,17 @@ pub struct Model {
 
 impl Model {
     /// Initializes at time `t0` with `inputs` held: static equilibrium for the parameters (with the
-    /// degradation factors then in force), state `z1 = z2 = road_height`, velocities 0.
+    /// degradation factors then in force), state `z1 = z2 = road_height`, velocities 0, applied
+    /// actuator force `gain * u(t0)`.
     pub fn initialize(params: Params, t0: f64, inputs: Inputs) -> Result<Self, ModelError> {
         check_inputs(&inputs)?;
         let equilibrium = static_equilibrium(&params)?;
         let q = inputs.road_height;
+        let applied = params.actuator_gain * inputs.actuator_force;
         Ok(Self {
             params,
             equilibrium,
-            state: [q, 0.0, q, 0.0],
+            state: [q, 0.0, q, 0.0, applied],
             inputs,
             time: t0,
             cubic_range_warned: false,
@@ -137,9 +142,13 @@ impl Model {
     }
 
     /// Replaces the parameters mid-run (tunable parameters). `s0`, `D0` are kept: the body sags
-    /// or rises, as a real car whose springs age.
+    /// or rises, as a real car whose springs age. When `actuator.lag` is switched on from 0, the
+    /// lag state (unused until then) starts at the force applied so far, `gain * u`.
     pub fn set_params(&mut self, params: Params) -> Result<(), ModelError> {
         params.validate()?;
+        if self.params.actuator_lag == 0.0 && params.actuator_lag > 0.0 {
+            self.state[ACTUATOR_FORCE] = self.params.actuator_gain * self.inputs.actuator_force;
+        }
         self.params = params;
         Ok(())
     }
@@ -199,7 +208,7 @@ impl Model {
     /// The state derivative at the current state and held inputs (Model Exchange).
     pub fn derivatives(&self) -> State {
         let e = self.evaluation();
-        [self.state[1], e.wheel_accel, self.state[3], e.body_accel]
+        state_derivative(&self.params, &self.state, &self.inputs, &e)
     }
 
     /// The outputs at the current state and held inputs.

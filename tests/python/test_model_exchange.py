@@ -69,42 +69,52 @@ def test_directional_derivatives_equal_finite_differences(unzipdir):
     assert xml.get("providesDirectionalDerivatives" if fmi3 else "providesDirectionalDerivative") == "true"
     der = [u.variable for u in md.derivatives]
     states = [v.derivative for v in der]
-    assert [s.name for s in states] == ["wheel_pos", "wheel_vel", "body_pos", "body_vel"]
+    assert [s.name for s in states] == ["wheel_pos", "wheel_vel", "body_pos", "body_vel",
+                                        "actuator_applied_force"]
     v = {x.name: x for x in md.modelVariables}
     set_real = fmu.setFloat64 if fmi3 else fmu.setReal
     road_vr = v["road_height"].valueReference
+    # an actuator with a lag: its applied force is the fifth state (tunable: set in Event Mode)
+    fmu.enterEventMode()
+    set_real([v["actuator.gain"].valueReference, v["actuator.lag"].valueReference,
+              v["actuator_force"].valueReference], [-2.0, 0.025, 15.0])
+    fmu.enterContinuousTimeMode()
+    n = len(states)
 
     def derivatives(x, q):
         set_real([road_vr], [q])
-        fmu.setContinuousStates((c_double * 4)(*x), 4)
-        dx = (c_double * 4)()
-        (fmu.getContinuousStateDerivatives if fmi3 else fmu.getDerivatives)(dx, 4)
+        fmu.setContinuousStates((c_double * n)(*x), n)
+        dx = (c_double * n)()
+        (fmu.getContinuousStateDerivatives if fmi3 else fmu.getDerivatives)(dx, n)
         return np.array(dx[:])
 
     # away from the damper's switch (sdot = v1 - v2 clearly non-zero)
-    x0, q0 = np.array([0.004, 0.25, -0.006, -0.08]), 0.003
+    x0, q0 = np.array([0.004, 0.25, -0.006, -0.08, 12.0]), 0.003
     known = [s.valueReference for s in states] + [road_vr]
     unknown = [d.valueReference for d in der]
-    jac_fd = np.empty((4, 5))
-    for j in range(5):
-        h = 1e-7
+    # the lag's own law, independent of the FMU: lag * Fa' = gain * u - Fa
+    assert derivatives(x0, q0)[4] == pytest.approx((-2.0 * 15.0 - 12.0) / 0.025, rel=1e-12)
+    jac_fd = np.empty((n, n + 1))
+    for j in range(n + 1):
+        h = 1e-3 if j == 4 else 1e-7  # a force state: a step in N
         xp, xm = x0.copy(), x0.copy()
         qp = qm = q0
-        if j < 4:
+        if j < n:
             xp[j] += h
             xm[j] -= h
         else:
             qp, qm = q0 + h, q0 - h
         jac_fd[:, j] = (derivatives(xp, qp) - derivatives(xm, qm)) / (2 * h)
     derivatives(x0, q0)
-    jac = np.empty((4, 5))
-    for j in range(5):
-        seed = [0.0] * 5
+    jac = np.empty((n, n + 1))
+    for j in range(n + 1):
+        seed = [0.0] * (n + 1)
         seed[j] = 1.0
         jac[:, j] = fmu.getDirectionalDerivative(unknown, known, seed)
     fmu.terminate()
     fmu.freeInstance()
     scale = np.maximum(np.abs(jac_fd), 1.0)
     assert np.all(np.abs(jac - jac_fd) / scale < 1e-5), f"AD\n{jac}\nfinite differences\n{jac_fd}"
-    # structure: dz/dt = v exactly
-    assert jac[0].tolist() == [0, 1, 0, 0, 0] and jac[2].tolist() == [0, 0, 0, 1, 0]
+    # structure: dz/dt = v exactly; the lag state decays at 1 / lag
+    assert jac[0].tolist() == [0, 1, 0, 0, 0, 0] and jac[2].tolist() == [0, 0, 0, 1, 0, 0]
+    assert jac[4, 4] == pytest.approx(-1 / 0.025, rel=1e-12)

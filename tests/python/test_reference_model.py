@@ -25,6 +25,8 @@ DEFAULTS = {
     "tire.lift_off": 0,
     "tire.damping": 0.0,
     "payload.mass": 0.0,
+    "actuator.gain": 1.0,
+    "actuator.lag": 0.0,
 }
 PAPER = {
     "tire.c3": 5000.0, "tire.c4": 500000.0, "tire.c5": 500000.0,
@@ -59,10 +61,16 @@ class Reference:
         p = self.p
         return p["degradation.k3"] * (p["tire.c3"] * D + p["tire.c4"] * D**2 + p["tire.c5"] * D**3)
 
+    def applied(self, x, u):
+        """The actuator's applied force: its lag state, or gain * command without lag."""
+        p = self.p
+        return x[4] if p["actuator.lag"] > 0 else p["actuator.gain"] * u[2]
+
     def forces(self, x, u):
         p = self.p
-        z1, v1, z2, v2 = x
-        q, qdot, fa = u
+        z1, v1, z2, v2, _ = x
+        q, qdot, _ = u
+        fa = self.applied(x, u)
         d = z1 - z2
         s = self.s0 + d
         sdot = v1 - v2
@@ -87,16 +95,19 @@ class Reference:
 
     def deriv(self, x, u):
         f = self.forces(x, u)
-        return np.array([x[1], f["a1"], x[3], f["a2"]])
+        lag = self.p["actuator.lag"]
+        # lag * Fa' = gain * u - Fa; the state is unused (derivative 0) without lag
+        dfa = (self.p["actuator.gain"] * u[2] - x[4]) / lag if lag > 0 else 0.0
+        return np.array([x[1], f["a1"], x[3], f["a2"], dfa])
 
     def outputs(self, x, u):
         f = self.forces(x, u)
-        z1, v1, z2, v2 = x
+        z1, v1, z2, v2, _ = x
         return [f["a2"], f["a1"], z2, z1, v2, v1, z2 - z1, f["D"], f["fs"], f["fd"], f["ft"], f["fsusp"]]
 
     def simulate(self, t, u):
         """One communication step per sample interval, input u[k] held over [t_k, t_k+1]."""
-        x = np.array([u[0][0], 0.0, u[0][0], 0.0])
+        x = np.array([u[0][0], 0.0, u[0][0], 0.0, self.p["actuator.gain"] * u[0][2]])
         rows = [self.outputs(x, u[0])]
         hmax = self.p["solver.step"]
         for k in range(len(t) - 1):
@@ -123,6 +134,11 @@ CASES = {
             "tire.damping": 200.0, "tire.lift_off": 1, "payload.mass": 60.0, "damper.x1": 8.0,
         },
         dict(rms=0.025),
+    ),
+    # a lighter body (signed payload) driven by an actuator of negative gain behind a lag
+    "actuator": (
+        {"payload.mass": -60.0, "actuator.gain": -2.5, "actuator.lag": 0.03, "degradation.k2": 0.9},
+        dict(rms=0.01),
     ),
 }
 

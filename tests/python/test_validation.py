@@ -15,7 +15,7 @@ TUNABLE = [
     "damper.x1", "damper.x2", "damper.x3", "damper.x4", "damper.x5", "damper.x6", "damper.sigma_dz",
     "degradation.k1", "degradation.k2", "degradation.k3",
     "friction.force", "friction.v_eps", "bump_stop.gap", "bump_stop.stiffness",
-    "tire.lift_off", "tire.damping", "payload.mass",
+    "tire.lift_off", "tire.damping", "payload.mass", "actuator.gain", "actuator.lag",
 ]
 FIXED = ["m1", "m2", "gravity", "damper.tanh_mode", "solver.step"]
 INPUTS = ["road_height", "road_velocity", "actuator_force"]
@@ -44,7 +44,9 @@ def test_model_description_has_the_variables_of_model_md(fmu_path, version):
         assert v[name].causality == "parameter" and v[name].variability == "fixed", name
     assert v["tire.lift_off"].type == "Boolean"
     assert v["damper.tanh_mode"].type == ("Int32" if version == "fmi3" else "Integer")
-    assert md.numberOfContinuousStates == 4
+    # wheel and body positions and velocities, and the actuator lag's applied force (model.md)
+    assert md.numberOfContinuousStates == 5
+    assert v["actuator_applied_force"].causality == "local"
     assert md.numberOfEventIndicators == 0
     ex = md.defaultExperiment
     assert (float(ex.startTime), float(ex.stopTime), float(ex.stepSize)) == (0.0, 10.24, 0.001)
