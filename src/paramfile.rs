@@ -1,13 +1,16 @@
 //! Parameter files (`../shared/spec/diagnosis.md`, "Baseline parameter file"): a flat JSON object
 //! of FMI parameter names to numbers (Booleans as 0/1 or true/false), or the name of a built-in set.
-//! Names not given keep their `plausible` defaults; an unknown name is an error.
+//! Names not given keep their `plausible` defaults; an unknown name is an error. The file must be
+//! UTF-8 (a leading byte-order mark is allowed); errors are one line and quote at most
+//! [`crate::timeseries::QUOTE_LIMIT`] characters of the file.
 
 use std::path::Path;
 
 use serde_json::{Map, Value};
 
 use crate::model::{params::PARAMETER_SETS, Params};
-use crate::variables::{parameters, set_parameter};
+use crate::timeseries::{decode_utf8, quote};
+use crate::variables::{by_name, parameters, set_parameter};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ParamFileError {
@@ -18,6 +21,9 @@ pub enum ParamFileError {
         path: String,
         source: std::io::Error,
     },
+    /// Not UTF-8 text: `path:LINE: invalid UTF-8 ...`.
+    #[error("{0}")]
+    Encoding(String),
 }
 
 /// Parses parameter-file text. `origin` names the file in error messages.
@@ -26,6 +32,7 @@ pub fn parse(text: &str, origin: &str) -> Result<Params, ParamFileError> {
         path: origin.to_string(),
         message,
     };
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let value: Value = serde_json::from_str(text).map_err(|e| {
         invalid(format!(
             "not valid JSON at line {}, column {}: {e}",
@@ -45,7 +52,8 @@ pub fn parse(text: &str, origin: &str) -> Result<Params, ParamFileError> {
 fn named_set(name: &str) -> Result<Params, String> {
     Params::named(name).ok_or_else(|| {
         format!(
-            "unknown parameter set '{name}' (built-in sets: {})",
+            "unknown parameter set {} (built-in sets: {})",
+            quote(name),
             PARAMETER_SETS.join(", ")
         )
     })
@@ -54,17 +62,34 @@ fn named_set(name: &str) -> Result<Params, String> {
 fn from_object(map: &Map<String, Value>) -> Result<Params, String> {
     let mut params = Params::plausible();
     for (name, value) in map {
+        let shown = quote(name);
+        if by_name(name).is_none() {
+            return Err(format!("{shown}: unknown parameter"));
+        }
         let number = match value {
-            Value::Number(n) => n
-                .as_f64()
-                .ok_or_else(|| format!("'{name}': {n} is not a finite number"))?,
+            Value::Number(n) => n.as_f64().filter(|v| v.is_finite()).ok_or_else(|| {
+                format!("{shown}: {} is not a finite number", quote(&n.to_string()))
+            })?,
             Value::Bool(b) => f64::from(u8::from(*b)),
-            other => return Err(format!("'{name}': expected a number, got {other}")),
+            other => {
+                return Err(format!(
+                    "{shown}: expected a number, got {}",
+                    quote(&excerpt(other))
+                ))
+            }
         };
-        set_parameter(&mut params, name, number).map_err(|e| format!("'{name}': {e}"))?;
+        set_parameter(&mut params, name, number).map_err(|e| format!("{shown}: {e}"))?;
     }
     params.validate().map_err(|e| e.to_string())?;
     Ok(params)
+}
+
+/// `value` as JSON text (a string without its quotes), for [`quote`].
+fn excerpt(value: &Value) -> String {
+    match value {
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
 }
 
 /// Loads `--params`/`--baseline`: a built-in set name, or a JSON parameter file.
@@ -73,11 +98,12 @@ pub fn load(arg: &str) -> Result<Params, ParamFileError> {
         return Ok(params);
     }
     let path = Path::new(arg);
-    let text = std::fs::read_to_string(path).map_err(|source| ParamFileError::Io {
+    let bytes = std::fs::read(path).map_err(|source| ParamFileError::Io {
         path: arg.to_string(),
         source,
     })?;
-    parse(&text, arg)
+    let text = decode_utf8(&bytes, arg).map_err(|e| ParamFileError::Encoding(e.0))?;
+    parse(text, arg)
 }
 
 /// Writes every parameter of `params` as a flat JSON object, in variable-table order, so that
@@ -131,6 +157,38 @@ mod tests {
         let e = parse("{", "b.json").unwrap_err().to_string();
         assert!(e.contains("line 1"), "{e}");
         assert!(parse(r#"{"time": 1}"#, "b.json").is_err());
+    }
+
+    #[test]
+    fn byte_order_mark_encoding_and_long_text() {
+        let p = parse("\u{feff}{\"m1\": 30}", "b.json").unwrap();
+        assert_eq!(p.m1, 30.0);
+        let long = "x".repeat(5_000_000);
+        for text in [
+            format!(r#"{{"{long}": 1}}"#),
+            format!(r#"{{"m1": "{long}"}}"#),
+            format!(r#""{long}""#),
+            format!(r#"{{"m1": [{}1]}}"#, "1,".repeat(1_000_000)),
+        ] {
+            let e = parse(&text, "b.json").unwrap_err().to_string();
+            assert!(
+                e.len() < 200 && e.contains('…'),
+                "{}",
+                &e[..e.len().min(300)]
+            );
+        }
+        let e = parse(r#"{"m1": 1e400}"#, "b.json").unwrap_err().to_string();
+        assert!(e.starts_with("b.json: not valid JSON at line 1"), "{e}");
+        let dir = std::env::temp_dir().join(format!("qcar-pf-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("p.json");
+        std::fs::write(&path, b"{\n  \"m1\": 30,\n  \"m\xe92\": 1\n}\n").unwrap();
+        let e = load(path.to_str().unwrap()).unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!("{}:3: invalid UTF-8 at byte 5", path.display())),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -15,10 +15,8 @@ pub struct CsvError(pub String);
 /// `actuator_force` (optional, 0 if absent); other columns are ignored. Leading `# key: value`
 /// comment lines are skipped. Time must be finite and strictly increasing.
 pub fn read_inputs(path: &Path) -> Result<InputSeries, CsvError> {
-    let name = path.display().to_string();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| CsvError(format!("{name}: cannot read: {e}")))?;
-    parse_inputs(&text, &name)
+    let text = read_text(path)?;
+    parse_inputs(&text, &path.display().to_string())
 }
 
 /// [`read_inputs`] on text already in memory; `origin` names it in errors.
@@ -77,10 +75,8 @@ impl Columns {
 /// lines first, then a header; other columns ignored). Every value used must be a finite number
 /// and `time` must increase with each step within [`UNIFORM_TOLERANCE`] of the median step.
 pub fn read_columns(path: &Path, names: &[&str]) -> Result<Columns, CsvError> {
-    let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CsvError(format!("{origin}: cannot read: {e}")))?;
-    parse_columns(&text, &origin, names)
+    let text = read_text(path)?;
+    parse_columns(&text, &path.display().to_string(), names)
 }
 
 /// [`read_columns`] on text in memory; `origin` names it in errors.
@@ -122,10 +118,88 @@ pub struct Table {
     pub lines: Vec<u64>,
 }
 
-/// The project's one CSV column reader. Leading `#` comment lines (`# key: value` kept as
-/// metadata), one header row, then rows of numbers; blank lines are skipped and other columns
-/// ignored. `time` and every `required` column must be present; every value read must be a finite
-/// number; `time` must satisfy `sampling`. Errors are one line: `origin:LINE: column 'NAME': ...`.
+/// Most characters of a file's text quoted in an error message (see [`quote`]).
+pub const QUOTE_LIMIT: usize = 80;
+
+/// Text from an input file as it is quoted in an error message: between single quotes, control
+/// characters escaped (`\n`, `\u{1b}`) so the message stays one line, and at most
+/// [`QUOTE_LIMIT`] characters of it; a longer text is cut with an ellipsis and its length given,
+/// `'1111…' (5000000 characters)`.
+pub fn quote(text: &str) -> String {
+    let mut out = String::from("'");
+    let mut used = 0;
+    let mut shown = 0;
+    for c in text.chars() {
+        let piece: String = if c.is_control() {
+            c.escape_default().collect()
+        } else {
+            c.to_string()
+        };
+        let width = piece.chars().count();
+        if used + width > QUOTE_LIMIT {
+            break;
+        }
+        used += width;
+        shown += 1;
+        out.push_str(&piece);
+    }
+    let total = text.chars().count();
+    if shown < total {
+        out.push_str(&format!("…' ({total} characters)"));
+    } else {
+        out.push('\'');
+    }
+    out
+}
+
+/// Reads a text file that must be UTF-8: an unreadable file or invalid UTF-8 is a one-line
+/// error naming the file and, for invalid UTF-8, the line and the byte of the line
+/// (`origin:LINE: invalid UTF-8 ...`).
+pub fn read_text(path: &Path) -> Result<String, CsvError> {
+    let origin = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| CsvError(format!("{origin}: cannot read: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| utf8_error(e.as_bytes(), e.utf8_error(), &origin))
+}
+
+/// `bytes` as text, or the error of [`read_text`] for its first invalid UTF-8 sequence.
+pub fn decode_utf8<'a>(bytes: &'a [u8], origin: &str) -> Result<&'a str, CsvError> {
+    std::str::from_utf8(bytes).map_err(|e| utf8_error(bytes, e, origin))
+}
+
+fn utf8_error(bytes: &[u8], e: std::str::Utf8Error, origin: &str) -> CsvError {
+    let at = e.valid_up_to();
+    let before = &bytes[..at];
+    let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+    let line_start = before
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |p| p + 1);
+    let len = e.error_len().unwrap_or(bytes.len() - at).clamp(1, 4);
+    let sequence: Vec<String> = bytes[at..at + len]
+        .iter()
+        .map(|b| format!("0x{b:02x}"))
+        .collect();
+    CsvError(format!(
+        "{origin}:{line}: invalid UTF-8 at byte {} of the line ({}{}): the file must be UTF-8 text",
+        at - line_start + 1,
+        sequence.join(" "),
+        if e.error_len().is_none() {
+            ", cut off at the end of the file"
+        } else {
+            ""
+        }
+    ))
+}
+
+/// The project's one CSV column reader. An optional UTF-8 byte-order mark, leading `#` comment
+/// lines (`# key: value` kept as metadata), one header row, then rows of numbers; blank (or
+/// whitespace-only) lines are skipped and other columns ignored. Every row must have exactly
+/// the header's number of fields, and the last row must end with a line end: a final line
+/// without one cannot be told from a line cut off inside its last field (`-3.5e-05` cut to
+/// `-3.5e-0` is still a number), so it is refused. `time` and every `required` column must be
+/// present once; every value read must be a finite number; `time` must satisfy `sampling`.
+/// Errors are one line, `origin:LINE: column 'NAME': ...`, quoting at most [`QUOTE_LIMIT`]
+/// characters of the file.
 pub fn parse_table(
     text: &str,
     origin: &str,
@@ -134,6 +208,8 @@ pub fn parse_table(
     sampling: Sampling,
 ) -> Result<Table, CsvError> {
     let err = |line: u64, m: String| CsvError(format!("{origin}:{line}: {m}"));
+    // A byte-order mark is an encoding signature, not part of the first name.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut offset = 0;
     let mut comments = Vec::new();
     for line in text.split_inclusive('\n') {
@@ -147,28 +223,66 @@ pub fn parse_table(
     }
     let skipped = text[..offset].matches('\n').count() as u64;
     let header_line = skipped + 1;
+    // The last line, when it has no line end and holds more than blanks.
+    let cut_line = (!text.ends_with(['\n', '\r'])).then(|| {
+        let start = text.rfind(['\n', '\r']).map_or(0, |p| p + 1);
+        (start, text.matches('\n').count() as u64 + 1)
+    });
+    let cut_line = cut_line.filter(|(start, _)| !text[*start..].trim().is_empty());
+    let cut_off = |line: u64| {
+        err(
+            line,
+            "the last line has no line end: the file may be cut off mid-line (end the line \
+             with a newline if it is complete)"
+                .into(),
+        )
+    };
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .flexible(true)
         .from_reader(&text.as_bytes()[offset..]);
     let headers = reader
         .headers()
-        .map_err(|e| err(header_line, format!("bad header: {e}")))?
+        .map_err(|e| {
+            err(
+                header_line,
+                format!("bad header: {}", quote(&e.to_string())),
+            )
+        })?
         .clone();
-    let position = |name: &str| headers.iter().position(|h| h == name);
+    let position = |name: &str| -> Result<Option<usize>, CsvError> {
+        let mut found = headers.iter().enumerate().filter(|(_, h)| *h == name);
+        let first = found.next().map(|(i, _)| i);
+        if let Some((again, _)) = found.next() {
+            return Err(err(
+                header_line,
+                format!(
+                    "column {}: appears more than once in the header (fields {} and {})",
+                    quote(name),
+                    first.unwrap_or(0) + 1,
+                    again + 1
+                ),
+            ));
+        }
+        Ok(first)
+    };
     let mut columns = Vec::with_capacity(1 + required.len() + optional.len());
     for name in std::iter::once(&"time").chain(required) {
-        columns.push(position(name).ok_or_else(|| {
+        columns.push(position(name)?.ok_or_else(|| {
             err(
                 header_line,
                 format!(
-                    "missing column '{name}' (header: {})",
-                    headers.iter().collect::<Vec<_>>().join(",")
+                    "missing column {} (header: {})",
+                    quote(name),
+                    quote(&headers.iter().collect::<Vec<_>>().join(","))
                 ),
             )
         })?);
     }
-    let present: Vec<Option<usize>> = optional.iter().map(|n| position(n)).collect();
+    let present = optional
+        .iter()
+        .map(|n| position(n))
+        .collect::<Result<Vec<Option<usize>>, CsvError>>()?;
     columns.extend(present.iter().flatten());
 
     let mut data: Vec<Vec<f64>> = vec![Vec::new(); columns.len()];
@@ -178,34 +292,52 @@ pub fn parse_table(
     loop {
         let more = reader.read_record(&mut record).map_err(|e| {
             let line = e.position().map_or(0, |p| p.line()) + skipped;
-            err(line, e.to_string())
+            err(line, quote(&e.to_string()))
         })?;
         if !more {
             break;
         }
+        let start = record.position().map_or(0, |p| p.byte() as usize) + offset;
         let line = record.position().map_or(0, |p| p.line()) + skipped;
-        for (out, &col) in data.iter_mut().zip(&columns) {
-            let field = record.get(col).ok_or_else(|| {
-                err(
-                    line,
-                    format!(
-                        "column '{}': missing value ({} fields, the header has {})",
-                        &headers[col],
-                        record.len(),
-                        headers.len()
-                    ),
+        if let Some((cut_start, cut)) = cut_line {
+            if start >= cut_start {
+                return Err(cut_off(cut));
+            }
+        }
+        if record.len() == 1 && record[0].is_empty() && headers.len() > 1 {
+            continue; // a line of blanks
+        }
+        if record.len() != headers.len() {
+            let n = headers.len();
+            let message = if record.len() < n {
+                format!(
+                    "column {}: missing value ({} fields, the header has {n})",
+                    quote(&headers[record.len()]),
+                    record.len()
                 )
-            })?;
+            } else {
+                format!(
+                    "field {}: extra value {} ({} fields, the header has {n})",
+                    n + 1,
+                    quote(&record[n]),
+                    record.len()
+                )
+            };
+            return Err(err(line, message));
+        }
+        for (out, &col) in data.iter_mut().zip(&columns) {
+            let field = &record[col];
+            let name = quote(&headers[col]);
             let v: f64 = field.parse().map_err(|_| {
                 err(
                     line,
-                    format!("column '{}': '{field}' is not a number", &headers[col]),
+                    format!("column {name}: {} is not a number", quote(field)),
                 )
             })?;
             if !v.is_finite() {
                 return Err(err(
                     line,
-                    format!("column '{}': {field} is not finite", &headers[col]),
+                    format!("column {name}: {} is not finite", quote(field)),
                 ));
             }
             out.push(v);
@@ -225,12 +357,26 @@ pub fn parse_table(
         }
         lines.push(line);
     }
+    if let Some((_, cut)) = cut_line.filter(|(_, line)| *line > header_line) {
+        // a last row that began on an earlier line (a quoted line break)
+        return Err(cut_off(cut));
+    }
     let time = data.remove(0);
     let n = time.len();
     if n < 2 {
         return Err(err(
             lines.last().copied().unwrap_or(header_line),
             format!("column 'time': needs at least two samples, found {n}"),
+        ));
+    }
+    let span = time[n - 1] - time[0];
+    let rate_hz = (n - 1) as f64 / span;
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return Err(err(
+            lines[n - 1],
+            format!(
+                "column 'time': {n} samples over {span} s give no finite sampling rate ({rate_hz} Hz)"
+            ),
         ));
     }
     if sampling == Sampling::Uniform {
@@ -264,7 +410,7 @@ pub fn parse_table(
         .map(|p| p.and_then(|_| rest.next()))
         .collect();
     Ok(Table {
-        rate_hz: (n - 1) as f64 / (time[n - 1] - time[0]),
+        rate_hz,
         time,
         required: required_values,
         optional: optional_values,
@@ -477,6 +623,137 @@ mod tests {
             );
             assert!(text.len() < 26, "{text}");
         }
+    }
+
+    fn columns_error(text: &str) -> String {
+        parse_columns(text, "r.csv", &["a"]).unwrap_err().0
+    }
+
+    #[test]
+    fn every_row_has_the_header_field_count() {
+        // An extra or a missing field is refused even where no column read is affected.
+        let e = columns_error("time,a,b\n0,1,2\n0.5,1,2,3\n1,1,2\n");
+        assert_eq!(
+            e,
+            "r.csv:3: field 4: extra value '3' (4 fields, the header has 3)"
+        );
+        let e = columns_error("time,a,b\n0,1,2\n0.5,1\n1,1,2\n");
+        assert_eq!(
+            e,
+            "r.csv:3: column 'b': missing value (2 fields, the header has 3)"
+        );
+        // Blank and whitespace-only lines are no rows.
+        let c = parse_columns("time,a,b\n0,1,2\n\n   \n0.5,1,2\n", "r.csv", &["a"]).unwrap();
+        assert_eq!(c.time, vec![0.0, 0.5]);
+    }
+
+    #[test]
+    fn a_last_line_without_line_end_is_refused() {
+        // "0.1234" cut to "0.12": the field count is complete, the number is not.
+        let e = columns_error("# c\ntime,a\n0,1\n0.5,2\n1,0.12");
+        assert!(
+            e.starts_with("r.csv:5: the last line has no line end"),
+            "{e}"
+        );
+        let e = columns_error("time,a,b\n0,1,2\n0.5,1,2\n1,1");
+        assert!(
+            e.starts_with("r.csv:4: the last line has no line end"),
+            "{e}"
+        );
+        // Trailing blanks after the last line end, CRLF line ends: complete.
+        for text in ["time,a\n0,1\n0.5,2\n  ", "time,a\r\n0,1\r\n0.5,2\r\n"] {
+            assert_eq!(
+                parse_columns(text, "r.csv", &["a"]).unwrap().time,
+                vec![0.0, 0.5]
+            );
+        }
+        // A cut header is a missing column.
+        let e = columns_error("time,");
+        assert!(e.starts_with("r.csv:1: missing column 'a'"), "{e}");
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_not_part_of_the_first_name() {
+        let c = parse_columns("\u{feff}time,a\n0,1\n0.5,2\n", "r.csv", &["a"]).unwrap();
+        assert_eq!(c.values, vec![vec![1.0, 2.0]]);
+        let c = parse_columns("\u{feff}# k: v\ntime,a\n0,1\n0.5,2\n", "r.csv", &["a"]).unwrap();
+        assert_eq!(c.comment("k"), Some("v"));
+    }
+
+    #[test]
+    fn long_fields_are_quoted_in_part_and_control_characters_escaped() {
+        let long = "7".repeat(5_000_000);
+        let e = columns_error(&format!("time,a\n0,1\n0.5,x{long}\n"));
+        assert!(e.len() < 200, "{} characters", e.len());
+        assert!(
+            e.starts_with(&format!(
+                "r.csv:3: column 'a': 'x{}…' (5000001 characters)",
+                &long[..79]
+            )),
+            "{e}"
+        );
+        assert_eq!(quote("a\nb"), "'a\\nb'");
+        assert_eq!(quote(&"é".repeat(80)), format!("'{}'", "é".repeat(80)));
+        assert_eq!(
+            quote(&"é".repeat(81)),
+            format!("'{}…' (81 characters)", "é".repeat(80))
+        );
+        // A quoted field with a line break does not break the message.
+        let e = columns_error("time,a\n0,1\n0.5,\"1\n2\"\n");
+        assert_eq!(e.lines().count(), 1, "{e}");
+        // The header quoted in a missing-column message is cut as well.
+        let e = parse_columns(&format!("time,{long}\n0,1\n"), "r.csv", &["a"])
+            .unwrap_err()
+            .0;
+        assert!(e.len() < 200, "{e}");
+    }
+
+    #[test]
+    fn invalid_utf8_is_reported_at_its_line() {
+        let e = decode_utf8(b"time,a\n0,1\n0.5,\xff2\n", "r.csv")
+            .unwrap_err()
+            .0;
+        assert_eq!(
+            e,
+            "r.csv:3: invalid UTF-8 at byte 5 of the line (0xff): the file must be UTF-8 text"
+        );
+        let e = decode_utf8(b"time,a\n0,\xc3", "r.csv").unwrap_err().0;
+        assert!(
+            e.starts_with("r.csv:2: invalid UTF-8 at byte 3") && e.contains("cut off"),
+            "{e}"
+        );
+        assert_eq!(
+            decode_utf8("time,é\n".as_bytes(), "r.csv").unwrap(),
+            "time,é\n"
+        );
+        let dir = std::env::temp_dir().join(format!("qcar-ts-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bad.csv");
+        std::fs::write(&path, b"time,a\n\x80\n").unwrap();
+        let e = read_text(&path).unwrap_err().0;
+        assert!(
+            e.starts_with(&format!("{}:2: invalid UTF-8", path.display())),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn columns_read_must_be_unique_and_the_rate_finite() {
+        let e = columns_error("time,a,time\n0,1,0\n0.5,2,0.5\n");
+        assert_eq!(
+            e,
+            "r.csv:1: column 'time': appears more than once in the header (fields 1 and 3)"
+        );
+        // Another column may repeat.
+        assert!(parse_columns("time,a,b,b\n0,1,2,2\n1,1,2,2\n", "r.csv", &["a"]).is_ok());
+        let e = parse_inputs("time,road_height\n-1.7e308,0\n1.7e308,0\n", "r.csv")
+            .unwrap_err()
+            .0;
+        assert!(
+            e.starts_with("r.csv:3: column 'time'") && e.contains("sampling rate"),
+            "{e}"
+        );
     }
 
     #[test]
