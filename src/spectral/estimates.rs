@@ -34,8 +34,15 @@ pub fn coherence(s: &CrossSpectra) -> Vec<Option<f64>> {
     (0..s.gxx.len())
         .map(|k| {
             let a = s.gxy[k].norm();
-            let g = ratio(a * a, s.gxx[k])?;
-            ratio(g, s.gyy[k])
+            let a2 = a * a;
+            if a2.is_normal() || (a2 == 0.0 && a == 0.0) {
+                let g = ratio(a2, s.gxx[k])?;
+                ratio(g, s.gyy[k])
+            } else {
+                // |Gxy|^2 overflows or underflows although the coherence (at most 1) does not.
+                let r = ratio(ratio(a, s.gxx[k].sqrt())?, s.gyy[k].sqrt())?;
+                Some(r * r)
+            }
         })
         .collect()
 }

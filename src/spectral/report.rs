@@ -26,7 +26,7 @@ use super::peaks::{self, Peak, MIN_PROMINENCE_DB};
 use super::welch::{CrossSpectra, Welch, WelchSettings};
 use super::xcorr::{self, CrossCorrelation};
 use super::{plot, SpectraError};
-use crate::timeseries::format_number;
+use crate::timeseries::{format_number, quote};
 
 /// Largest relative deviation of a time step from the median step still taken as uniform
 /// sampling.
@@ -104,10 +104,8 @@ pub struct Signals {
 
 /// Reads `time`, `input` and `output` from the CSV at `path` (see the module documentation).
 pub fn read_signals(path: &Path, input: &str, output: &str) -> Result<Signals, SpectraError> {
-    let name = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| SpectraError::Input(format!("{name}: cannot read: {e}")))?;
-    parse_signals(&text, &name, input, output)
+    let text = crate::timeseries::read_text(path).map_err(|e| SpectraError::Input(e.0))?;
+    parse_signals(&text, &path.display().to_string(), input, output)
 }
 
 /// [`read_signals`] on text in memory; `origin` names it in errors (the project's one column
@@ -319,6 +317,68 @@ impl JsonObject {
     }
 }
 
+/// Refuses an analysis whose spectra are not finite numbers: finite samples whose squares or
+/// sums overflow (values beyond about 1e154) would otherwise come out as `null` everywhere, and
+/// so would a density that underflows (values below about 1e-154). Names the column(s) at fault
+/// and their largest magnitude.
+pub fn check_finite(
+    analysis: &Analysis,
+    signals: &Signals,
+    input: &str,
+    output: &str,
+) -> Result<(), String> {
+    let peak = |v: &[f64]| v.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    let too_large = |columns: String, values: f64, what: &str| {
+        format!(
+            "{columns}: values up to {values:e} are too large for the spectral estimates (the \
+             {what} is not finite): rescale the data (another unit)"
+        )
+    };
+    let (x, y) = (quote(input), quote(output));
+    let both = || format!("columns {x} and {y}");
+    let peak_xy = peak(&signals.input).max(peak(&signals.output));
+    let s = &analysis.spectra;
+    if s.gxx.iter().any(|g| !g.is_finite()) {
+        return Err(too_large(
+            format!("column {x}"),
+            peak(&signals.input),
+            "power spectral density",
+        ));
+    }
+    if s.gyy.iter().any(|g| !g.is_finite()) {
+        return Err(too_large(
+            format!("column {y}"),
+            peak(&signals.output),
+            "power spectral density",
+        ));
+    }
+    if s.gxy
+        .iter()
+        .any(|g| !(g.re.is_finite() && g.im.is_finite()))
+    {
+        return Err(too_large(both(), peak_xy, "cross spectral density"));
+    }
+    // Underflow: a varying column whose density is subnormal somewhere, or zero everywhere,
+    // has lost its spectrum (every ratio of it would be undefined).
+    for (name, values, g) in [(&x, &signals.input, &s.gxx), (&y, &signals.output, &s.gyy)] {
+        let varies = values.iter().any(|v| *v != values[0]);
+        let subnormal = g.iter().any(|v| *v != 0.0 && !v.is_normal());
+        if varies && (subnormal || g.iter().all(|v| *v == 0.0)) {
+            return Err(format!(
+                "column {name}: values up to {:e} are too small for the spectral estimates (the \
+                 power spectral density underflows): rescale the data (another unit)",
+                peak(values)
+            ));
+        }
+    }
+    let coherence_lost = (0..s.gxx.len())
+        .any(|k| s.gxx[k] > 0.0 && s.gyy[k] > 0.0 && analysis.coherence[k].is_none());
+    if coherence_lost {
+        return Err(too_large(both(), peak_xy, "coherence"));
+    }
+    Ok(())
+}
+
 /// Reads the file, analyses it and writes every output (all or nothing).
 pub fn run(opts: &SpectraOptions) -> Result<SpectraSummary, SpectraError> {
     let settings = opts.settings();
@@ -338,6 +398,8 @@ pub fn run(opts: &SpectraOptions) -> Result<SpectraSummary, SpectraError> {
         opts.max_lag_s,
     )
     .map_err(|e| SpectraError::Settings(format!("{}: {e}", opts.file.display())))?;
+    check_finite(&analysis, &signals, &opts.input, &opts.output)
+        .map_err(|e| SpectraError::Input(format!("{}: {e}", opts.file.display())))?;
     let mut files = vec![
         (
             "spectra.json".to_string(),
@@ -430,6 +492,53 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("at least two samples"), "{e}");
+    }
+
+    #[test]
+    fn extreme_magnitudes_give_the_same_estimates_or_an_error_naming_the_column() {
+        let x = crate::spectral::testutil::white_noise(2048, 7);
+        let y: Vec<f64> = x.iter().zip(&x[1..]).map(|(a, b)| a + 0.5 * b).collect();
+        let x = &x[..y.len()];
+        let scaled = |v: &[f64], s: f64| v.iter().map(|a| a * s).collect::<Vec<f64>>();
+        let signals = |x: Vec<f64>, y: Vec<f64>| Signals {
+            time: (0..x.len()).map(|k| k as f64 / 100.0).collect(),
+            input: x,
+            output: y,
+            rate_hz: 100.0,
+        };
+        let reference = analyse(x, &y, 100.0, WelchSettings::default(), 1.0).unwrap();
+        // 1e100: |Gxy|^2 and the energy product overflow, the estimates do not.
+        for s in [1e100, 1e-100] {
+            let (xs, ys) = (scaled(x, s), scaled(&y, s));
+            let a = analyse(&xs, &ys, 100.0, WelchSettings::default(), 1.0).unwrap();
+            check_finite(&a, &signals(xs, ys), "x", "y").unwrap();
+            for (got, want) in a.coherence.iter().zip(&reference.coherence) {
+                let (got, want) = (got.unwrap(), want.unwrap());
+                assert!(
+                    (got - want).abs() < 1e-12,
+                    "coherence {got} vs {want} at {s}"
+                );
+            }
+            for (got, want) in a.xcorr.r.iter().zip(&reference.xcorr.r) {
+                let (got, want) = (got.unwrap(), want.unwrap());
+                assert!((got - want).abs() < 1e-12, "xcorr {got} vs {want} at {s}");
+            }
+        }
+        // 1e160 and 1.7976931348623157e308: the densities overflow; 1e-300: they underflow.
+        for (sx, sy, column, what) in [
+            (1e160, 1.0, "column 'x'", "too large"),
+            (1.0, 1e-300, "column 'y'", "too small"),
+            (f64::MAX / 8.0, 1.0, "column 'x'", "too large"),
+        ] {
+            let (xs, ys) = (scaled(x, sx), scaled(&y, sy));
+            let a = analyse(&xs, &ys, 100.0, WelchSettings::default(), 1.0).unwrap();
+            let e = check_finite(&a, &signals(xs, ys), "x", "y").unwrap_err();
+            assert!(e.starts_with(column) && e.contains(what), "{e}");
+        }
+        // A constant (here zero) column is undefined, not an error.
+        let zeros = vec![0.0; y.len()];
+        let a = analyse(x, &zeros, 100.0, WelchSettings::default(), 1.0).unwrap();
+        check_finite(&a, &signals(x.to_vec(), zeros), "x", "y").unwrap();
     }
 
     #[test]

@@ -46,6 +46,7 @@ pub fn normalized_xcorr(x: &[f64], y: &[f64], max_lag: usize, rate_hz: f64) -> C
     let n = x.len();
     let max_lag = max_lag.min(n.saturating_sub(1));
     let centred = |v: &[f64]| {
+        let v = unit_scaled(v);
         let mean = v.iter().sum::<f64>() / n as f64;
         v.iter().map(|a| a - mean).collect::<Vec<f64>>()
     };
@@ -69,6 +70,25 @@ pub fn normalized_xcorr(x: &[f64], y: &[f64], max_lag: usize, rate_hz: f64) -> C
             })
             .collect(),
     }
+}
+
+/// `v` scaled by a power of two (exact, so r(k) is the same to the last bit) so that its largest
+/// magnitude is near 1 when it is far from it: otherwise the product of the two energies
+/// overflows for values beyond about 1e75 (r would be 0) or underflows below about 1e-75 (r
+/// undefined). Signals between 2^-200 and 2^200 (about 1e-60 to 1e60) are not touched.
+fn unit_scaled(v: &[f64]) -> Vec<f64> {
+    let peak = v.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+    if !(peak.is_finite() && peak > 0.0) {
+        return v.to_vec();
+    }
+    let exponent = peak.log2().floor() as i32;
+    if (-200..=200).contains(&exponent) {
+        return v.to_vec();
+    }
+    // Two factors, each a normal power of two, for the whole exponent range.
+    let half = -exponent / 2;
+    let (a, b) = (2f64.powi(half), 2f64.powi(-exponent - half));
+    v.iter().map(|x| x * a * b).collect()
 }
 
 /// `sum_t x[t] y[t + k]` for `k = -L ..= L`, summed directly.
@@ -137,6 +157,23 @@ fn fast_len(n: usize) -> usize {
 mod tests {
     use super::*;
     use crate::spectral::testutil::white_noise;
+
+    #[test]
+    fn power_of_two_scaling_leaves_r_unchanged_to_the_bit() {
+        let x = white_noise(3000, 3);
+        let y: Vec<f64> = x.iter().zip(&x[2..]).map(|(a, b)| a - 0.3 * b).collect();
+        let x = &x[..y.len()];
+        let reference = normalized_xcorr(x, &y, 40, 100.0);
+        for s in [2f64.powi(900), 2f64.powi(-900), 2f64.powi(1000)] {
+            let xs: Vec<f64> = x.iter().map(|a| a * s).collect();
+            let ys: Vec<f64> = y.iter().map(|a| a / s.sqrt()).collect();
+            assert_eq!(
+                normalized_xcorr(&xs, &ys, 40, 100.0).r,
+                reference.r,
+                "{s:e}"
+            );
+        }
+    }
 
     #[test]
     fn delayed_copy_peaks_at_the_delay() {
