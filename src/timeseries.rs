@@ -192,8 +192,8 @@ fn utf8_error(bytes: &[u8], e: std::str::Utf8Error, origin: &str) -> CsvError {
 }
 
 /// The project's one CSV column reader. An optional UTF-8 byte-order mark, leading `#` comment
-/// lines (`# key: value` kept as metadata), one header row, then rows of numbers; blank (or
-/// whitespace-only) lines are skipped and other columns ignored. Every row must have exactly
+/// lines (`# key: value` kept as metadata), one header row, then rows of numbers, lines ending
+/// in `\n` or `\r\n`; blank (or whitespace-only) lines are skipped and other columns ignored. Every row must have exactly
 /// the header's number of fields, and the last row must end with a line end: a final line
 /// without one cannot be told from a line cut off inside its last field (`-3.5e-05` cut to
 /// `-3.5e-0` is still a number), so it is refused. `time` and every `required` column must be
@@ -210,6 +210,23 @@ pub fn parse_table(
     let err = |line: u64, m: String| CsvError(format!("{origin}:{line}: {m}"));
     // A byte-order mark is an encoding signature, not part of the first name.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    // A lone carriage return would end a row for the CSV parser but not a line for the line
+    // numbers (nor for the comment lines): line ends are \n or \r\n (a final \r is one).
+    let bytes = text.as_bytes();
+    if let Some(p) =
+        (0..bytes.len().saturating_sub(1)).find(|&p| bytes[p] == b'\r' && bytes[p + 1] != b'\n')
+    {
+        let line = text[..p].matches('\n').count() as u64 + 1;
+        let start = text[..p].rfind('\n').map_or(0, |s| s + 1);
+        return Err(err(
+            line,
+            format!(
+                "a carriage return without a line feed at byte {} of the line: line ends must \
+                 be \\n or \\r\\n",
+                p - start + 1
+            ),
+        ));
+    }
     let mut offset = 0;
     let mut comments = Vec::new();
     for line in text.split_inclusive('\n') {
@@ -221,8 +238,9 @@ pub fn parse_table(
             comments.push((k.trim().to_string(), v.trim().to_string()));
         }
     }
-    let skipped = text[..offset].matches('\n').count() as u64;
-    let header_line = skipped + 1;
+    // Line numbers come from the byte offsets: the CSV parser's own line count lags behind
+    // after \r\n line ends.
+    let mut line_of = LineCounter::new(text);
     // The last line, when it has no line end and holds more than blanks.
     let cut_line = (!text.ends_with(['\n', '\r'])).then(|| {
         let start = text.rfind(['\n', '\r']).map_or(0, |p| p + 1);
@@ -244,12 +262,15 @@ pub fn parse_table(
     let headers = reader
         .headers()
         .map_err(|e| {
+            let at = e.position().map_or(0, |p| p.byte() as usize);
             err(
-                header_line,
+                LineCounter::new(text).line(offset + at),
                 format!("bad header: {}", quote(&e.to_string())),
             )
         })?
         .clone();
+    let byte_of = |p: Option<&csv::Position>| offset + p.map_or(0, |p| p.byte() as usize);
+    let (_, header_line) = line_of.start(byte_of(headers.position()));
     let position = |name: &str| -> Result<Option<usize>, CsvError> {
         let mut found = headers.iter().enumerate().filter(|(_, h)| *h == name);
         let first = found.next().map(|(i, _)| i);
@@ -291,14 +312,13 @@ pub fn parse_table(
     let mut record = csv::StringRecord::new();
     loop {
         let more = reader.read_record(&mut record).map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line()) + skipped;
+            let line = LineCounter::new(text).line(byte_of(e.position()));
             err(line, quote(&e.to_string()))
         })?;
         if !more {
             break;
         }
-        let start = record.position().map_or(0, |p| p.byte() as usize) + offset;
-        let line = record.position().map_or(0, |p| p.line()) + skipped;
+        let (start, line) = line_of.start(byte_of(record.position()));
         if let Some((cut_start, cut)) = cut_line {
             if start >= cut_start {
                 return Err(cut_off(cut));
@@ -347,7 +367,11 @@ pub fn parse_table(
             if t <= previous {
                 return Err(err(
                     line,
-                    format!("column 'time': {t} does not increase (previous {previous})"),
+                    format!(
+                        "column 'time': {} does not increase (previous {})",
+                        format_number(t),
+                        format_number(previous)
+                    ),
                 ));
             }
         }
@@ -375,7 +399,9 @@ pub fn parse_table(
         return Err(err(
             lines[n - 1],
             format!(
-                "column 'time': {n} samples over {span} s give no finite sampling rate ({rate_hz} Hz)"
+                "column 'time': {n} samples over {} s give no finite sampling rate ({} Hz)",
+                format_number(span),
+                format_number(rate_hz)
             ),
         ));
     }
@@ -395,7 +421,9 @@ pub fn parse_table(
                 return Err(err(
                     lines[k],
                     format!(
-                        "column 'time': non-uniform sampling: step {step} s differs from the typical (median) step {typical} s (relative jitter {:.1e}, limit {UNIFORM_TOLERANCE:e})",
+                        "column 'time': non-uniform sampling: step {} s differs from the typical (median) step {} s (relative jitter {:.1e}, limit {UNIFORM_TOLERANCE:e})",
+                        format_number(step),
+                        format_number(typical),
                         deviation / typical
                     ),
                 ));
@@ -418,6 +446,42 @@ pub fn parse_table(
         header_line,
         lines,
     })
+}
+
+/// 1-based line numbers of byte offsets met in increasing order (each newline counted once).
+struct LineCounter<'a> {
+    text: &'a str,
+    counted_to: usize,
+    line: u64,
+}
+
+impl<'a> LineCounter<'a> {
+    fn new(text: &'a str) -> Self {
+        Self {
+            text,
+            counted_to: 0,
+            line: 1,
+        }
+    }
+
+    /// The start of the record the CSV parser places at `byte` (it may point at the line end
+    /// before it) and its line.
+    fn start(&mut self, byte: usize) -> (usize, u64) {
+        let bytes = self.text.as_bytes();
+        let mut start = byte.min(bytes.len());
+        while start < bytes.len() && matches!(bytes[start], b'\r' | b'\n') {
+            start += 1;
+        }
+        let from = self.counted_to.min(start);
+        self.line += bytes[from..start].iter().filter(|&&b| b == b'\n').count() as u64;
+        self.counted_to = self.counted_to.max(start);
+        (start, self.line)
+    }
+
+    /// The line of `byte` (counting from the start of the text).
+    fn line(mut self, byte: usize) -> u64 {
+        self.start(byte).1
+    }
 }
 
 /// How a number was printed: decimals after the point, significant digits, integer text.
@@ -642,6 +706,17 @@ mod tests {
             e,
             "r.csv:3: column 'b': missing value (2 fields, the header has 3)"
         );
+        // Line numbers hold with \r\n line ends and blank lines.
+        let e = columns_error("# c\r\ntime,a\r\n\r\n0,1\r\n0.5,x\r\n");
+        assert!(e.starts_with("r.csv:5: column 'a'"), "{e}");
+        let t = parse_table(
+            "time,a\r\n0,1\r\n\r\n0.5,2\r\n",
+            "r",
+            &["a"],
+            &[],
+            Sampling::Increasing,
+        );
+        assert_eq!(t.unwrap().lines, vec![2, 4]);
         // Blank and whitespace-only lines are no rows.
         let c = parse_columns("time,a,b\n0,1,2\n\n   \n0.5,1,2\n", "r.csv", &["a"]).unwrap();
         assert_eq!(c.time, vec![0.0, 0.5]);
@@ -667,6 +742,13 @@ mod tests {
                 vec![0.0, 0.5]
             );
         }
+        // Lone carriage returns are no line ends (they would shift the line numbers).
+        let e = columns_error("time,a\n0,1\r0.5,2\n");
+        assert!(
+            e.starts_with("r.csv:2: a carriage return without a line feed at byte 4"),
+            "{e}"
+        );
+        assert!(parse_columns("time,a\r\n0,1\r\n0.5,2\r", "r.csv", &["a"]).is_ok());
         // A cut header is a missing column.
         let e = columns_error("time,");
         assert!(e.starts_with("r.csv:1: missing column 'a'"), "{e}");
