@@ -9,7 +9,7 @@ use std::path::Path;
 use serde_json::{Map, Value};
 
 use crate::model::{params::PARAMETER_SETS, Params};
-use crate::timeseries::{decode_utf8, quote};
+use crate::timeseries::{decode_utf8, format_number, quote};
 use crate::variables::{by_name, parameters, set_parameter};
 
 #[derive(Debug, thiserror::Error)]
@@ -78,10 +78,37 @@ fn from_object(map: &Map<String, Value>) -> Result<Params, String> {
                 ))
             }
         };
-        set_parameter(&mut params, name, number).map_err(|e| format!("{shown}: {e}"))?;
+        set_parameter(&mut params, name, number)
+            .map_err(|e| format!("{shown}: {}", compact_numbers(&e)))?;
     }
-    params.validate().map_err(|e| e.to_string())?;
+    params
+        .validate()
+        .map_err(|e| compact_numbers(&e.to_string()))?;
     Ok(params)
+}
+
+/// `message` with every decimal number longer than 24 characters in exponent form: the model's
+/// messages print values in full (`1e300` as 301 digits, `-2e-300` with 300 zeros).
+fn compact_numbers(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut run = String::new();
+    let flush = |run: &mut String, out: &mut String| {
+        match run.parse::<f64>() {
+            Ok(v) if run.len() > 24 => out.push_str(&format_number(v)),
+            _ => out.push_str(run),
+        }
+        run.clear();
+    };
+    for c in message.chars() {
+        if c.is_ascii_digit() || c == '.' || (c == '-' && run.is_empty()) {
+            run.push(c);
+        } else {
+            flush(&mut run, &mut out);
+            out.push(c);
+        }
+    }
+    flush(&mut run, &mut out);
+    out
 }
 
 /// `value` as JSON text (a string without its quotes), for [`quote`].
@@ -177,6 +204,18 @@ mod tests {
                 &e[..e.len().min(300)]
             );
         }
+        // The model's messages print values in full: shortened here.
+        let e = parse(r#"{"m2": -2e-300}"#, "b.json")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "b.json: non-physical parameters: m2 = -2e-300 must be > 0"
+        );
+        let e = parse(r#"{"tire.lift_off": 1e300}"#, "b.json")
+            .unwrap_err()
+            .to_string();
+        assert!(e.ends_with("must be 0 or 1, got 1e300"), "{e}");
         let e = parse(r#"{"m1": 1e400}"#, "b.json").unwrap_err().to_string();
         assert!(e.starts_with("b.json: not valid JSON at line 1"), "{e}");
         let dir = std::env::temp_dir().join(format!("qcar-pf-{}", std::process::id()));
@@ -199,5 +238,15 @@ mod tests {
             ..Params::paper_table1()
         };
         assert_eq!(parse(&to_json(&p), "t").unwrap(), p);
+        // Found by tests/fuzz_inputs.rs: serde_json's default float parser reads this back 1 ulp
+        // off; the float_roundtrip feature reads every written number exactly.
+        let p = Params {
+            x5: 8.207855531985122e-181,
+            ..Params::plausible()
+        };
+        assert_eq!(
+            parse(&to_json(&p), "t").unwrap().x5.to_bits(),
+            p.x5.to_bits()
+        );
     }
 }
