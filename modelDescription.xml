@@ -4,8 +4,10 @@
   modelName="QuarterCar"
   instantiationToken="{6f0b7d2e-1c4a-4a8e-9a51-7a3c2d9e0b11}"
   description="Nonlinear quarter car (wheel and body masses, cubic spring, asymmetric damper, polynomial tire) with service-life degradation factors k1..k3 and optional strut friction, bump stop, tire lift-off, tire damping and payload"
+  author="the qcar developers"
   generationTool="qcar 0.1.0"
   version="0.1.0"
+  copyright="Copyright (c) 2026 the qcar developers"
   license="MIT OR Apache-2.0"
   variableNamingConvention="flat">
   <ModelExchange

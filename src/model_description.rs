@@ -23,6 +23,11 @@ pub const MODEL_DESCRIPTION: &str = "Nonlinear quarter car (wheel and body masse
     asymmetric damper, polynomial tire) with service-life degradation factors k1..k3 and optional \
     strut friction, bump stop, tire lift-off, tire damping and payload";
 
+/// `author` and `copyright` of both descriptions; `license` is the crate's license expression.
+pub const AUTHOR: &str = "the qcar developers";
+pub const COPYRIGHT: &str = "Copyright (c) 2026 the qcar developers";
+pub const LICENSE: &str = env!("CARGO_PKG_LICENSE");
+
 /// `generationTool`: the crate that generated the XML (no date, so the output is reproducible).
 const GENERATION_TOOL: &str = concat!("qcar ", env!("CARGO_PKG_VERSION"));
 
@@ -230,9 +235,11 @@ fn root_attributes(version_attr: (&'static str, &'static str), token_attr: &'sta
         ("modelName", MODEL_IDENTIFIER),
         (token_attr, INSTANTIATION_TOKEN),
         ("description", MODEL_DESCRIPTION),
+        ("author", AUTHOR),
         ("generationTool", GENERATION_TOOL),
         ("version", MODEL_VERSION),
-        ("license", env!("CARGO_PKG_LICENSE")),
+        ("copyright", COPYRIGHT),
+        ("license", LICENSE),
         ("variableNamingConvention", "flat"),
     ])
 }

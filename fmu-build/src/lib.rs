@@ -3,5 +3,6 @@
 //! tests can check an FMU's contents without a release build.
 
 pub mod documentation;
+pub mod licenses;
 pub mod package;
 pub mod ssv;

@@ -1,5 +1,6 @@
 //! `cargo run --release -p fmu-build`: builds the qcar library in release mode and writes
-//! `target/fmu/QuarterCar-fmi2.fmu` and `target/fmu/QuarterCar-fmi3.fmu`.
+//! `target/fmu/QuarterCar-fmi2.fmu` and `target/fmu/QuarterCar-fmi3.fmu`, with the licenses of
+//! the crates linked into the library (from `cargo metadata`) in `documentation/licenses/`.
 //! `cargo run -p fmu-build -- --write-model-description`: regenerates the committed FMI 3.0
 //! `modelDescription.xml` at the repository root (no library build).
 
@@ -8,6 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use anyhow::{bail, Context, Result};
+use fmu_build::licenses::linked_crates;
 use fmu_build::package::{contents, write_fmu, FmiVersion};
 use qcar::model_description::fmi3_model_description;
 
@@ -63,6 +65,7 @@ fn build_fmus(root: &Path) -> Result<()> {
         bail!("fmu-build packages x86_64 Linux binaries only; this host is not x86_64 Linux");
     }
     let library_path = build_library(root)?;
+    let linked = linked_crates(root).context("listing the crates linked into the library")?;
     let library = std::fs::read(&library_path)
         .with_context(|| format!("cannot read {}", library_path.display()))?;
     let out_dir = target_dir(root).join("fmu");
@@ -70,7 +73,7 @@ fn build_fmus(root: &Path) -> Result<()> {
         .with_context(|| format!("cannot create {}", out_dir.display()))?;
     for version in FmiVersion::ALL {
         let path = out_dir.join(version.file_name());
-        write_fmu(&path, &contents(version, &library))?;
+        write_fmu(&path, &contents(version, &library, &linked))?;
         println!("wrote {}", path.display());
     }
     Ok(())

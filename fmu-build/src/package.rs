@@ -18,6 +18,7 @@ use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, ZipWriter};
 
 use crate::documentation::index_html;
+use crate::licenses::{self, Crate};
 use crate::ssv::parameter_set;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -72,8 +73,9 @@ impl Entry {
     }
 }
 
-/// Every file of the FMU for `version`, `library` being the bytes of the shared library.
-pub fn contents(version: FmiVersion, library: &[u8]) -> Vec<Entry> {
+/// Every file of the FMU for `version`, `library` being the bytes of the shared library and
+/// `linked` the third-party crates in it (their licenses go to `documentation/licenses/`).
+pub fn contents(version: FmiVersion, library: &[u8], linked: &[Crate]) -> Vec<Entry> {
     let mut entries = vec![
         Entry::text("modelDescription.xml".into(), version.model_description()),
         Entry {
@@ -86,6 +88,9 @@ pub fn contents(version: FmiVersion, library: &[u8]) -> Vec<Entry> {
         },
         Entry::text("documentation/index.html".into(), index_html()),
     ];
+    for (path, text) in licenses::files(linked) {
+        entries.push(Entry::text(path, text));
+    }
     for name in PARAMETER_SETS {
         let params = Params::named(name).expect("PARAMETER_SETS names built-in sets");
         entries.push(Entry::text(

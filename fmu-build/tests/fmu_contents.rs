@@ -5,6 +5,7 @@ use std::collections::HashMap;
 use std::io::Read;
 
 use fmu_build::documentation::index_html;
+use fmu_build::licenses::{self, linked_crates, Crate};
 use fmu_build::package::{contents, write_fmu, FmiVersion};
 use fmu_build::ssv::parameter_set;
 use qcar::model::params::PARAMETER_SETS;
@@ -12,6 +13,17 @@ use qcar::model::Params;
 use qcar::model_description::{fmi2_model_description, fmi3_model_description};
 use qcar::variables::{by_name, parameters, set_parameter, Causality, Slot, VARIABLES};
 use roxmltree::{Document, Node};
+
+/// The crates linked into the library, from `cargo metadata` (once per test run).
+fn linked() -> &'static [Crate] {
+    static LINKED: std::sync::OnceLock<Vec<Crate>> = std::sync::OnceLock::new();
+    LINKED.get_or_init(|| {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .parent()
+            .unwrap();
+        linked_crates(root).expect("cargo metadata")
+    })
+}
 
 fn children<'a>(node: Node<'a, 'a>, name: &str) -> Vec<Node<'a, 'a>> {
     node.children().filter(|n| n.has_tag_name(name)).collect()
@@ -224,8 +236,9 @@ fn documentation_is_well_formed_and_names_every_variable() {
 #[test]
 fn an_fmu_archive_reads_back_with_the_platform_folder_of_its_version() {
     let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let linked = linked();
     for version in FmiVersion::ALL {
-        let entries = contents(version, b"not a real library");
+        let entries = contents(version, b"not a real library", linked);
         let path = dir.join(version.file_name());
         write_fmu(&path, &entries).unwrap();
         let mut zip = zip::ZipArchive::new(std::fs::File::open(&path).unwrap()).unwrap();
@@ -240,7 +253,13 @@ fn an_fmu_archive_reads_back_with_the_platform_folder_of_its_version() {
             "resources/paper-table1.ssv".to_string(),
             "resources/plausible.json".to_string(),
             "resources/plausible.ssv".to_string(),
+            "documentation/licenses/README.txt".to_string(),
         ];
+        expected.extend(
+            linked
+                .iter()
+                .map(|c| format!("documentation/licenses/{}-{}.txt", c.name, c.version)),
+        );
         expected.sort();
         assert_eq!(names, expected);
         let mut xml = String::new();
@@ -251,5 +270,163 @@ fn an_fmu_archive_reads_back_with_the_platform_folder_of_its_version() {
         assert_eq!(xml, version.model_description());
         let so = zip.by_name(&binary).unwrap();
         assert_eq!(so.unix_mode().map(|m| m & 0o777), Some(0o755));
+    }
+}
+
+/// The crates `cargo tree` (an independent walk of the same graph) shows as linked into the qcar
+/// library for the FMU's platform: normal edges, procedural macros left out. "name version" ->
+/// license expression.
+fn cargo_tree_crates() -> HashMap<String, String> {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap();
+    let out = std::process::Command::new(env!("CARGO"))
+        .args([
+            "tree",
+            "-p",
+            "qcar",
+            "-e",
+            "normal,no-proc-macro",
+            "--target",
+        ])
+        .arg(licenses::TARGET)
+        .args(["--prefix", "none", "--format", "{p}|{l}"])
+        .current_dir(root)
+        .output()
+        .expect("cargo tree runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with("qcar "))
+        .map(|l| {
+            let (package, license) = l.split_once('|').expect("name version|license");
+            let mut words = package.split_whitespace();
+            let name = words.next().unwrap();
+            let version = words.next().unwrap().trim_start_matches('v');
+            let license = license.trim_end_matches("(*)").trim();
+            (format!("{name} {version}"), license.to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn every_linked_crate_has_its_license_in_the_fmu() {
+    let linked = linked();
+    let tree = cargo_tree_crates();
+    let ours: HashMap<String, String> = linked
+        .iter()
+        .map(|c| (format!("{} {}", c.name, c.version), c.license.clone()))
+        .collect();
+    let mut missing: Vec<_> = tree.keys().filter(|k| !ours.contains_key(*k)).collect();
+    let mut extra: Vec<_> = ours.keys().filter(|k| !tree.contains_key(*k)).collect();
+    missing.sort();
+    extra.sort();
+    assert!(
+        missing.is_empty() && extra.is_empty(),
+        "not listed: {missing:?}; listed but not linked: {extra:?}"
+    );
+    assert!(linked.len() > 20, "{} crates", linked.len());
+    for (id, license) in &tree {
+        assert_eq!(&ours[id], license, "{id}");
+    }
+
+    let entries = contents(FmiVersion::Fmi3, b"lib", linked);
+    let text_of = |path: &str| {
+        let e = entries
+            .iter()
+            .find(|e| e.path == path)
+            .unwrap_or_else(|| panic!("{path} is not in the FMU"));
+        String::from_utf8(e.data.clone()).unwrap()
+    };
+    let index = text_of("documentation/licenses/README.txt");
+    for c in linked {
+        let file = format!("{}-{}.txt", c.name, c.version);
+        assert!(
+            index
+                .lines()
+                .any(|l| l.starts_with(&format!("{} {} ", c.name, c.version))
+                    && l.contains(&c.license)
+                    && l.ends_with(&file)),
+            "the index has no line for {} {}",
+            c.name,
+            c.version
+        );
+        let text = text_of(&format!("documentation/licenses/{file}"));
+        assert!(text.starts_with(&format!(
+            "{} {}\nlicense: {}\n",
+            c.name, c.version, c.license
+        )));
+        assert!(!c.texts.is_empty(), "{} has no license text", c.name);
+        for t in &c.texts {
+            assert!(
+                t.text.trim().len() > 100,
+                "{} {}: a short text",
+                c.name,
+                t.source
+            );
+            assert!(
+                text.contains(t.text.trim_end()),
+                "{}: {} missing",
+                c.name,
+                t.source
+            );
+            // the texts are licenses, not some other file
+            let lower = t.text.to_lowercase();
+            assert!(
+                [
+                    "permission",
+                    "license",
+                    "licence",
+                    "copyright",
+                    "public domain"
+                ]
+                .iter()
+                .any(|w| lower.contains(w)),
+                "{} {}: not a license text",
+                c.name,
+                t.source
+            );
+        }
+        // a crate's own files are used when it has them
+        let dir_has_files = c
+            .texts
+            .iter()
+            .all(|t| !t.source.starts_with("standard text"));
+        if !dir_has_files {
+            for id in licenses::spdx_identifiers(&c.license) {
+                assert!(
+                    c.texts
+                        .iter()
+                        .any(|t| t.source == format!("standard text of {id}")),
+                    "{}: no text for {id}",
+                    c.name
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn both_descriptions_name_author_copyright_and_license() {
+    let manifest = include_str!("../../Cargo.toml");
+    let license = manifest
+        .lines()
+        .find_map(|l| l.strip_prefix("license = "))
+        .expect("the qcar manifest has a license")
+        .trim_matches('"');
+    for text in [fmi2_model_description(), fmi3_model_description()] {
+        let doc = Document::parse(&text).unwrap();
+        let root = doc.root_element();
+        assert_eq!(attr(root, "author"), "the qcar developers");
+        assert_eq!(
+            attr(root, "copyright"),
+            "Copyright (c) 2026 the qcar developers"
+        );
+        assert_eq!(attr(root, "license"), license);
     }
 }
