@@ -11,7 +11,10 @@ their array (below 1e-12 of its largest magnitude, e.g. the Hann leakage floor b
 a multisine, whose relative value is meaningless) must agree to 1e-9 of the largest magnitude
 instead. The phase is compared in degrees to 1e-9 relative or 1e-9 degrees absolute. The random
 errors are checked as formulas of the reported coherence (1 - gamma2 near gamma2 = 1 magnifies the
-round-off of any two correct coherence estimates).
+round-off of any two correct coherence estimates) and, where 1 - gamma2 > 1e-3, as the same
+formulas of scipy's coherence to 1e-5. The resonance peak, its damping ratio and its bias error are
+checked against the filter that made the signal (scipy.signal.freqz) and the Hann window's noise
+bandwidth computed here, not against the tool's own bandwidth.
 """
 
 from __future__ import annotations
@@ -156,6 +159,11 @@ def cases(tmp_path_factory):
 @pytest.mark.parametrize("nperseg,overlap", SETTINGS)
 @pytest.mark.parametrize("name", list(SIGNALS))
 def test_every_array_matches_scipy(qcar_bin, cases, tmp_path, name, nperseg, overlap):
+    check_every_array(qcar_bin, cases, tmp_path, name, nperseg, overlap)
+
+
+def check_every_array(qcar_bin, cases, tmp_path, name, nperseg, overlap):
+    """Every array of spectra.json and spectra.csv against scipy / numpy (asserts)."""
     path, fs, x, y = cases[name]
     out = tmp_path / "out"
     proc = run_spectra(qcar_bin, path, out, "--nperseg", nperseg, "--overlap", overlap,
@@ -196,6 +204,22 @@ def test_every_array_matches_scipy(qcar_bin, cases, tmp_path, name, nperseg, ove
         }
     for key, expected in errors.items():
         compare(key, js[key], expected)
+    # ... and, where 1 - gamma2 is not dominated by round-off, the same formulas applied to
+    # scipy's own coherence (independent of the tool's numbers).
+    cxy = np.asarray(ref["cxy"], dtype=float)
+    usable = (1 - cxy > 1e-3) & (cxy > 1e-6)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        independent = {
+            "error_csd_random": 1 / (np.sqrt(cxy) * np.sqrt(nd)),
+            "error_coherence_random": np.sqrt(2) * (1 - cxy) / (np.sqrt(cxy) * np.sqrt(nd)),
+            "error_h_random": np.sqrt(1 - cxy) / (np.sqrt(cxy) * np.sqrt(2 * nd)),
+        }
+    assert usable.sum() > 10
+    for key, expected in independent.items():
+        np.testing.assert_allclose(as_array(js[key])[usable], expected[usable], rtol=1e-5,
+                                   err_msg=key)
+    np.testing.assert_allclose(as_array(js["error_psd_random"]), 1 / np.sqrt(
+        (len(x) - ref["noverlap"]) // step), rtol=1e-12)
 
     # spectra.csv carries the same per-bin numbers.
     table = np.genfromtxt(out / "spectra.csv", delimiter=",", names=True)
@@ -206,25 +230,56 @@ def test_every_array_matches_scipy(qcar_bin, cases, tmp_path, name, nperseg, ove
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
 
 
+def filter_resonance(fs):
+    """The filtered pair's true resonance, from its filter (scipy.signal.freqz on a fine grid):
+    the frequency of the |H| maximum and the half-power (-3 dB) bandwidth around it."""
+    r, theta = 0.95, 2 * np.pi * 20.0 / fs
+    f = np.linspace(0.01, fs / 2, 400_001)
+    _, h = signal.freqz([0.3, 0.2, -0.1], [1.0, -2 * r * np.cos(theta), r * r], worN=f, fs=fs)
+    m = np.abs(h)
+    k = int(np.argmax(m))
+    half = m[k] / np.sqrt(2)
+    low = np.interp(half, m[: k + 1], f[: k + 1])
+    high = np.interp(-half, -m[k:], f[k:])
+    return f[k], high - low
+
+
 def test_phase_lags_for_a_delayed_output(qcar_bin, cases, tmp_path):
     """scipy's convention Gxy = conj(X) Y: a delayed output has a falling, negative phase, and
-    the resonance of the filtered pair is found as a peak near 20 Hz."""
+    the resonance of the filtered pair is found where its filter has it, with the damping ratio
+    of the filter's half-power bandwidth and the bias error that bandwidth and the Hann window's
+    noise bandwidth give (both computed here: the filter from freqz, Be = fs sum(w^2) /
+    sum(w)^2 of scipy's Hann window)."""
     path, fs, x, y = cases["filtered"]
     out = tmp_path / "out"
-    proc = run_spectra(qcar_bin, path, out, "--nperseg", 512)
+    nperseg = 512
+    proc = run_spectra(qcar_bin, path, out, "--nperseg", nperseg)
     assert proc.returncode == 0, proc.stderr
     js = json.loads((out / "spectra.json").read_text())
     f = np.array(js["frequency_hz"])
     phase = as_array(js["h1_phase_deg"])
     band = (f > 1) & (f < 10)
     assert np.all(phase[band] < 0)
+    # the filter's phase plus the 3-sample delay (freqz), to a few degrees where the output's
+    # noise is small against it
+    r, theta = 0.95, 2 * np.pi * 20.0 / fs
+    _, h = signal.freqz([0.3, 0.2, -0.1], [1.0, -2 * r * np.cos(theta), r * r], worN=f[band],
+                        fs=fs)
+    expected = np.degrees(np.angle(h * np.exp(-2j * np.pi * f[band] * 3 / fs)))
+    difference = (phase[band] - expected + 180) % 360 - 180
+    assert np.max(np.abs(difference)) < 3.0, difference
     peaks = js["peaks"]
     assert len(peaks) >= 1, proc.stdout
     main = max(peaks, key=lambda p: p["magnitude"])
-    assert main["frequency_hz"] == pytest.approx(20.0, abs=1.0)
-    assert main["damping_ratio"] == pytest.approx(main["bandwidth_hz"] / (2 * main["frequency_hz"]))
-    be = 1.5 * js["rate_hz"] / 512
-    assert main["psd_bias_error"] == pytest.approx((be / main["bandwidth_hz"]) ** 2 / 3)
+    f0, bandwidth = filter_resonance(fs)
+    assert main["frequency_hz"] == pytest.approx(f0, abs=fs / nperseg)
+    # 512 points at 200 Hz: bins of 0.39 Hz across a 3.3 Hz wide peak, a few % of bandwidth
+    assert main["bandwidth_hz"] == pytest.approx(bandwidth, rel=0.05)
+    assert main["damping_ratio"] == pytest.approx(bandwidth / (2 * f0), rel=0.05)
+    w = signal.get_window("hann", nperseg)
+    be = js["rate_hz"] * np.sum(w**2) / np.sum(w) ** 2
+    assert js["noise_bandwidth_hz"] == pytest.approx(be, rel=1e-12)
+    assert main["psd_bias_error"] == pytest.approx((be / bandwidth) ** 2 / 3, rel=0.1)
     assert set(main) == {"frequency_hz", "magnitude", "bandwidth_hz", "damping_ratio",
                          "psd_bias_error"}
 
@@ -339,8 +394,11 @@ def test_bad_settings(qcar_bin, tmp_path):
     check_rejected(proc, out, tmp_path / "missing.csv", "cannot read")
 
 
-def test_worst_relative_difference_report():
-    """Prints the worst relative difference to scipy / numpy seen above (run with -s to see)."""
+def test_worst_relative_difference_report(qcar_bin, cases, tmp_path):
+    """Prints the worst relative difference to scipy / numpy seen in this session (run with -s
+    to see). Run alone it checks one setting itself first, so it always asserts something."""
+    check_every_array(qcar_bin, cases, tmp_path, "multisine", 256, 0.5)
+    assert "coherence" in WORST and "h1_magnitude" in WORST
     for name, worst in sorted(WORST.items()):
         print(f"spectra vs scipy: {name:24s} worst difference {worst:.3g}")
     assert all(w <= RTOL for name, w in WORST.items() if name != "xcorr")
