@@ -43,8 +43,10 @@ cargo fmt --all -- --check
 stage clippy
 cargo clippy --workspace --all-targets -- -D warnings
 
+# The tests run optimized: the diagnosis tests calibrate and search on real simulations, which
+# take minutes unoptimized. The release build after them reuses every dependency.
 stage test
-cargo test --workspace
+cargo test --workspace --release
 
 # One release build of the whole workspace (the cdylib inside the FMUs, the qcar binary and
 # fmu-build); fmu-build then finds everything up to date.

@@ -194,9 +194,9 @@ fn utf8_error(bytes: &[u8], e: std::str::Utf8Error, origin: &str) -> CsvError {
 /// The project's one CSV column reader. An optional UTF-8 byte-order mark, leading `#` comment
 /// lines (`# key: value` kept as metadata), one header row, then rows of numbers, lines ending
 /// in `\n` or `\r\n`; blank (or whitespace-only) lines are skipped and other columns ignored. Every row must have exactly
-/// the header's number of fields, and the last row must end with a line end: a final line
-/// without one cannot be told from a line cut off inside its last field (`-3.5e-05` cut to
-/// `-3.5e-0` is still a number), so it is refused. `time` and every `required` column must be
+/// the header's number of fields. A last row without a line end is accepted when complete, and
+/// refused as cut off when its last field is shorter than every earlier value of that field
+/// (`0.1234` cut to `0.12`). `time` and every `required` column must be
 /// present once; every value read must be a finite number; `time` must satisfy `sampling`.
 /// Errors are one line, `origin:LINE: column 'NAME': ...`, quoting at most [`QUOTE_LIMIT`]
 /// characters of the file.
@@ -250,8 +250,8 @@ pub fn parse_table(
     let cut_off = |line: u64| {
         err(
             line,
-            "the last line has no line end: the file may be cut off mid-line (end the line \
-             with a newline if it is complete)"
+            "the last line has no line end and its last field is shorter than every earlier \
+             one: the file looks cut off mid-line (end the line with a newline if it is complete)"
                 .into(),
         )
     };
@@ -310,6 +310,8 @@ pub fn parse_table(
     let mut lines = Vec::new();
     let mut printed = Vec::new();
     let mut record = csv::StringRecord::new();
+    let mut shortest_last = usize::MAX;
+    let mut accepted_cut = false;
     loop {
         let more = reader.read_record(&mut record).map_err(|e| {
             let line = LineCounter::new(text).line(byte_of(e.position()));
@@ -319,16 +321,22 @@ pub fn parse_table(
             break;
         }
         let (start, line) = line_of.start(byte_of(record.position()));
-        if let Some((cut_start, cut)) = cut_line {
-            if start >= cut_start {
-                return Err(cut_off(cut));
-            }
-        }
+        let unterminated = cut_line.is_some_and(|(cut_start, _)| start >= cut_start);
         if record.len() == 1 && record[0].is_empty() && headers.len() > 1 {
             continue; // a line of blanks
         }
         if record.len() != headers.len() {
             let n = headers.len();
+            if unterminated && record.len() < n {
+                return Err(err(
+                    line,
+                    format!(
+                        "the last line has no line end and {} of the header's {n} fields: the \
+                         file looks cut off mid-line",
+                        record.len()
+                    ),
+                ));
+            }
             let message = if record.len() < n {
                 format!(
                     "column {}: missing value ({} fields, the header has {n})",
@@ -345,6 +353,17 @@ pub fn parse_table(
             };
             return Err(err(line, message));
         }
+        // A last line without a line end is common (many tools write none) and accepted when
+        // complete; one whose last field is shorter than every earlier value of that field was
+        // most likely cut off inside it (`0.1234` cut to `0.12`) and is refused.
+        let last = record[headers.len() - 1].len();
+        if unterminated {
+            if last < shortest_last {
+                return Err(cut_off(line));
+            }
+            accepted_cut = true;
+        }
+        shortest_last = shortest_last.min(last);
         for (out, &col) in data.iter_mut().zip(&columns) {
             let field = &record[col];
             let name = quote(&headers[col]);
@@ -381,7 +400,7 @@ pub fn parse_table(
         }
         lines.push(line);
     }
-    if let Some((_, cut)) = cut_line.filter(|(_, line)| *line > header_line) {
+    if let Some((_, cut)) = cut_line.filter(|(_, line)| *line > header_line && !accepted_cut) {
         // a last row that began on an earlier line (a quoted line break)
         return Err(cut_off(cut));
     }
@@ -723,17 +742,25 @@ mod tests {
     }
 
     #[test]
-    fn a_last_line_without_line_end_is_refused() {
-        // "0.1234" cut to "0.12": the field count is complete, the number is not.
-        let e = columns_error("# c\ntime,a\n0,1\n0.5,2\n1,0.12");
+    fn a_last_line_cut_off_is_refused_and_a_complete_one_accepted() {
+        // "0.1234" cut to "0.12": the field count is complete, the number shorter than any before.
+        let e = columns_error("# c\ntime,a\n0,1.0000\n0.5,2.0000\n1,0.12");
         assert!(
             e.starts_with("r.csv:5: the last line has no line end"),
             "{e}"
         );
+        // A cut that leaves fewer fields.
         let e = columns_error("time,a,b\n0,1,2\n0.5,1,2\n1,1");
         assert!(
-            e.starts_with("r.csv:4: the last line has no line end"),
+            e.starts_with("r.csv:4: the last line has no line end and 2 of the header's 3 fields"),
             "{e}"
+        );
+        // A complete last line without a line end, as many tools write it.
+        assert_eq!(
+            parse_columns("time,a\n0,1\n0.5,2\n1,3", "r.csv", &["a"])
+                .unwrap()
+                .values[0],
+            vec![1.0, 2.0, 3.0]
         );
         // Trailing blanks after the last line end, CRLF line ends: complete.
         for text in ["time,a\n0,1\n0.5,2\n  ", "time,a\r\n0,1\r\n0.5,2\r\n"] {

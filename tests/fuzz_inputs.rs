@@ -9,8 +9,7 @@
 //! - an error is exactly one line, at most [`MAX_ERROR`] characters, and starts with the file
 //!   name (CSV: `fuzz.csv:LINE:` with a line of the text);
 //! - accepted CSV has consistent shapes: every column as long as `time`, every value finite,
-//!   `time` strictly increasing, a finite positive rate, one line number per row, and its last
-//!   non-blank line ends with a line end;
+//!   `time` strictly increasing, a finite positive rate, one line number per row;
 //! - an accepted parameter file gives valid parameters that survive a JSON round trip.
 //!
 //! The unmutated texts must be accepted with exactly the values written, so a reader that
@@ -291,7 +290,7 @@ fn check_error(message: &str, origin: &str, lines: usize) -> Result<(), TestCase
     Ok(())
 }
 
-fn check_table(t: &Table, text: &str) -> Result<(), TestCaseError> {
+fn check_table(t: &Table) -> Result<(), TestCaseError> {
     let n = t.time.len();
     prop_assert!(n >= 2);
     prop_assert_eq!(t.required.len(), 1);
@@ -314,12 +313,6 @@ fn check_table(t: &Table, text: &str) -> Result<(), TestCaseError> {
     prop_assert_eq!(t.lines.len(), n);
     prop_assert!(t.header_line < t.lines[0]);
     prop_assert!(t.lines.windows(2).all(|w| w[0] < w[1]));
-    let tail = text.rsplit(['\n', '\r']).next().unwrap_or("");
-    prop_assert!(
-        tail.trim().is_empty(),
-        "accepted a last line without line end: {:?}",
-        tail
-    );
     Ok(())
 }
 
@@ -335,7 +328,7 @@ fn check_csv_bytes(bytes: &[u8]) -> Result<(), TestCaseError> {
     };
     for sampling in [Sampling::Increasing, Sampling::Uniform] {
         match parse_csv(text, sampling) {
-            Ok(table) => check_table(&table, text)?,
+            Ok(table) => check_table(&table)?,
             Err(e) => check_error(&e.0, CSV_ORIGIN, lines)?,
         }
     }

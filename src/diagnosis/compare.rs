@@ -1,22 +1,34 @@
-//! Simulating a parameter set with the recorded road and comparing it with the recording:
-//! biases, NRMSE per channel, residual spectra against the noise floor, measured and simulated
-//! FRFs (road -> body_accel) with their statistical errors.
+//! Simulating a parameter set with the recorded road and comparing it with the recording through
+//! the sensors (gain, delay, offset per channel): NRMSE per channel, acceleration residuals for
+//! the restoring-force analysis, spectra and FRFs (road -> body channel) with their statistical
+//! errors.
 //!
 //! The road is interpolated between samples (cubic Hermite, Catmull-Rom tangents) at the
 //! integrator's stages ([`Model::advance_with`]), `road_velocity` is its derivative, the actuator
 //! force is interpolated linearly; the model takes one communication step per sample interval with
 //! `solver.step` substeps.
 
-use crate::model::{Inputs, Model, ModelError, Params};
+use crate::model::forces::{derivatives, evaluate, output_values, N_STATES};
+use crate::model::integrator::substep_count;
+use crate::model::{Equilibrium, Inputs, Model, ModelError, Params, State};
 use crate::spectral::welch::Complex64;
 use crate::spectral::{estimates, Welch, WelchSettings};
 
-use super::recording::{Channel, Recording};
-use super::split::Split;
+use super::recording::{AccelSource, Channel, Recording};
+use super::signal::derived_acceleration;
+use super::split::{Part, Split};
 
-/// The simulated quantities at every recording sample (up to the simulated end).
-#[derive(Debug, Clone, PartialEq, Default)]
+/// The simulated quantities at every recording sample (up to the simulated end), and the
+/// states with their rates there, so a channel can be read between samples (a sensor's delay).
+#[derive(Debug, Clone, PartialEq)]
 pub struct SimRun {
+    pub params: Params,
+    pub equilibrium: Equilibrium,
+    /// The state at every RK4 substep node (`substeps` per sample interval, node `j * substeps`
+    /// at sample `j`) and its time derivative there: cubic Hermite between nodes.
+    pub states: Vec<State>,
+    pub rates: Vec<State>,
+    pub substeps: usize,
     pub body_accel: Vec<f64>,
     pub wheel_accel: Vec<f64>,
     pub susp_travel: Vec<f64>,
@@ -56,6 +68,25 @@ impl SimRun {
         self.compression_rate.iter().map(|v| -v).collect()
     }
 
+    fn new(m: &Model) -> Self {
+        Self {
+            params: m.params().clone(),
+            equilibrium: *m.equilibrium(),
+            states: vec![],
+            rates: vec![],
+            substeps: 1,
+            body_accel: vec![],
+            wheel_accel: vec![],
+            susp_travel: vec![],
+            body_pos: vec![],
+            wheel_pos: vec![],
+            compression_rate: vec![],
+            tire_compression: vec![],
+            tire_rate: vec![],
+            tire_force: vec![],
+        }
+    }
+
     fn push(&mut self, m: &Model) {
         let o = m.outputs();
         let x = m.state();
@@ -82,14 +113,19 @@ pub fn simulate(p: &Params, rec: &Recording, end: usize) -> Result<SimRun, Model
         actuator_force: fa[0],
     };
     let mut model = Model::initialize(p.clone(), t[0], first)?;
-    let mut run = SimRun::default();
+    let mut run = SimRun::new(&model);
+    run.substeps = substep_count(rec.dt(), p.solver_step);
+    let n = run.substeps;
+    run.states.reserve((end - 1) * n + 1);
+    run.rates.reserve((end - 1) * n + 1);
+    run.states.push(*model.state());
+    run.rates.push(model.derivatives());
     run.push(&model);
     for k in 0..end - 1 {
         let (tk, h) = (t[k], t[k + 1] - t[k]);
         let (fk, df) = (fa[k], fa[k + 1] - fa[k]);
         let segment = road.segment(k);
-        model.set_time(tk);
-        model.advance_with(h, &|time| {
+        let input = |time: f64| {
             let s = ((time - tk) / h).clamp(0.0, 1.0);
             let (q, v) = segment.at(s);
             Inputs {
@@ -97,10 +133,94 @@ pub fn simulate(p: &Params, rec: &Recording, end: usize) -> Result<SimRun, Model
                 road_velocity: v,
                 actuator_force: fk + s * df,
             }
+        };
+        model.set_time(tk);
+        let mut node = 0;
+        let (params, eq) = (p, run.equilibrium);
+        let (states, rates) = (&mut run.states, &mut run.rates);
+        model.advance_observed(h, &input, |x| {
+            node += 1;
+            states.push(*x);
+            rates.push(derivatives(
+                params,
+                &eq,
+                x,
+                &input(tk + h * node as f64 / n as f64),
+            ));
         })?;
         run.push(&model);
     }
     Ok(run)
+}
+
+/// Index of channel `c` in the model's outputs ([`crate::model::Outputs::NAMES`]).
+fn output_index(c: Channel) -> usize {
+    crate::model::Outputs::NAMES
+        .iter()
+        .position(|n| *n == c.name())
+        .expect("every channel is a model output")
+}
+
+impl SimRun {
+    /// Channel `c` read `delay_s` late at every sample: `y(t_k - delay)`, the state between
+    /// samples from a cubic Hermite of the states and their rates, the inputs from the road's
+    /// and the actuator's interpolation, the output from the model's own equations there.
+    /// Before the first sample the initial output stays.
+    pub fn delayed(&self, rec: &Recording, c: Channel, delay_s: f64) -> Vec<f64> {
+        let y = self.channel(c);
+        if delay_s == 0.0 {
+            return y.to_vec();
+        }
+        let n = self.len();
+        let m = self.substeps;
+        let h = rec.dt();
+        let hn = h / m as f64;
+        let road = Road::new(&rec.road_height, h);
+        let index = output_index(c);
+        let shift = delay_s * rec.rate_hz;
+        let fa = &rec.actuator_force;
+        (0..n)
+            .map(|k| {
+                let position = k as f64 - shift;
+                if position <= 0.0 {
+                    return y[0];
+                }
+                if position >= (n - 1) as f64 {
+                    return y[n - 1];
+                }
+                // The sample interval j and the substep node interval i within it.
+                let j = (position.floor() as usize).min(n - 2);
+                let within = (position - j as f64) * m as f64;
+                let i = (within.floor() as usize).min(m - 1);
+                let s = within - i as f64;
+                let node = j * m + i;
+                if s == 0.0 && i == 0 {
+                    return y[j];
+                }
+                let (s2, s3) = (s * s, s * s * s);
+                let (h00, h10, h01, h11) = (
+                    2.0 * s3 - 3.0 * s2 + 1.0,
+                    s3 - 2.0 * s2 + s,
+                    -2.0 * s3 + 3.0 * s2,
+                    s3 - s2,
+                );
+                let (x0, x1) = (&self.states[node], &self.states[node + 1]);
+                let (f0, f1) = (&self.rates[node], &self.rates[node + 1]);
+                let x: State = std::array::from_fn::<f64, N_STATES, _>(|q| {
+                    h00 * x0[q] + h10 * hn * f0[q] + h01 * x1[q] + h11 * hn * f1[q]
+                });
+                let fraction = position - j as f64;
+                let (q, v) = road.at(j, fraction);
+                let u = Inputs {
+                    road_height: q,
+                    road_velocity: v,
+                    actuator_force: fa[j] + fraction * (fa[j + 1] - fa[j]),
+                };
+                let e = evaluate(&self.params, &self.equilibrium, &x, &u);
+                output_values(&x, &e)[index]
+            })
+            .collect()
+    }
 }
 
 /// The recorded road between samples: cubic Hermite with Catmull-Rom tangents (central
@@ -170,74 +290,175 @@ impl<'a> Road<'a> {
     }
 }
 
-/// Bias per recording channel (acceleration channels only, else 0): mean of measured minus mean
-/// of simulated over `range` (the fit segment), a nuisance parameter.
-pub fn biases(rec: &Recording, sim: &SimRun, range: std::ops::Range<usize>) -> Vec<f64> {
+/// The measurement nuisances of each recorded channel against the road: `measured(t) = gain *
+/// true(t - delay) + offset + noise`. Offsets (an accelerometer's bias, an encoder's zero) are
+/// profiled wherever a residual is formed; gains and delays are estimated by the calibration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sensors {
+    pub gain: Vec<f64>,
+    pub delay_s: Vec<f64>,
+}
+
+impl Sensors {
+    /// Perfect sensors for `n` channels.
+    pub fn identity(n: usize) -> Self {
+        Self {
+            gain: vec![1.0; n],
+            delay_s: vec![0.0; n],
+        }
+    }
+}
+
+/// Channel `i` of `rec` as its sensor would record the simulation `sim`: delayed and scaled.
+pub fn predict_channel(rec: &Recording, sim: &SimRun, sensors: &Sensors, i: usize) -> Vec<f64> {
+    let gain = sensors.gain[i];
+    sim.delayed(rec, rec.channels[i].0, sensors.delay_s[i])
+        .into_iter()
+        .map(|v| gain * v)
+        .collect()
+}
+
+/// Every channel of `rec` as its sensor would record `sim`.
+pub fn predict(rec: &Recording, sim: &SimRun, sensors: &Sensors) -> Vec<Vec<f64>> {
+    (0..rec.channels.len())
+        .map(|i| predict_channel(rec, sim, sensors, i))
+        .collect()
+}
+
+/// Offset per channel: mean of measured minus predicted over `indices`, a nuisance parameter.
+pub fn offsets(rec: &Recording, pred: &[Vec<f64>], indices: &[usize]) -> Vec<f64> {
     rec.channels
         .iter()
-        .map(|(c, m)| {
-            if c.is_acceleration() {
-                let s = sim.channel(*c);
-                mean(&m[range.clone()]) - mean(&s[range.clone()])
-            } else {
-                0.0
+        .zip(pred)
+        .map(|((_, m), p)| {
+            if indices.is_empty() {
+                return 0.0;
             }
+            indices.iter().map(|&k| m[k] - p[k]).sum::<f64>() / indices.len() as f64
         })
         .collect()
 }
 
-/// The residual `measured - simulated - bias` of channel `i` of the recording.
-pub fn residual(rec: &Recording, sim: &SimRun, biases: &[f64], i: usize) -> Vec<f64> {
-    let (c, m) = &rec.channels[i];
-    let s = sim.channel(*c);
-    m.iter().zip(s).map(|(m, s)| m - s - biases[i]).collect()
-}
-
-/// NRMSE per channel over `range`: rms(measured - simulated - bias) / rms(measured).
-pub fn nrmse(
+/// NRMSE per channel over `indices`: rms(measured - predicted - offset) / rms(measured).
+pub fn nrmse_over(
     rec: &Recording,
-    sim: &SimRun,
-    biases: &[f64],
-    range: std::ops::Range<usize>,
+    pred: &[Vec<f64>],
+    offsets: &[f64],
+    indices: &[usize],
 ) -> Vec<(Channel, f64)> {
     rec.channels
         .iter()
         .enumerate()
         .map(|(i, (c, m))| {
-            let s = sim.channel(*c);
-            let r = range.clone();
-            let num: f64 = r
-                .clone()
-                .map(|k| (m[k] - s[k] - biases[i]).powi(2))
-                .sum::<f64>();
-            let den: f64 = r.map(|k| m[k] * m[k]).sum::<f64>();
+            let (mut num, mut den) = (0.0, 0.0);
+            for &k in indices {
+                num += (m[k] - pred[i][k] - offsets[i]).powi(2);
+                den += m[k] * m[k];
+            }
             (*c, (num / den.max(f64::MIN_POSITIVE)).sqrt())
         })
         .collect()
 }
 
-/// A model's comparison with the recording: the full simulation, biases from the fit segment,
-/// NRMSE on both segments.
+/// A model simulated over one recording and seen through the sensors.
+#[derive(Debug, Clone)]
+pub struct Evaluated {
+    pub sim: SimRun,
+    /// Per channel, the prediction of the recorded signal (gain and delay applied, no offset).
+    pub pred: Vec<Vec<f64>>,
+    /// Per channel, the offset removed.
+    pub offsets: Vec<f64>,
+}
+
+impl Evaluated {
+    fn new(
+        p: &Params,
+        rec: &Recording,
+        sensors: &Sensors,
+        end: usize,
+        offset_indices: &[usize],
+    ) -> Result<Self, ModelError> {
+        let sim = simulate(p, rec, end)?;
+        let pred = predict(rec, &sim, sensors);
+        let offsets = offsets(rec, &pred, offset_indices);
+        Ok(Self { sim, pred, offsets })
+    }
+
+    /// The residual `measured - predicted - offset` of channel `i` (over the simulated samples).
+    pub fn residual(&self, rec: &Recording, i: usize) -> Vec<f64> {
+        let m = &rec.channels[i].1;
+        self.pred[i]
+            .iter()
+            .zip(m)
+            .map(|(p, m)| m - p - self.offsets[i])
+            .collect()
+    }
+}
+
+/// The recording and what each part of it is for.
+pub struct Data<'a> {
+    pub rec: &'a Recording,
+    /// The second recording that validates (`--validate-with`), if any.
+    pub other: Option<&'a Recording>,
+    pub split: Split,
+}
+
+impl Data<'_> {
+    /// The recording the validation samples belong to.
+    pub fn validation_rec(&self) -> &Recording {
+        self.other.unwrap_or(self.rec)
+    }
+}
+
+/// A model's comparison with the recording: the simulation seen through the sensors, offsets
+/// from the fit segment, NRMSE on the fit and validation data.
 #[derive(Debug, Clone)]
 pub struct Comparison {
     pub params: Params,
-    pub sim: SimRun,
-    pub biases: Vec<f64>,
+    pub sensors: Sensors,
+    /// The fit recording (simulated through the validation segment when that is its own end).
+    pub fit: Evaluated,
+    /// The validation recording when it is a second file (offsets from its own validation
+    /// samples: a re-zeroed sensor is no model error).
+    pub other: Option<Evaluated>,
     pub fit_nrmse: Vec<(Channel, f64)>,
     pub validation_nrmse: Vec<(Channel, f64)>,
+    /// Index of the body channel.
+    pub body: usize,
 }
 
 impl Comparison {
-    pub fn new(p: &Params, rec: &Recording, split: &Split) -> Result<Self, ModelError> {
-        let sim = simulate(p, rec, rec.len())?;
-        let b = biases(rec, &sim, split.fit());
+    pub fn new(p: &Params, sensors: &Sensors, data: &Data) -> Result<Self, ModelError> {
+        let (rec, split) = (data.rec, &data.split);
+        let fit_indices = split.indices(Part::Fit);
+        let fit = Evaluated::new(p, rec, sensors, split.simulated_end(), &fit_indices)?;
+        let validation: Vec<usize> = split.validation().collect();
+        let other = match data.other {
+            Some(o) => Some(Evaluated::new(p, o, sensors, o.len(), &validation)?),
+            None => None,
+        };
+        let val = other.as_ref().unwrap_or(&fit);
+        let validation_nrmse =
+            nrmse_over(data.validation_rec(), &val.pred, &val.offsets, &validation);
         Ok(Self {
             params: p.clone(),
-            fit_nrmse: nrmse(rec, &sim, &b, split.fit()),
-            validation_nrmse: nrmse(rec, &sim, &b, split.validation()),
-            sim,
-            biases: b,
+            sensors: sensors.clone(),
+            fit_nrmse: nrmse_over(rec, &fit.pred, &fit.offsets, &fit_indices),
+            validation_nrmse,
+            body: rec.body(),
+            other,
+            fit,
         })
+    }
+
+    /// The simulation of the fit recording.
+    pub fn sim(&self) -> &SimRun {
+        &self.fit.sim
+    }
+
+    /// The evaluation of the validation recording.
+    pub fn validation(&self) -> &Evaluated {
+        self.other.as_ref().unwrap_or(&self.fit)
     }
 
     /// Sum of squared validation NRMSE over the channels.
@@ -245,12 +466,65 @@ impl Comparison {
         self.validation_nrmse.iter().map(|(_, e)| e * e).sum()
     }
 
+    /// Validation NRMSE of the body channel (body_accel, or body_pos for a rig).
     pub fn body_validation_nrmse(&self) -> f64 {
-        self.validation_nrmse[0].1
+        self.validation_nrmse[self.body].1
     }
 
+    /// Residual of channel `i` of the fit recording.
     pub fn residual(&self, rec: &Recording, i: usize) -> Vec<f64> {
-        residual(rec, &self.sim, &self.biases, i)
+        self.fit.residual(rec, i)
+    }
+
+    /// Sum over the channels of NRMSE^2 on `indices` of the fit recording, offsets profiled there.
+    pub fn cost_over(&self, rec: &Recording, indices: &[usize]) -> f64 {
+        let off = offsets(rec, &self.fit.pred, indices);
+        nrmse_over(rec, &self.fit.pred, &off, indices)
+            .iter()
+            .map(|(_, e)| e * e)
+            .sum()
+    }
+
+    /// Body-channel NRMSE on `indices` of the fit recording, offsets profiled there.
+    pub fn body_nrmse_over(&self, rec: &Recording, indices: &[usize]) -> f64 {
+        let off = offsets(rec, &self.fit.pred, indices);
+        nrmse_over(rec, &self.fit.pred, &off, indices)[self.body].1
+    }
+
+    /// The measured acceleration of the body (`BodyAccel`) or wheel (`WheelAccel`) in physical
+    /// units (offset removed, divided by the sensor gain), recorded or derived from the
+    /// position; `None` if the recording has neither.
+    pub fn measured_accel(&self, rec: &Recording, which: Channel) -> Option<Vec<f64>> {
+        let n = self.fit.sim.len();
+        Some(match rec.acceleration(which)? {
+            AccelSource::Measured(i) => (0..n)
+                .map(|k| (rec.channels[i].1[k] - self.fit.offsets[i]) / self.sensors.gain[i])
+                .collect(),
+            AccelSource::Derived(i) => {
+                let x: Vec<f64> = (0..n)
+                    .map(|k| (rec.channels[i].1[k] - self.fit.offsets[i]) / self.sensors.gain[i])
+                    .collect();
+                derived_acceleration(&x, rec.rate_hz)
+            }
+        })
+    }
+
+    /// The acceleration residual of the body or wheel in physical units: the measured
+    /// acceleration (offset removed, gain divided out) minus the model's, both seen with the
+    /// channel's delay; for a position channel the derivation of [`derived_acceleration`]
+    /// applied to the position residual, so the model's acceleration passes the same filter.
+    pub fn accel_residual(&self, rec: &Recording, which: Channel) -> Option<Vec<f64>> {
+        let (AccelSource::Measured(i) | AccelSource::Derived(i)) = rec.acceleration(which)?;
+        let r: Vec<f64> = self
+            .fit
+            .residual(rec, i)
+            .into_iter()
+            .map(|v| v / self.sensors.gain[i])
+            .collect();
+        Some(match rec.acceleration(which)? {
+            AccelSource::Measured(_) => r,
+            AccelSource::Derived(_) => derived_acceleration(&r, rec.rate_hz),
+        })
     }
 }
 
@@ -344,4 +618,57 @@ pub fn psd(x: &[f64], rate: f64) -> Option<(Vec<f64>, Vec<f64>)> {
     let mut welch = Welch::new(welch_settings(x.len(), rate), rate).ok()?;
     let s = welch.auto(x).ok()?;
     Some((s.frequency_hz, s.gxx))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnosis::synthetic::Setup;
+
+    #[test]
+    fn a_delayed_channel_is_the_simulation_read_between_samples() {
+        // The reference: the same car on the same interpolated road, integrated to the middle of
+        // each sample interval and read there.
+        let rec = Setup::car(Params::plausible(), 20.0, 100.0, 0.0, 2).record();
+        let p = Params::plausible();
+        let run = simulate(&p, &rec, rec.len()).unwrap();
+        let road = Road::new(&rec.road_height, rec.dt());
+        let input = |time: f64| {
+            let x = (time * rec.rate_hz).clamp(0.0, (rec.len() - 1) as f64);
+            let k = (x.floor() as usize).min(rec.len() - 2);
+            let (q, v) = road.at(k, x - k as f64);
+            Inputs {
+                road_height: q,
+                road_velocity: v,
+                actuator_force: 0.0,
+            }
+        };
+        let mut model = Model::initialize(p.clone(), 0.0, input(0.0)).unwrap();
+        let h = rec.dt();
+        let mut middle = Vec::new();
+        for k in 0..rec.len() - 1 {
+            model.set_time(k as f64 * h);
+            model.advance_with(0.5 * h, &input).unwrap();
+            middle.push(model.outputs());
+            model.advance_with(0.5 * h, &input).unwrap();
+        }
+        for c in [Channel::BodyAccel, Channel::WheelAccel, Channel::SuspTravel] {
+            // y(t_k + h/2): a lead of half a sample.
+            let early = run.delayed(&rec, c, -0.5 * h);
+            let index = output_index(c);
+            let exact: Vec<f64> = middle.iter().map(|o| o.values()[index]).collect();
+            let scale = rms(&exact[200..]);
+            let worst = (200..exact.len())
+                .map(|k| (early[k] - exact[k]).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                worst < 2e-3 * scale,
+                "{}: {worst} against rms {scale}",
+                c.name()
+            );
+        }
+        // Whole samples are exact shifts.
+        let y = run.delayed(&rec, Channel::BodyAccel, 0.02);
+        assert_eq!(y[300], run.body_accel[298]);
+    }
 }

@@ -4,16 +4,22 @@
 //! ([`super::confirm`]), with FMI names, start values and bounds. Adding an effect is adding one
 //! `impl Effect` to [`library`].
 //!
-//! Residual forces (restoring-force analysis, with the states of the wear-refitted model):
+//! Residual forces (restoring-force analysis, with the states of the calibrated model):
 //! - suspension: `R_susp = M2 * (a2_measured - a2_model)`, the suspension force the model misses
 //!   (from `M2 (a2 + g) = Fsusp`);
 //! - tire: `R_tire = m1 (a1_measured - a1_model) + M2 (a2_measured - a2_model)`, the tire force
-//!   it misses (from `m1 a1 + M2 a2 + (m1 + M2) g = Ftire`), when `wheel_accel` is recorded.
+//!   it misses (from `m1 a1 + M2 a2 + (m1 + M2) g = Ftire`), when the wheel's acceleration is
+//!   recorded (or derived from `wheel_pos`).
+//!
+//! The payload is not in the library: a body heavier or lighter than the baseline's is
+//! calibrated (`payload.mass`, signed), not missing physics. Starts and bounds scale with the
+//! car or rig (its weight, its tire's critical damping), so a 2 kg rig and a 250 kg car share
+//! one library.
 
 use crate::model::Params;
 
 use super::compare::SimRun;
-use super::wear::ParamSpec;
+use super::fit::{Spec, Transform};
 
 /// What the regressors of an effect see: the model's states over the fit segment and the
 /// residual forces.
@@ -66,7 +72,7 @@ pub trait Effect: Sync {
     /// effect cannot act on this recording.
     fn terms(&self, ctx: &Context) -> Vec<Term>;
     /// The free parameters of the refit for the chosen `term` and its regression coefficient.
-    fn parameters(&self, term: &Term, coefficient: f64) -> Vec<ParamSpec>;
+    fn parameters(&self, term: &Term, coefficient: f64, p: &Params) -> Vec<Spec>;
     /// Parameters switched on at fixed values.
     fn fixed(&self) -> Vec<(&'static str, f64)> {
         vec![]
@@ -104,14 +110,18 @@ impl Effect for StrutFriction {
             variant: None,
         }]
     }
-    fn parameters(&self, _term: &Term, coefficient: f64) -> Vec<ParamSpec> {
-        vec![ParamSpec {
-            name: "friction.force",
-            initial: coefficient.clamp(5.0, 250.0),
-            lower: 0.0,
-            upper: 280.0,
-            scale: 20.0,
-        }]
+    fn parameters(&self, _term: &Term, coefficient: f64, p: &Params) -> Vec<Spec> {
+        // Dry friction up to 12 % of the body's weight (RK4 at 1 ms stays stable to about 300 N
+        // on the car, see model.md).
+        let weight = p.sprung_mass() * p.gravity;
+        let upper = (0.12 * weight).min(280.0);
+        vec![Spec::param(
+            "friction.force",
+            coefficient.clamp(0.002 * weight, 0.9 * upper),
+            0.0,
+            upper,
+            Transform::Linear(0.01 * weight),
+        )]
     }
     fn main_parameter(&self) -> Option<&'static str> {
         Some("friction.force")
@@ -157,24 +167,19 @@ impl Effect for BumpStop {
             })
             .collect()
     }
-    fn parameters(&self, term: &Term, coefficient: f64) -> Vec<ParamSpec> {
+    fn parameters(&self, term: &Term, coefficient: f64, p: &Params) -> Vec<Spec> {
         let gap = term.variant.unwrap_or(0.05);
-        let k = coefficient.clamp(1e4, 5e6);
+        let spring = p.k1 * p.c1;
+        let k = coefficient.clamp(0.2 * spring, 100.0 * spring);
         vec![
-            ParamSpec {
-                name: "bump_stop.gap",
-                initial: gap,
-                lower: 0.0,
-                upper: 0.3,
-                scale: 0.002,
-            },
-            ParamSpec {
-                name: "bump_stop.stiffness",
-                initial: k,
-                lower: 0.0,
-                upper: 2e7,
-                scale: k,
-            },
+            Spec::param("bump_stop.gap", gap, 0.0, 0.3, Transform::Linear(0.002)),
+            Spec::param(
+                "bump_stop.stiffness",
+                k,
+                0.0,
+                400.0 * spring,
+                Transform::Linear(k),
+            ),
         ]
     }
     fn main_parameter(&self) -> Option<&'static str> {
@@ -215,7 +220,7 @@ impl Effect for TireLiftOff {
             variant: None,
         }]
     }
-    fn parameters(&self, _term: &Term, _coefficient: f64) -> Vec<ParamSpec> {
+    fn parameters(&self, _term: &Term, _coefficient: f64, _p: &Params) -> Vec<Spec> {
         vec![]
     }
     fn fixed(&self) -> Vec<(&'static str, f64)> {
@@ -254,14 +259,16 @@ impl Effect for TireDamping {
             variant: None,
         }]
     }
-    fn parameters(&self, _term: &Term, coefficient: f64) -> Vec<ParamSpec> {
-        vec![ParamSpec {
-            name: "tire.damping",
-            initial: coefficient.clamp(20.0, 2000.0),
-            lower: 0.0,
-            upper: 5000.0,
-            scale: 100.0,
-        }]
+    fn parameters(&self, _term: &Term, coefficient: f64, p: &Params) -> Vec<Spec> {
+        // In units of the wheel's critical damping on the tire, 2 sqrt(kt m1).
+        let critical = 2.0 * (p.k3 * p.c3 * p.m1).max(0.0).sqrt();
+        vec![Spec::param(
+            "tire.damping",
+            coefficient.clamp(0.01 * critical, critical),
+            0.0,
+            2.0 * critical,
+            Transform::Linear(0.05 * critical),
+        )]
     }
     fn main_parameter(&self) -> Option<&'static str> {
         Some("tire.damping")
@@ -274,46 +281,6 @@ impl Effect for TireDamping {
     }
 }
 
-/// Payload on the body.
-pub struct PayloadMass;
-
-impl Effect for PayloadMass {
-    fn name(&self) -> &'static str {
-        "payload_mass"
-    }
-    fn signature(&self) -> &'static str {
-        "a residual body force in phase with the body acceleration and a lower body mode: more sprung mass"
-    }
-    fn terms(&self, ctx: &Context) -> Vec<Term> {
-        let a = ctx.over(|k| -ctx.sim.body_accel[k]);
-        vec![Term {
-            label: "-a2".into(),
-            susp: a.clone(),
-            tire: a,
-            variant: None,
-        }]
-    }
-    fn parameters(&self, _term: &Term, coefficient: f64) -> Vec<ParamSpec> {
-        vec![ParamSpec {
-            name: "payload.mass",
-            initial: coefficient.clamp(5.0, 300.0),
-            lower: 0.0,
-            upper: 800.0,
-            scale: 20.0,
-        }]
-    }
-    fn main_parameter(&self) -> Option<&'static str> {
-        Some("payload.mass")
-    }
-    fn evidence(&self, values: &[(&'static str, f64)], ctx: &Context) -> String {
-        let m = value(values, "payload.mass");
-        format!(
-            "the body responds as if {m:.0} kg heavier than the {:.0} kg of the model (lower body mode, larger wheel load; check: the vehicle's load)",
-            ctx.params.sprung_mass()
-        )
-    }
-}
-
 /// Every candidate effect, in library order.
 pub fn library() -> Vec<Box<dyn Effect>> {
     vec![
@@ -321,6 +288,5 @@ pub fn library() -> Vec<Box<dyn Effect>> {
         Box::new(BumpStop),
         Box::new(TireLiftOff),
         Box::new(TireDamping),
-        Box::new(PayloadMass),
     ]
 }

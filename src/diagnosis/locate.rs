@@ -1,13 +1,15 @@
-//! Locating a mismatch: frequency bands where the measured and simulated FRFs (road ->
-//! body_accel) differ beyond their statistical error, state regions where the residual force
+//! Locating a mismatch: frequency bands where the measured and predicted FRFs (road -> body
+//! channel) differ beyond their statistical error, state regions where the residual force
 //! concentrates (restoring-force analysis), and time windows of concentrated residual. Also the
-//! test for a remaining, structured mismatch (`unexplained`).
+//! recording's own noise level per channel and the test for a remaining, structured mismatch
+//! (`unexplained`).
 
-use super::compare::{frf, rms, Comparison, Frf};
+use super::compare::{frf, rms, welch_settings, Comparison, Data, Frf};
 use super::rank::autocorrelation_time;
 use super::recording::{Channel, Recording};
 use super::split::Split;
 use crate::spectral::welch::Complex64;
+use crate::spectral::Welch;
 
 /// Relative FRF magnitude difference always tolerated (sensor gain errors).
 pub const FRF_TOLERANCE: f64 = 0.1;
@@ -42,7 +44,8 @@ pub struct Mismatch {
 }
 
 /// The residual forces of a model over `range` (restoring-force analysis): suspension
-/// `M2 (a2_meas - a2_model)` and, with wheel_accel, tire `m1 (a1_meas - a1_model) + M2 (...)`.
+/// `M2 (a2_meas - a2_model)` and, with the wheel's acceleration, tire
+/// `m1 (a1_meas - a1_model) + M2 (...)`; accelerations recorded or derived from positions.
 pub fn residual_forces(
     rec: &Recording,
     cmp: &Comparison,
@@ -50,19 +53,16 @@ pub fn residual_forces(
 ) -> (Vec<f64>, Option<Vec<f64>>) {
     let m2 = cmp.params.sprung_mass();
     let m1 = cmp.params.m1;
-    let body = cmp.residual(rec, 0);
+    let body = cmp
+        .accel_residual(rec, Channel::BodyAccel)
+        .expect("a recording has a body channel");
     let susp: Vec<f64> = range.clone().map(|k| m2 * body[k]).collect();
-    let tire = rec
-        .channels
-        .iter()
-        .position(|(c, _)| *c == Channel::WheelAccel)
-        .map(|i| {
-            let wheel = cmp.residual(rec, i);
-            range
-                .clone()
-                .map(|k| m1 * wheel[k] + m2 * body[k])
-                .collect()
-        });
+    let tire = cmp.accel_residual(rec, Channel::WheelAccel).map(|wheel| {
+        range
+            .clone()
+            .map(|k| m1 * wheel[k] + m2 * body[k])
+            .collect()
+    });
     (susp, tire)
 }
 
@@ -239,16 +239,19 @@ pub fn time_windows(time: &[f64], residual: &[f64], rate: f64) -> Vec<[f64; 2]> 
     let mut sorted = energy.clone();
     sorted.sort_by(f64::total_cmp);
     let median = sorted[sorted.len() / 2].max(1e-300);
+    // One predicate for "hot" (a NaN or infinite energy counts as hot), so every pass of the
+    // outer loop advances.
+    let hot = |e: f64| e.is_nan() || e > 4.0 * median;
     let mut windows: Vec<([f64; 2], f64)> = Vec::new();
     let mut i = 0;
     while i < energy.len() {
-        if energy[i] <= 4.0 * median {
+        if !hot(energy[i]) {
             i += 1;
             continue;
         }
         let start = i;
         let mut e = 0.0;
-        while i < energy.len() && energy[i] > 4.0 * median {
+        while i < energy.len() && hot(energy[i]) {
             e += energy[i];
             i += 1;
         }
@@ -262,18 +265,26 @@ pub fn time_windows(time: &[f64], residual: &[f64], rate: f64) -> Vec<[f64; 2]> 
     out
 }
 
-/// The FRF road -> body_accel of the recording and of a model, over the samples after the
-/// warm-up.
+/// The samples the location uses: after the warm-up, through the simulated end of the fit
+/// recording.
+pub fn located_range(rec: &Recording, cmp: &Comparison, split: &Split) -> std::ops::Range<usize> {
+    split.fit_start..cmp.sim().len().min(rec.len())
+}
+
+/// The FRF road -> body channel of the recording and of a model's prediction (through the
+/// sensors), over the samples after the warm-up.
 pub fn frfs(rec: &Recording, cmp: &Comparison, split: &Split) -> Option<(Frf, Frf)> {
-    let r = split.fit_start..rec.len();
+    let r = located_range(rec, cmp, split);
     let road = &rec.road_height[r.clone()];
-    let measured = frf(road, &rec.channels[0].1[r.clone()], rec.rate_hz)?;
-    let simulated = frf(road, &cmp.sim.body_accel[r], rec.rate_hz)?;
+    let body = cmp.body;
+    let measured = frf(road, &rec.channels[body].1[r.clone()], rec.rate_hz)?;
+    let simulated = frf(road, &cmp.fit.pred[body][r], rec.rate_hz)?;
     Some((measured, simulated))
 }
 
 /// Where a model still disagrees with the recording.
-pub fn locate(rec: &Recording, cmp: &Comparison, split: &Split) -> Mismatch {
+pub fn locate(data: &Data, cmp: &Comparison) -> Mismatch {
+    let (rec, split) = (data.rec, &data.split);
     let f_max = (0.4 * rec.rate_hz).min(30.0);
     let (frequency_bands_hz, delay_s) = frfs(rec, cmp, split)
         .map(|(m, s)| {
@@ -281,36 +292,32 @@ pub fn locate(rec: &Recording, cmp: &Comparison, split: &Split) -> Mismatch {
             (frequency_bands(&m, &s, f_max, delay), delay)
         })
         .unwrap_or_default();
-    let range = split.fit_start..rec.len();
+    let range = located_range(rec, cmp, split);
     let (susp, tire) = residual_forces(rec, cmp, range.clone());
     // The forces come from the measured accelerations; the states are measured where the
     // recording has them (travel; tire compression from wheel_pos and the model's static
     // compression), else the model's. Velocities stay the model's: differentiating a noisy
     // travel signal would smear the low-velocity band where friction lives.
-    let (travel, travel_source): (Vec<f64>, _) = match rec.channel(Channel::SuspTravel) {
+    let sim = cmp.sim();
+    let (travel, travel_source): (Vec<f64>, _) = match measured_travel(rec, cmp) {
         Some(m) => (m[range.clone()].to_vec(), "measured"),
-        None => (cmp.sim.susp_travel[range.clone()].to_vec(), "simulated"),
+        None => (sim.susp_travel[range.clone()].to_vec(), "simulated"),
     };
-    let velocity: Vec<f64> = range
-        .clone()
-        .map(|k| -cmp.sim.compression_rate[k])
-        .collect();
-    let (compression, compression_source): (Vec<f64>, _) = match rec.channel(Channel::WheelPos) {
-        Some(z1) => {
-            let d0 = cmp.sim.tire_compression[0] - rec.road_height[0] + cmp.sim.wheel_pos[0];
-            (
-                range
-                    .clone()
-                    .map(|k| rec.road_height[k] - z1[k] + d0)
-                    .collect(),
-                "measured",
-            )
-        }
-        None => (
-            cmp.sim.tire_compression[range.clone()].to_vec(),
-            "simulated",
-        ),
-    };
+    let velocity: Vec<f64> = range.clone().map(|k| -sim.compression_rate[k]).collect();
+    let (compression, compression_source): (Vec<f64>, _) =
+        match physical(rec, cmp, Channel::WheelPos) {
+            Some(z1) => {
+                let d0 = sim.tire_compression[0] - rec.road_height[0] + sim.wheel_pos[0];
+                (
+                    range
+                        .clone()
+                        .map(|k| rec.road_height[k] - z1[k] + d0)
+                        .collect(),
+                    "measured",
+                )
+            }
+            None => (sim.tire_compression[range.clone()].to_vec(), "simulated"),
+        };
     let tire_ref: &[f64] = tire.as_deref().unwrap_or(&susp);
     let state_regions = state_regions(&[
         ("susp_travel", travel, &susp),
@@ -327,7 +334,7 @@ pub fn locate(rec: &Recording, cmp: &Comparison, split: &Split) -> Mismatch {
         }
     }
     let total: Vec<f64> = total.iter().map(|v| v.sqrt()).collect();
-    let time_windows_s = time_windows(&rec.time[range], &total, rec.rate_hz);
+    let time_windows_s = time_windows(&rec.time[range.clone()], &total, rec.rate_hz);
     Mismatch {
         frequency_bands_hz,
         state_regions,
@@ -339,6 +346,28 @@ pub fn locate(rec: &Recording, cmp: &Comparison, split: &Split) -> Mismatch {
             ("tire_compression", compression_source),
         ],
     }
+}
+
+/// A recorded channel in physical units: offset removed, sensor gain divided out.
+pub fn physical(rec: &Recording, cmp: &Comparison, c: Channel) -> Option<Vec<f64>> {
+    let i = rec.index(c)?;
+    let n = cmp.sim().len().min(rec.len());
+    Some(
+        (0..n)
+            .map(|k| (rec.channels[i].1[k] - cmp.fit.offsets[i]) / cmp.sensors.gain[i])
+            .collect(),
+    )
+}
+
+/// The measured suspension travel: recorded, or `body_pos - wheel_pos` when both are.
+pub fn measured_travel(rec: &Recording, cmp: &Comparison) -> Option<Vec<f64>> {
+    physical(rec, cmp, Channel::SuspTravel).or_else(|| {
+        let (z2, z1) = (
+            physical(rec, cmp, Channel::BodyPos)?,
+            physical(rec, cmp, Channel::WheelPos)?,
+        );
+        Some(z2.iter().zip(&z1).map(|(a, b)| a - b).collect())
+    })
 }
 
 /// The share of the measured body_accel variance not coherent with the road (noise, road
@@ -378,22 +407,106 @@ pub const MIN_EXCESS: f64 = 0.01;
 /// measurement noise, and distortion) by more than [`MIN_EXCESS`] of the measured variance, and
 /// the mismatch is located somewhere (a frequency band or a state region). Returns the flag, the
 /// floor's share and the excess share.
-pub fn unexplained(
-    rec: &Recording,
-    cmp: &Comparison,
-    split: &Split,
-    mismatch: &Mismatch,
-) -> (bool, f64, f64) {
+pub fn unexplained(data: &Data, cmp: &Comparison, mismatch: &Mismatch) -> (bool, f64, f64) {
+    let (rec, split) = (data.rec, &data.split);
     let Some((measured, _)) = frfs(rec, cmp, split) else {
         return (false, 0.0, 0.0);
     };
     let floor = noise_floor_fraction(&measured);
-    let r = cmp.residual(rec, 0);
-    let excess = super::compare::psd(&r[split.fit_start..rec.len()], rec.rate_hz)
+    let r = cmp.residual(rec, cmp.body);
+    let excess = super::compare::psd(&r[located_range(rec, cmp, split)], rec.rate_hz)
         .map(|(_, g)| excess_over_floor(&measured, &g))
         .unwrap_or(0.0);
     let structured = !mismatch.frequency_bands_hz.is_empty() || !mismatch.state_regions.is_empty();
     (excess > MIN_EXCESS && structured, floor, excess)
+}
+
+/// The noise level of a channel over `range`, estimated from the recording itself: the rms of the
+/// part of the model's residual `residual` that is not linearly coherent with the recorded
+/// inputs (the road, and the actuator command when recorded), `sum Grr (1 - gamma^2) df` with the
+/// multiple coherence, corrected for the estimate's bias `(n_d - q) / n_d` (n_d averages, q
+/// inputs). The residual rather than the channel: the car's own response, coherent with the road
+/// but hard to estimate without leakage bias, is then already removed. Sensor and
+/// road-measurement noise count; so does any output the inputs cannot explain linearly.
+pub fn noise_level(
+    rec: &Recording,
+    residual: &[f64],
+    range: std::ops::Range<usize>,
+) -> Option<f64> {
+    let n = range.len();
+    let settings = welch_settings(n, rec.rate_hz);
+    let mut welch = Welch::new(settings, rec.rate_hz).ok()?;
+    let y = &residual[range.clone()];
+    let q = &rec.road_height[range.clone()];
+    let sq = welch.cross(q, y).ok()?;
+    let df = if sq.frequency_hz.len() > 1 {
+        sq.frequency_hz[1] - sq.frequency_hz[0]
+    } else {
+        return None;
+    };
+    let nd = sq.averages as f64;
+    let mut incoherent = 0.0;
+    if rec.has_actuator {
+        let u = &rec.actuator_force[range.clone()];
+        let su = welch.cross(u, y).ok()?;
+        let squ = welch.cross(q, u).ok()?;
+        for k in 1..sq.gyy.len() {
+            // Inputs x = (q, u): G = [[Gqq, Gqu], [Guq, Guu]], g = (Gqy, Guy).
+            let (gqq, guu) = (sq.gxx[k], su.gxx[k]);
+            let gqu = squ.gxy[k];
+            let (gqy, guy) = (sq.gxy[k], su.gxy[k]);
+            let det = gqq * guu - gqu.norm_sqr();
+            let gyy = sq.gyy[k];
+            let explained = if det > 1e-12 * gqq * guu && gyy > 0.0 {
+                // g^H G^-1 g with G^-1 = [[Guu, -Gqu], [-Guq, Gqq]] / det
+                let a = gqy.conj() * (gqy * guu - gqu * guy);
+                let b = guy.conj() * (guy * gqq - gqu.conj() * gqy);
+                ((a + b).re / det).clamp(0.0, gyy)
+            } else if gqq > 0.0 {
+                (gqy.norm_sqr() / gqq).min(gyy)
+            } else {
+                0.0
+            };
+            incoherent += (gyy - explained) * df;
+        }
+        incoherent *= nd / (nd - 2.0).max(1.0);
+    } else {
+        for k in 1..sq.gyy.len() {
+            let explained = if sq.gxx[k] > 0.0 {
+                (sq.gxy[k].norm_sqr() / sq.gxx[k]).min(sq.gyy[k])
+            } else {
+                0.0
+            };
+            incoherent += (sq.gyy[k] - explained) * df;
+        }
+        incoherent *= nd / (nd - 1.0).max(1.0);
+    }
+    (incoherent.is_finite() && incoherent > 0.0).then(|| incoherent.sqrt())
+}
+
+/// Per channel, the rms of the model's validation residual over the validation data's own noise
+/// level ([`noise_level`]).
+pub fn residual_over_noise(data: &Data, cmp: &Comparison) -> Vec<(Channel, f64)> {
+    let rec = data.validation_rec();
+    let range = data.split.validation();
+    let val = cmp.validation();
+    // The noise is a property of the sensors: estimated over the whole validation recording
+    // after its warm-up (for a validation segment, the whole recording after the fit's warm-up).
+    let noise_range = if data.split.separate() {
+        data.split.validation_start..rec.len()
+    } else {
+        data.split.fit_start..rec.len()
+    };
+    (0..rec.channels.len())
+        .map(|i| {
+            let r = val.residual(rec, i);
+            let end = range.end.min(r.len());
+            let level = rms(&r[range.start.min(end)..end]);
+            let noise_end = noise_range.end.min(r.len());
+            let noise = noise_level(rec, &r, noise_range.start..noise_end).unwrap_or(f64::NAN);
+            (rec.channels[i].0, level / noise)
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -428,6 +541,20 @@ mod tests {
 
     fn delayed(f: f64, delay_s: f64) -> Complex64 {
         Complex64::from_polar(1.0, -TAU * f * delay_s)
+    }
+
+    #[test]
+    fn time_windows_end_on_non_finite_residuals() {
+        // Two overflowing samples (1.8e308 squared): the windows stay bounded and name them.
+        let rate = 100.0;
+        let time: Vec<f64> = (0..6000).map(|k| k as f64 / rate).collect();
+        let mut r: Vec<f64> = time.iter().map(|t| (7.0 * t).sin()).collect();
+        r[3000] = f64::MAX;
+        r[3001] = f64::INFINITY;
+        r[3002] = f64::NAN;
+        let w = time_windows(&time, &r, rate);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(w[0][0] <= 30.0 && w[0][1] >= 30.0, "{w:?}");
     }
 
     #[test]
@@ -476,5 +603,52 @@ mod tests {
         let mut incoherent = measured.clone();
         incoherent.coherence = vec![0.1; incoherent.coherence.len()];
         assert!(frequency_bands(&incoherent, &simulated, 30.0, delay).is_empty());
+    }
+}
+
+#[cfg(test)]
+mod noise_tests {
+    use super::*;
+    use crate::diagnosis::synthetic::{Multisine, Rng};
+
+    #[test]
+    fn the_noise_level_is_the_incoherent_part_of_the_channel() {
+        let rate = 100.0;
+        let n = 6000;
+        let road = Multisine::new(0.01, 3);
+        let time: Vec<f64> = (0..n).map(|k| k as f64 / rate).collect();
+        let q: Vec<f64> = time.iter().map(|&t| road.at(t).0).collect();
+        // A linear, dynamic response of the road (a 2 Hz resonance) plus white noise of 0.05.
+        let mut y = vec![0.0; n];
+        let mut clean = vec![0.0; n];
+        let (w, z, h) = (2.0 * std::f64::consts::PI * 2.0, 0.2, 1.0 / rate);
+        let (mut x, mut v) = (0.0, 0.0);
+        let mut rng = Rng::new(9);
+        for k in 0..n {
+            for _ in 0..10 {
+                let a = w * w * (q[k] - x) - 2.0 * z * w * v;
+                v += a * h / 10.0;
+                x += v * h / 10.0;
+            }
+            clean[k] = 100.0 * x;
+            y[k] = clean[k] + 0.05 * rng.normal();
+        }
+        // The residual of a model whose gain is 5 % off: its coherent part is structure, not noise.
+        let residual: Vec<f64> = y.iter().zip(&clean).map(|(y, c)| y - 0.95 * c).collect();
+        let rec = Recording {
+            file: "n.csv".into(),
+            metadata: vec![],
+            road_height: q,
+            actuator_force: vec![0.0; n],
+            has_actuator: false,
+            channels: vec![(Channel::BodyAccel, y)],
+            time,
+            rate_hz: rate,
+        };
+        let level = noise_level(&rec, &residual, 200..n).unwrap();
+        assert!((level - 0.05).abs() < 0.005, "{level}");
+        // The residual's rms is well above it (the gain error is structure, not noise).
+        let r = rms(&residual[200..]);
+        assert!(r > 1.4 * level, "{r} {level}");
     }
 }

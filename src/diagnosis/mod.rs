@@ -2,26 +2,35 @@
 //! disagree, which physics the model leaves out, and a better model.
 //!
 //! The pipeline, one module per step:
-//! - [`recording`]: read and validate the recording; [`split`]: fit and validation segments;
-//! - [`compare`]: simulate a parameter set with the recorded road; biases, NRMSE, spectra, FRFs;
-//! - [`wear`]: least squares (Levenberg-Marquardt) and the re-estimation of k1, k2, k3;
-//! - [`locate`]: frequency bands, state regions and time windows of the remaining mismatch;
+//! - [`recording`]: read and validate the recording; [`split`]: fit data (with its inner
+//!   estimation and selection blocks) and validation data that decide nothing;
+//! - [`compare`]: simulate a parameter set with the recorded road and see it through the
+//!   sensors (gain, delay, offset per channel); NRMSE, residuals, spectra, FRFs;
+//! - [`fit`]: bounded Levenberg-Marquardt with standard errors and collinearity analysis;
+//! - [`calibrate`]: wear, signed payload, actuator gain and lag, `--calibrate` parameters and
+//!   the sensors, estimated before anything is called missing physics;
+//! - [`locate`]: frequency bands, state regions and time windows of the remaining mismatch, the
+//!   recording's own noise level;
 //! - [`library`]: the open library of candidate effects (signature, regressors, parameters);
 //! - [`rank`]: sparse regression of the residual forces on the candidates' terms;
-//! - [`confirm`]: refits with each candidate switched on, the significance rule, greedy findings;
+//! - [`confirm`]: refits with each candidate switched on, judged on the selection blocks;
 //! - [`report`]: diagnosis.json, report.md with plots, improved.json; [`cli`]: the command.
 
+pub mod calibrate;
 pub mod cli;
 pub mod compare;
 pub mod confirm;
+pub mod fit;
 pub mod library;
 pub mod locate;
 pub mod plot;
 pub mod rank;
 pub mod recording;
 pub mod report;
+pub mod signal;
 pub mod split;
-pub mod wear;
+#[cfg(test)]
+pub mod synthetic;
 
 /// Why a diagnosis failed. One line each; input errors name the file, the line and the column.
 #[derive(Debug, thiserror::Error)]
@@ -39,35 +48,67 @@ pub enum DiagnosisError {
 
 use crate::model::Params;
 
-use compare::Comparison;
-use confirm::Outcome;
+use calibrate::{Calibration, Estimate};
+use compare::{Comparison, Data, Sensors};
+use confirm::{Finding, Outcome, State};
 use library::{library, Context};
 use locate::Mismatch;
 use rank::Ranked;
 use recording::{Channel, Recording};
-use split::Split;
-use wear::FitResult;
+use split::{Part, Split};
+
+/// What the engineer asks for besides the recording and the baseline.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Options {
+    /// Share of the recording at its end that validates (without a second recording).
+    pub validation_fraction: f64,
+    /// Baseline parameters to calibrate besides the wear, payload, actuator and sensors.
+    pub calibrate: Vec<String>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            validation_fraction: 0.3,
+            calibrate: vec![],
+        }
+    }
+}
 
 /// Everything the report needs.
 pub struct Diagnosis {
     pub split: Split,
-    /// The baseline exactly as given.
+    /// The baseline exactly as given (perfect sensors, offsets removed).
     pub baseline: Comparison,
-    /// The baseline with re-estimated wear factors.
-    pub wear: Comparison,
-    pub wear_fit: FitResult,
+    /// Wear and calibration, no findings: the `degradation` stage.
+    pub calibrated: Comparison,
+    pub calibration: Calibration,
     /// Candidates by evidence, with their library names.
     pub ranking: Vec<(&'static str, Ranked)>,
     pub outcome: Outcome,
-    /// Where the wear-refitted model disagrees with the recording.
+    /// The final model: calibration and findings refitted together on the whole fit data.
+    pub improved: Comparison,
+    /// The final model's estimates with their standard errors.
+    pub improved_estimates: Vec<Estimate>,
+    /// Where the calibrated model disagrees with the recording.
     pub mismatch: Mismatch,
     /// Where the final model still disagrees.
     pub remaining: Mismatch,
     pub unexplained: bool,
-    /// Share of the body_accel variance not coherent with the road.
+    /// Share of the body-channel variance not coherent with the road.
     pub noise_floor: f64,
-    /// Share of the body_accel variance in the final residual's excess over the noise floor.
+    /// Share of the body-channel variance in the final residual's excess over the noise floor.
     pub excess: f64,
+    /// Per channel, the final model's validation residual over the recording's noise level.
+    pub residual_over_noise: Vec<(Channel, f64)>,
+    /// Accelerations the analysis derived from position channels: (acceleration, from).
+    pub derived: Vec<(Channel, Channel)>,
+}
+
+impl Diagnosis {
+    pub fn findings(&self) -> &[Finding] {
+        &self.outcome.findings
+    }
 }
 
 /// The restoring-force context of a model over the fit segment.
@@ -75,19 +116,21 @@ pub fn context<'a>(rec: &Recording, cmp: &'a Comparison, split: &Split) -> Conte
     let (susp, tire) = locate::residual_forces(rec, cmp, split.fit());
     let g = cmp.params.gravity;
     let (m1, m2) = (cmp.params.m1, cmp.params.sprung_mass());
-    let tire_force_estimate = rec
-        .channels
-        .iter()
-        .position(|(c, _)| *c == Channel::WheelAccel)
-        .map(|i| {
-            let (a1, a2) = (&rec.channels[i].1, &rec.channels[0].1);
-            (0..rec.len())
-                .map(|k| m1 * (a1[k] - cmp.biases[i] + g) + m2 * (a2[k] - cmp.biases[0] + g))
-                .collect()
-        });
+    let tire_force_estimate = match (
+        cmp.measured_accel(rec, Channel::WheelAccel),
+        cmp.measured_accel(rec, Channel::BodyAccel),
+    ) {
+        (Some(a1), Some(a2)) => Some(
+            a1.iter()
+                .zip(&a2)
+                .map(|(a1, a2)| m1 * (a1 + g) + m2 * (a2 + g))
+                .collect(),
+        ),
+        _ => None,
+    };
     Context {
         params: &cmp.params,
-        sim: &cmp.sim,
+        sim: cmp.sim(),
         range: split.fit(),
         susp_residual: susp,
         tire_residual: tire,
@@ -95,50 +138,309 @@ pub fn context<'a>(rec: &Recording, cmp: &'a Comparison, split: &Split) -> Conte
     }
 }
 
-/// Runs the whole diagnosis of `rec` against `baseline`.
+/// The channels of the validation recording must be those of the fit recording.
+fn check_other(rec: &Recording, other: &Recording) -> Result<(), DiagnosisError> {
+    if rec.names() != other.names() {
+        return Err(DiagnosisError::Input(format!(
+            "{}: --validate-with needs the channels of {} ({}), this file has {}",
+            other.file,
+            rec.file,
+            rec.names().join(", "),
+            other.names().join(", ")
+        )));
+    }
+    if rec.has_actuator != other.has_actuator {
+        return Err(DiagnosisError::Input(format!(
+            "{}: --validate-with: {} an actuator_force and {} not",
+            other.file,
+            if rec.has_actuator {
+                rec.file.as_str()
+            } else {
+                other.file.as_str()
+            },
+            if rec.has_actuator {
+                other.file.as_str()
+            } else {
+                rec.file.as_str()
+            },
+        )));
+    }
+    Ok(())
+}
+
+/// The findings' parameters and evidence with the final model's values.
+fn final_findings(outcome: &Outcome, improved: &Params, ctx: &Context) -> Vec<Finding> {
+    let lib = library();
+    outcome
+        .findings
+        .iter()
+        .map(|f| {
+            let parameters: Vec<(&'static str, f64)> = f
+                .parameters
+                .iter()
+                .map(|(n, v)| {
+                    let value = crate::variables::by_name(n)
+                        .and_then(|var| match var.slot {
+                            crate::variables::Slot::Param(p) => Some(p.get(improved)),
+                            _ => None,
+                        })
+                        .unwrap_or(*v);
+                    (*n, value)
+                })
+                .collect();
+            Finding {
+                evidence: lib[f.index].evidence(&parameters, ctx),
+                parameters,
+                ..f.clone()
+            }
+        })
+        .collect()
+}
+
+/// Runs the whole diagnosis of `rec` (validated on `other` if given) against `baseline`.
 pub fn diagnose(
     rec: &Recording,
+    other: Option<&Recording>,
     baseline: &Params,
-    validation_fraction: f64,
+    options: &Options,
 ) -> Result<Diagnosis, DiagnosisError> {
-    let split = Split::new(rec, validation_fraction)?;
-    let base = Comparison::new(baseline, rec, &split).map_err(|e| {
+    let split = match other {
+        Some(o) => {
+            check_other(rec, o)?;
+            Split::with_other(rec, o)
+        }
+        None => Split::new(rec, options.validation_fraction)?,
+    };
+    let data = Data { rec, other, split };
+    let model_error = |e: crate::model::ModelError| {
         DiagnosisError::Model(format!(
-            "{}: the baseline cannot be simulated with the recorded road: {e}",
+            "{}: the model cannot be simulated with the recorded road: {e}",
             rec.file
         ))
-    })?;
-    let (wear_params, wear_fit) = wear::estimate_wear(rec, &split, baseline).ok_or_else(|| {
-        DiagnosisError::Model(format!(
-            "{}: re-estimating the wear factors failed (the model cannot be simulated)",
-            rec.file
-        ))
-    })?;
-    let wear = Comparison::new(&wear_params, rec, &split)
-        .map_err(|e| DiagnosisError::Model(format!("{}: {e}", rec.file)))?;
+    };
+    let n = rec.channels.len();
+    let base = Comparison::new(baseline, &Sensors::identity(n), &data).map_err(model_error)?;
+    let calibration = calibrate::calibrate(&data, Part::Fit, baseline, &options.calibrate)?;
+    let calibrated =
+        Comparison::new(&calibration.params, &calibration.sensors, &data).map_err(model_error)?;
     let lib = library();
-    let ctx = context(rec, &wear, &split);
+    let ctx = context(rec, &calibrated, &data.split);
     let ranked = rank::rank(&ctx, &lib);
-    let mismatch = locate::locate(rec, &wear, &split);
-    let outcome = confirm::confirm(rec, &split, &lib, &ranked, &ctx, &wear);
-    let remaining = locate::locate(rec, &outcome.improved, &split);
-    let (unexplained, noise_floor, excess) =
-        locate::unexplained(rec, &outcome.improved, &split, &remaining);
+    let mismatch = locate::locate(&data, &calibrated);
+    // The greedy search starts from the calibration refitted on the estimation blocks only.
+    let failed = || {
+        DiagnosisError::Model(format!(
+            "{}: refitting the calibration failed (the model cannot be simulated)",
+            rec.file
+        ))
+    };
+    let (p, s, r) = calibrate::run(
+        &data,
+        Part::Estimation,
+        &calibration.params,
+        &calibration.sensors,
+        vec![],
+        calibration.specs.clone(),
+        confirm::REFIT_ITERATIONS,
+    )
+    .ok_or_else(failed)?;
+    let start = State {
+        comparison: Comparison::new(&p, &s, &data).map_err(model_error)?,
+        specs: calibrate::restarted(&calibration.specs, &r.x),
+        params: p,
+        sensors: s,
+        fixed: vec![],
+    };
+    let mut outcome = confirm::confirm(&data, &lib, &ranked, &ctx, start);
+    // The final model: everything refitted together on the whole fit data.
+    let (improved, improved_estimates) = if outcome.findings.is_empty() {
+        (calibrated.clone(), calibration.estimates.clone())
+    } else {
+        let last = &outcome.last;
+        let (p, s, r) = calibrate::run(
+            &data,
+            Part::Fit,
+            &last.params,
+            &last.sensors,
+            last.fixed.clone(),
+            last.specs.clone(),
+            calibrate::ITERATIONS,
+        )
+        .ok_or_else(failed)?;
+        let estimates = last
+            .specs
+            .iter()
+            .enumerate()
+            .map(|(j, spec)| Estimate {
+                name: spec.name(rec),
+                value: r.x[j],
+                sd: r.sd[j],
+                at_bound: r.at_bound[j],
+                lower: spec.lower,
+                upper: spec.upper,
+            })
+            .collect();
+        (
+            Comparison::new(&p, &s, &data).map_err(model_error)?,
+            estimates,
+        )
+    };
+    outcome.findings = final_findings(&outcome, &improved.params, &ctx);
+    let remaining = locate::locate(&data, &improved);
+    let (unexplained, noise_floor, excess) = locate::unexplained(&data, &improved, &remaining);
+    let residual_over_noise = locate::residual_over_noise(&data, &improved);
     let ranking = ranked
         .into_iter()
         .map(|r| (lib[r.effect].name(), r))
         .collect();
+    let derived = [Channel::BodyAccel, Channel::WheelAccel]
+        .into_iter()
+        .filter_map(|c| match rec.acceleration(c) {
+            Some(recording::AccelSource::Derived(i)) => Some((c, rec.channels[i].0)),
+            _ => None,
+        })
+        .collect();
     Ok(Diagnosis {
-        split,
+        split: data.split,
         baseline: base,
-        wear,
-        wear_fit,
+        calibrated,
+        calibration,
         ranking,
         outcome,
+        improved,
+        improved_estimates,
         mismatch,
         remaining,
         unexplained,
         noise_floor,
         excess,
+        residual_over_noise,
+        derived,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnosis::synthetic::Setup;
+
+    fn baseline() -> Params {
+        Params::plausible()
+    }
+
+    fn summary(d: &Diagnosis) -> String {
+        let mut s = cli::summary(d, std::path::Path::new("-"), 0.0);
+        for e in &d.improved_estimates {
+            s.push_str(&format!("{e:?}\n"));
+        }
+        for t in &d.outcome.trials {
+            s.push_str(&format!("{t:?}\n"));
+        }
+        for (n, r) in &d.ranking {
+            s.push_str(&format!(
+                "{n}: coef {} t {} score {} kept {}\n",
+                r.coefficient, r.t_stat, r.score, r.kept
+            ));
+        }
+        s
+    }
+
+    /// A car measured by imperfect sensors: gains, delays, offsets.
+    fn imperfect(truth: Params, seed: u64) -> Recording {
+        let mut setup = Setup::car(truth, 30.0, 100.0, 0.03, seed);
+        setup.channels = vec![
+            (Channel::BodyAccel, 1.05, 0.003, 0.05),
+            (Channel::WheelAccel, 0.96, 0.001, -0.1),
+            (Channel::SuspTravel, 1.02, 0.0, 0.001),
+        ];
+        setup.record()
+    }
+
+    #[test]
+    fn strut_friction_is_found_behind_calibrated_sensors_and_a_heavier_body() {
+        let truth = Params {
+            friction_force: 60.0,
+            k2: 0.9,
+            payload_mass: 30.0,
+            ..Params::plausible()
+        };
+        let rec = imperfect(truth, 5);
+        let d = diagnose(&rec, None, &baseline(), &Options::default()).unwrap();
+        let s = summary(&d);
+        let f = d.findings();
+        assert!(f.len() == 1 && f[0].effect == "strut_friction", "{s}");
+        let force = f[0].parameters[0].1;
+        assert!((force - 60.0).abs() < 12.0, "{s}");
+        assert!((d.improved.params.payload_mass - 30.0).abs() < 6.0, "{s}");
+        assert!((d.improved.sensors.gain[0] - 1.05).abs() < 0.02, "{s}");
+        assert!(
+            d.improved.body_validation_nrmse() <= 0.6 * d.calibrated.body_validation_nrmse(),
+            "{s}"
+        );
+        // improved.json parses as a parameter file and reproduces the improved fit.
+        let text = report::improved_json(&d);
+        let p = crate::paramfile::parse(&text, "improved.json").unwrap();
+        assert_eq!(p, d.improved.params);
+        let data = Data {
+            rec: &rec,
+            other: None,
+            split: d.split.clone(),
+        };
+        let again = Comparison::new(&p, &d.improved.sensors, &data).unwrap();
+        for (a, b) in again
+            .validation_nrmse
+            .iter()
+            .zip(&d.improved.validation_nrmse)
+        {
+            assert!((a.1 - b.1).abs() < 1e-12, "{a:?} {b:?}");
+        }
+        // diagnosis.json has the contract's keys, in order.
+        let j = report::diagnosis_json(&rec, &d);
+        let keys: Vec<&str> = j.as_object().unwrap().keys().map(String::as_str).collect();
+        assert_eq!(
+            keys,
+            [
+                "recording",
+                "split",
+                "baseline",
+                "degradation",
+                "calibration",
+                "mismatch",
+                "findings",
+                "improved",
+                "unexplained"
+            ]
+        );
+        let f0 = &j["findings"][0];
+        assert_eq!(f0["effect"], "strut_friction");
+        assert!(f0["parameters"]["friction.force"].is_f64());
+        let payload = &j["calibration"]["parameters"]["payload.mass"];
+        assert!(payload["sd"].as_f64().unwrap() > 0.0, "{payload}");
+        assert_eq!(payload["at_bound"], false);
+        assert!(j["improved"]["residual_over_noise"]["body_accel"].is_f64());
+        assert!(j["improved"]["degradation"]["k2"].is_f64());
+    }
+
+    #[test]
+    fn a_lighter_worn_car_behind_imperfect_sensors_yields_no_finding() {
+        let truth = Params {
+            k1: 0.97,
+            k2: 0.85,
+            k3: 0.9,
+            payload_mass: -40.0,
+            ..Params::plausible()
+        };
+        let rec = imperfect(truth, 9);
+        let d = diagnose(&rec, None, &baseline(), &Options::default()).unwrap();
+        let s = summary(&d);
+        assert!(d.findings().is_empty(), "{s}");
+        assert!(!d.unexplained, "{s}");
+        assert!((d.improved.params.payload_mass + 40.0).abs() < 6.0, "{s}");
+        assert!((d.improved.params.k2 - 0.85).abs() < 0.03, "{s}");
+        assert!((d.improved.sensors.delay_s[0] - 0.003).abs() < 0.001, "{s}");
+        // The noise level is the recording's own: the final residual is of its order.
+        for (c, r) in &d.residual_over_noise {
+            assert!((0.7..1.6).contains(r), "{}: {r} {s}", c.name());
+        }
+    }
 }

@@ -1,7 +1,8 @@
 //! Recordings (`../shared/spec/diagnosis.md`, "Recording file"): `# key: value` comment lines, one
-//! header row, then numbers. Required columns `time`, `road_height`, `body_accel`; optional
-//! measured channels `wheel_accel`, `susp_travel`, `body_pos`, `wheel_pos` and the input
-//! `actuator_force`. Every error is one line naming the file, the line and the column.
+//! header row, then numbers. Required columns `time`, `road_height` and a body channel
+//! (`body_accel`, or `body_pos` for a rig with position encoders only); optional measured
+//! channels `wheel_accel`, `susp_travel`, `body_pos`, `wheel_pos` and the input `actuator_force`.
+//! Every error is one line naming the file, the line and the column.
 
 use std::path::Path;
 
@@ -47,10 +48,29 @@ impl Channel {
     pub fn is_acceleration(self) -> bool {
         matches!(self, Channel::BodyAccel | Channel::WheelAccel)
     }
+
+    /// The unit of the channel, for the report.
+    pub fn unit(self) -> &'static str {
+        if self.is_acceleration() {
+            "m/s²"
+        } else {
+            "m"
+        }
+    }
+}
+
+/// Where an acceleration the restoring-force analysis needs comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AccelSource {
+    /// The recorded acceleration channel (index into `channels`).
+    Measured(usize),
+    /// Derived from the recorded position channel (index into `channels`) with the stated
+    /// filter ([`super::signal::derivation_description`]).
+    Derived(usize),
 }
 
 /// A validated recording: uniform time axis, the road, the actuator force and the measured
-/// channels (body_accel always first).
+/// channels (in [`Channel::ALL`] order; a body channel, `body_accel` or `body_pos`, always).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recording {
     /// The file as given on the command line (for messages and diagnosis.json).
@@ -61,6 +81,8 @@ pub struct Recording {
     pub road_height: Vec<f64>,
     /// `actuator_force`, zeros if the column is absent.
     pub actuator_force: Vec<f64>,
+    /// The file has an `actuator_force` column that is not all zeros.
+    pub has_actuator: bool,
     /// Measured output channels present in the file, in [`Channel::ALL`] order.
     pub channels: Vec<(Channel, Vec<f64>)>,
     /// Sampling rate [Hz] from the nominal interval.
@@ -91,14 +113,46 @@ impl Recording {
     pub fn duration(&self) -> f64 {
         self.time[self.len() - 1] - self.time[0]
     }
+
+    pub fn index(&self, c: Channel) -> Option<usize> {
+        self.channels.iter().position(|(k, _)| *k == c)
+    }
+
+    /// Index of the body channel: `body_accel` if recorded, else `body_pos`.
+    pub fn body(&self) -> usize {
+        self.index(Channel::BodyAccel)
+            .or_else(|| self.index(Channel::BodyPos))
+            .expect("a recording has a body channel")
+    }
+
+    /// The body channel's kind.
+    pub fn body_channel(&self) -> Channel {
+        self.channels[self.body()].0
+    }
+
+    /// Where the body (`BodyAccel`) or wheel (`WheelAccel`) acceleration comes from: the
+    /// recorded acceleration, else derived from the recorded position of the same mass.
+    pub fn acceleration(&self, c: Channel) -> Option<AccelSource> {
+        let position = match c {
+            Channel::BodyAccel => Channel::BodyPos,
+            Channel::WheelAccel => Channel::WheelPos,
+            _ => return None,
+        };
+        self.index(c)
+            .map(AccelSource::Measured)
+            .or_else(|| self.index(position).map(AccelSource::Derived))
+    }
+
+    /// The names of the recorded channels, in order.
+    pub fn names(&self) -> Vec<&'static str> {
+        self.channels.iter().map(|(c, _)| c.name()).collect()
+    }
 }
 
 /// Reads and validates a recording file.
 pub fn read(path: &Path) -> Result<Recording, DiagnosisError> {
-    let name = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| DiagnosisError::Input(format!("{name}: cannot read: {e}")))?;
-    parse(&text, &name)
+    let text = timeseries::read_text(path).map_err(|e| DiagnosisError::Input(e.0))?;
+    parse(&text, &path.display().to_string())
 }
 
 /// [`read`] on text in memory; `origin` names the file in errors. The columns come through the
@@ -106,16 +160,25 @@ pub fn read(path: &Path) -> Result<Recording, DiagnosisError> {
 /// the length are the contract's own limits.
 pub fn parse(text: &str, origin: &str) -> Result<Recording, DiagnosisError> {
     let optional: Vec<&str> = std::iter::once("actuator_force")
-        .chain(Channel::ALL[1..].iter().map(|c| c.name()))
+        .chain(Channel::ALL.iter().map(|c| c.name()))
         .collect();
-    let table = timeseries::parse_table(
-        text,
-        origin,
-        &["road_height", "body_accel"],
-        &optional,
-        Sampling::Uniform,
-    )
-    .map_err(|e| DiagnosisError::Input(e.0))?;
+    // The body channel is checked on the header first, so it is named before any row.
+    let (header_line, header) = text
+        .strip_prefix('\u{feff}')
+        .unwrap_or(text)
+        .lines()
+        .enumerate()
+        .find(|(_, l)| !l.trim_start().starts_with('#'))
+        .map_or((1, ""), |(i, l)| (i + 1, l));
+    let names: Vec<&str> = header.split(',').map(|h| h.trim()).collect();
+    if !names.contains(&"body_accel") && !names.contains(&"body_pos") {
+        return Err(DiagnosisError::Input(format!(
+            "{origin}:{header_line}: missing column 'body_accel' (or 'body_pos' for a rig with position encoders only)"
+        )));
+    }
+    let table =
+        timeseries::parse_table(text, origin, &["road_height"], &optional, Sampling::Uniform)
+            .map_err(|e| DiagnosisError::Input(e.0))?;
     let err = |line: u64, message: String| {
         DiagnosisError::Input(format!("{origin}:{line}: column 'time': {message}"))
     };
@@ -136,23 +199,25 @@ pub fn parse(text: &str, origin: &str) -> Result<Recording, DiagnosisError> {
             format!("recording too short: {duration:.3} s, at least {MIN_DURATION_S} s needed"),
         ));
     }
-    let mut required = table.required.into_iter();
-    let (road_height, body) = (required.next().unwrap(), required.next().unwrap());
+    let road_height = table.required.into_iter().next().unwrap();
     let mut optional = table.optional.into_iter();
-    let actuator_force = optional.next().flatten().unwrap_or_else(|| vec![0.0; n]);
-    let mut channels = vec![(Channel::BodyAccel, body)];
-    channels.extend(
-        Channel::ALL[1..]
-            .iter()
-            .zip(optional)
-            .filter_map(|(&c, values)| values.map(|v| (c, v))),
-    );
+    let actuator = optional.next().flatten();
+    let has_actuator = actuator
+        .as_ref()
+        .is_some_and(|f| f.iter().any(|v| *v != 0.0));
+    let actuator_force = actuator.unwrap_or_else(|| vec![0.0; n]);
+    let channels = Channel::ALL
+        .iter()
+        .zip(optional)
+        .filter_map(|(&c, values)| values.map(|v| (c, v)))
+        .collect();
     Ok(Recording {
         file: origin.to_string(),
         metadata: table.comments,
         time: table.time,
         road_height,
         actuator_force,
+        has_actuator,
         channels,
         rate_hz: table.rate_hz,
     })
@@ -183,12 +248,39 @@ mod tests {
         let names: Vec<_> = r.channels.iter().map(|(c, _)| c.name()).collect();
         assert_eq!(names, ["body_accel", "wheel_accel"]);
         assert_eq!(r.actuator_force[3], 0.0);
+        assert!(!r.has_actuator);
+        assert_eq!(r.body_channel(), Channel::BodyAccel);
+    }
+
+    #[test]
+    fn a_rig_with_position_encoders_only_is_accepted() {
+        let mut s = String::from("time,road_height,body_pos,wheel_pos,actuator_force\n");
+        for k in 0..2001 {
+            s.push_str(&format!(
+                "{},0.001,0.002,0.001,{}\n",
+                k as f64 / 100.0,
+                k % 3
+            ));
+        }
+        let r = parse(&s, "rig.csv").unwrap();
+        assert_eq!(r.names(), ["body_pos", "wheel_pos"]);
+        assert_eq!(r.body_channel(), Channel::BodyPos);
+        assert!(r.has_actuator);
+        assert_eq!(
+            r.acceleration(Channel::BodyAccel),
+            Some(AccelSource::Derived(0))
+        );
+        assert_eq!(
+            r.acceleration(Channel::WheelAccel),
+            Some(AccelSource::Derived(1))
+        );
     }
 
     #[test]
     fn errors_name_file_line_and_column() {
         let e = error("time,road_height\n0,0\n");
         assert!(e.starts_with("r.csv:1: missing column 'body_accel'"), "{e}");
+        assert!(e.contains("body_pos"), "{e}");
         let mut t = rows(2001, 100.0);
         t = t.replacen("0.05,0.001,0.1", "0.05,NaN,0.1", 1);
         let e = error(&t);

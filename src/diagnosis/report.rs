@@ -1,8 +1,8 @@
-//! The outputs of `qcar diagnose` (diagnosis.md): `diagnosis.json` with exactly the contract's
-//! keys, `report.md` with its figures, and `improved.json` (the baseline with the re-estimated
-//! wear and every finding's parameters, a parameter file `paramfile::parse` reads and the FMU
-//! takes as start values). Everything is rendered in memory first; [`write`] then puts each file
-//! in place atomically, so a failure leaves nothing behind.
+//! The outputs of `qcar diagnose` (diagnosis.md): `diagnosis.json` with the contract's keys,
+//! `report.md` with its figures, `improved.json` (the final model: the baseline with the
+//! calibration and every finding's parameters, a parameter file `paramfile::parse` reads and the
+//! FMU takes as start values) and `signals.csv` (the recording beside the models). Everything is
+//! rendered in memory first; [`write`] then puts the files in place all or nothing.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -12,29 +12,33 @@ use serde_json::{json, Map, Value};
 use crate::paramfile;
 use crate::timeseries::format_number;
 
+use super::calibrate::Estimate;
 use super::compare::{psd, rms, Comparison, Frf};
-use super::locate::{frfs, residual_forces, Mismatch};
+use super::fit::Bound;
+use super::locate::{frfs, located_range, measured_travel, residual_forces, Mismatch};
 use super::plot::{render_png, Panel, Series, COLORS, LIGHT_GREY};
-use super::recording::{Channel, Recording};
+use super::recording::Recording;
+use super::signal::derivation_description;
 use super::{Diagnosis, DiagnosisError};
 use crate::spectral::estimates::unwrap_radians;
 use crate::spectral::welch::Complex64;
 
-/// `v` rounded to 6 significant digits (JSON readability; NaN as 0 never occurs in practice).
-fn round6(v: f64) -> f64 {
+/// `v` rounded to 6 significant digits (JSON and report readability).
+pub fn round6(v: f64) -> f64 {
     if !v.is_finite() || v == 0.0 {
         return if v.is_finite() { 0.0 } else { f64::NAN };
     }
     format!("{v:.5e}").parse().unwrap_or(v)
 }
 
+/// A JSON number, or null for a non-finite value (an undefined standard error).
 fn number(v: f64) -> Value {
     serde_json::Number::from_f64(round6(v)).map_or(Value::Null, Value::Number)
 }
 
-fn nrmse_object(c: &Comparison) -> Value {
+fn nrmse_object(list: &[(super::recording::Channel, f64)]) -> Value {
     let mut m = Map::new();
-    for (ch, e) in &c.validation_nrmse {
+    for (ch, e) in list {
         m.insert(ch.name().into(), number(*e));
     }
     Value::Object(m)
@@ -48,11 +52,83 @@ fn mismatch_value(m: &Mismatch) -> Value {
     })
 }
 
+fn bound_name(b: Option<Bound>) -> Value {
+    match b {
+        Some(Bound::Lower) => "lower".into(),
+        Some(Bound::Upper) => "upper".into(),
+        None => Value::Null,
+    }
+}
+
+fn is_sensor(e: &Estimate) -> bool {
+    e.name.ends_with(".gain") || e.name.ends_with(".delay_s")
+}
+
+/// The final estimates of the calibration (model parameters, not the findings' effects).
+pub fn calibration_estimates(d: &Diagnosis) -> Vec<&Estimate> {
+    let planned: Vec<&str> = d
+        .calibration
+        .estimates
+        .iter()
+        .map(|e| e.name.as_str())
+        .collect();
+    d.improved_estimates
+        .iter()
+        .filter(|e| planned.contains(&e.name.as_str()) && !is_sensor(e))
+        .collect()
+}
+
+fn sensor_estimate<'a>(d: &'a Diagnosis, name: &str) -> Option<&'a Estimate> {
+    d.improved_estimates.iter().find(|e| e.name == name)
+}
+
+/// The `calibration` block of diagnosis.json.
+fn calibration_value(rec: &Recording, d: &Diagnosis) -> Value {
+    let mut parameters = Map::new();
+    for e in calibration_estimates(d) {
+        parameters.insert(
+            e.name.clone(),
+            json!({
+                "value": number(e.value),
+                "sd": number(e.sd),
+                "at_bound": e.at_bound.is_some(),
+                "bound": bound_name(e.at_bound),
+                "bounds": [number(e.lower), number(e.upper)],
+            }),
+        );
+    }
+    let mut sensors = Map::new();
+    for (i, (c, _)) in rec.channels.iter().enumerate() {
+        let gain = sensor_estimate(d, &format!("{}.gain", c.name()));
+        let delay = sensor_estimate(d, &format!("{}.delay_s", c.name()));
+        sensors.insert(
+            c.name().into(),
+            json!({
+                "gain": number(d.improved.sensors.gain[i]),
+                "gain_sd": gain.map_or(Value::Null, |e| number(e.sd)),
+                "delay_s": number(d.improved.sensors.delay_s[i]),
+                "delay_sd": delay.map_or(Value::Null, |e| number(e.sd)),
+                "offset": number(d.improved.fit.offsets[i]),
+                "at_bound": gain.is_some_and(|e| e.at_bound.is_some()) || delay.is_some_and(|e| e.at_bound.is_some()),
+            }),
+        );
+    }
+    let mut held = Map::new();
+    for h in &d.calibration.held {
+        held.insert(h.name.clone(), number(h.value));
+    }
+    json!({
+        "parameters": Value::Object(parameters),
+        "sensors": Value::Object(sensors),
+        "not_identifiable": d.calibration.not_identifiable,
+        "held": Value::Object(held),
+    })
+}
+
 /// diagnosis.json as a value, keys in the contract's order.
 pub fn diagnosis_json(rec: &Recording, d: &Diagnosis) -> Value {
     let findings: Vec<Value> = d
-        .outcome
-        .findings
+        .findings()
         .iter()
         .map(|f| {
             let mut p = Map::new();
@@ -67,44 +143,74 @@ pub fn diagnosis_json(rec: &Recording, d: &Diagnosis) -> Value {
             })
         })
         .collect();
-    let w = &d.wear.params;
+    let w = &d.calibrated.params;
+    let fin = &d.improved.params;
+    let mut derived = Map::new();
+    for (accel, from) in &d.derived {
+        derived.insert(
+            accel.name().into(),
+            json!(format!(
+                "from {}: {}",
+                from.name(),
+                derivation_description(rec.rate_hz)
+            )),
+        );
+    }
+    let split = match &d.split.validation_file {
+        Some(file) => json!({
+            "fit_s": [number(d.split.fit_s[0]), number(d.split.fit_s[1])],
+            "validation_file": file,
+            "excitation_warning": d.split.excitation_warning,
+        }),
+        None => json!({
+            "fit_s": [number(d.split.fit_s[0]), number(d.split.fit_s[1])],
+            "validation_s": [number(d.split.validation_s[0]), number(d.split.validation_s[1])],
+            "excitation_warning": d.split.excitation_warning,
+        }),
+    };
     json!({
         "recording": {
             "file": rec.file,
             "samples": rec.len(),
             "rate_hz": number(rec.rate_hz),
-            "channels": rec.channels.iter().map(|(c, _)| c.name()).collect::<Vec<_>>(),
+            "channels": rec.names(),
+            "derived": Value::Object(derived),
         },
-        "split": {
-            "fit_s": [number(d.split.fit_s[0]), number(d.split.fit_s[1])],
-            "validation_s": [number(d.split.validation_s[0]), number(d.split.validation_s[1])],
-        },
-        "baseline": {"validation_nrmse": nrmse_object(&d.baseline)},
+        "split": split,
+        "baseline": {"validation_nrmse": nrmse_object(&d.baseline.validation_nrmse)},
         "degradation": {
             "k1": number(w.k1),
             "k2": number(w.k2),
             "k3": number(w.k3),
-            "validation_nrmse": nrmse_object(&d.wear),
+            "validation_nrmse": nrmse_object(&d.calibrated.validation_nrmse),
         },
+        "calibration": calibration_value(rec, d),
         "mismatch": mismatch_value(&d.mismatch),
         "findings": findings,
-        "improved": {"validation_nrmse": nrmse_object(&d.outcome.improved)},
+        "improved": {
+            "degradation": {"k1": number(fin.k1), "k2": number(fin.k2), "k3": number(fin.k3)},
+            "validation_nrmse": nrmse_object(&d.improved.validation_nrmse),
+            "residual_over_noise": nrmse_object(&d.residual_over_noise),
+        },
         "unexplained": d.unexplained,
     })
 }
 
-/// signals.csv: the recording beside the three models, sample by sample, for overlays in the
-/// engineer's own tools. `segment` is `warmup`, `fit` or `validation`; the measured channels
-/// have the final model's acceleration biases removed; `CHANNEL.baseline`, `.wear` and `.improved`
-/// are the simulated outputs (physical, no sensor bias).
-pub fn signals_csv(rec: &Recording, d: &Diagnosis) -> String {
-    let models = [
-        ("baseline", &d.baseline),
-        ("wear", &d.wear),
-        ("improved", &d.outcome.improved),
-    ];
-    let bias = &d.outcome.improved.biases;
+/// signals.csv for one recording: the measured channels (the final model's offsets removed)
+/// beside each model's prediction of them (`CHANNEL.baseline`, `.calibrated`, `.improved`: the
+/// simulation seen through the calibrated sensor's gain and delay; the baseline's through perfect
+/// sensors). `segment` is `warmup`, `fit` or `validation`.
+fn signals_for(
+    rec: &Recording,
+    models: [(&str, &super::compare::Evaluated); 3],
+    segment: impl Fn(usize) -> &'static str,
+) -> String {
+    let offsets = &models[2].1.offsets;
+    let n = models.iter().map(|m| m.1.sim.len()).min().unwrap_or(0);
     let mut s = String::from("time,segment,road_height");
+    if rec.has_actuator {
+        s.push_str(",actuator_force");
+    }
     for (c, _) in &rec.channels {
         s.push_str(&format!(",{0}", c.name()));
         for (model, _) in &models {
@@ -112,24 +218,21 @@ pub fn signals_csv(rec: &Recording, d: &Diagnosis) -> String {
         }
     }
     s.push('\n');
-    for k in 0..rec.len() {
-        let segment = if k < d.split.fit_start {
-            "warmup"
-        } else if k < d.split.fit_end {
-            "fit"
-        } else {
-            "validation"
-        };
+    for k in 0..n {
         let _ = write!(
             s,
-            "{},{segment},{}",
+            "{},{},{}",
             format_number(rec.time[k]),
+            segment(k),
             format_number(rec.road_height[k])
         );
-        for (i, (c, measured)) in rec.channels.iter().enumerate() {
-            let _ = write!(s, ",{}", format_number(measured[k] - bias[i]));
-            for (_, cmp) in &models {
-                let _ = write!(s, ",{}", format_number(cmp.sim.channel(*c)[k]));
+        if rec.has_actuator {
+            let _ = write!(s, ",{}", format_number(rec.actuator_force[k]));
+        }
+        for (i, (_, measured)) in rec.channels.iter().enumerate() {
+            let _ = write!(s, ",{}", format_number(measured[k] - offsets[i]));
+            for (_, e) in &models {
+                let _ = write!(s, ",{}", format_number(e.pred[i][k]));
             }
         }
         s.push('\n');
@@ -137,9 +240,46 @@ pub fn signals_csv(rec: &Recording, d: &Diagnosis) -> String {
     s
 }
 
+/// signals.csv of the fit recording.
+pub fn signals_csv(rec: &Recording, d: &Diagnosis) -> String {
+    let split = &d.split;
+    signals_for(
+        rec,
+        [
+            ("baseline", &d.baseline.fit),
+            ("calibrated", &d.calibrated.fit),
+            ("improved", &d.improved.fit),
+        ],
+        |k| {
+            if k < split.fit_start {
+                "warmup"
+            } else if k < split.fit_end {
+                "fit"
+            } else {
+                "validation"
+            }
+        },
+    )
+}
+
+/// validation_signals.csv: the same for the second recording (`--validate-with`).
+pub fn validation_signals_csv(other: &Recording, d: &Diagnosis) -> Option<String> {
+    let (b, c, i) = (
+        d.baseline.other.as_ref()?,
+        d.calibrated.other.as_ref()?,
+        d.improved.other.as_ref()?,
+    );
+    let start = d.split.validation_start;
+    Some(signals_for(
+        other,
+        [("baseline", b), ("calibrated", c), ("improved", i)],
+        |k| if k < start { "warmup" } else { "validation" },
+    ))
+}
+
 /// improved.json: every parameter of the final model (paramfile format).
 pub fn improved_json(d: &Diagnosis) -> String {
-    format!("{}\n", paramfile::to_json(&d.outcome.improved.params))
+    format!("{}\n", paramfile::to_json(&d.improved.params))
 }
 
 fn nrmse_row(c: &Comparison) -> String {
@@ -150,47 +290,100 @@ fn nrmse_row(c: &Comparison) -> String {
         .join(", ")
 }
 
+fn baseline_value(d: &Diagnosis, name: &str) -> f64 {
+    crate::variables::by_name(name)
+        .and_then(|v| match v.slot {
+            crate::variables::Slot::Param(p) => Some(p.get(&d.baseline.params)),
+            _ => None,
+        })
+        .unwrap_or(f64::NAN)
+}
+
+fn flag(e: &Estimate) -> &'static str {
+    match e.at_bound {
+        Some(Bound::Lower) => "**at its lower bound**",
+        Some(Bound::Upper) => "**at its upper bound**",
+        None => "",
+    }
+}
+
 /// report.md.
 pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Diagnosis of `{}`\n", rec.file);
+    let validation = match &d.split.validation_file {
+        Some(file) => format!(
+            "validation on the second recording `{file}` ({:.1} to {:.1} s after its own warm-up), never used for fitting or deciding",
+            d.split.validation_s[0], d.split.validation_s[1]
+        ),
+        None => format!(
+            "validation segment {:.1} to {:.1} s, never used for fitting or deciding",
+            d.split.validation_s[0], d.split.validation_s[1]
+        ),
+    };
     let _ = writeln!(
         s,
-        "{} samples at {:.1} Hz ({:.1} s), channels {}. Fit segment {:.1} to {:.1} s (the first {:.1} s are warm-up), validation segment {:.1} to {:.1} s, never used for fitting. Diagnosed in {:.1} s.\n",
+        "{} samples at {:.1} Hz ({:.1} s), channels {}{}. Fit segment {:.1} to {:.1} s (the first {:.1} s are warm-up; inside it, interleaved blocks of {:.1} s alternate between estimation and selection, where candidate effects are fitted and judged), {validation}. Diagnosed in {:.1} s.\n",
         rec.len(),
         rec.rate_hz,
         rec.duration(),
         rec.channels.iter().map(|(c, _)| format!("`{}`", c.name())).collect::<Vec<_>>().join(", "),
+        if rec.has_actuator { ", actuator command `actuator_force`" } else { "" },
         d.split.fit_s[0],
         d.split.fit_s[1],
         rec.time[d.split.fit_start] - rec.time[0],
-        d.split.validation_s[0],
-        d.split.validation_s[1],
+        d.split.block as f64 / rec.rate_hz,
         elapsed_s
     );
+    if let Some(w) = &d.split.excitation_warning {
+        let _ = writeln!(s, "> **Warning:** {w}.\n");
+    }
+    for (accel, from) in &d.derived {
+        let _ = writeln!(
+            s,
+            "`{}` is not recorded: the restoring-force analysis derives it from `{}` ({}); the fit itself uses the recorded positions.\n",
+            accel.name(),
+            from.name(),
+            derivation_description(rec.rate_hz)
+        );
+    }
     let _ = writeln!(s, "## Summary\n");
     let _ = writeln!(s, "| model | validation NRMSE |\n|---|---|");
     let _ = writeln!(s, "| baseline as given | {} |", nrmse_row(&d.baseline));
+    let w = &d.calibrated.params;
     let _ = writeln!(
         s,
-        "| wear re-estimated (k1 {:.3}, k2 {:.3}, k3 {:.3}) | {} |",
-        d.wear.params.k1,
-        d.wear.params.k2,
-        d.wear.params.k3,
-        nrmse_row(&d.wear)
+        "| calibrated: wear (k1 {:.3}, k2 {:.3}, k3 {:.3}), payload {:.1} kg, sensors{} | {} |",
+        w.k1,
+        w.k2,
+        w.k3,
+        w.payload_mass,
+        if d.calibration
+            .estimates
+            .iter()
+            .any(|e| e.name.starts_with("actuator."))
+        {
+            ", actuator"
+        } else {
+            ""
+        },
+        nrmse_row(&d.calibrated)
     );
     let _ = writeln!(
         s,
-        "| improved (wear and findings) | {} |\n",
-        nrmse_row(&d.outcome.improved)
+        "| improved (calibration and findings refitted together) | {} |\n",
+        nrmse_row(&d.improved)
     );
-    if d.outcome.findings.is_empty() {
+    if let Some(w) = &d.split.excitation_warning {
+        let _ = writeln!(s, "(The validation figures above extrapolate: {w}.)\n");
+    }
+    if d.findings().is_empty() {
         let _ = writeln!(
             s,
-            "**No finding**: no candidate effect improves the validation segment significantly once the wear is re-estimated."
+            "**No finding**: once the model is calibrated, no candidate effect improves the selection blocks of the fit segment significantly."
         );
     }
-    for f in &d.outcome.findings {
+    for f in d.findings() {
         let params = f
             .parameters
             .iter()
@@ -199,7 +392,7 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
             .join(", ");
         let _ = writeln!(
             s,
-            "- **{}** ({params}): {}. Validation gain (body_accel) {:.1} %.",
+            "- **{}** ({params}): {}. Validation gain (body channel) {:.1} %.",
             f.effect,
             f.evidence,
             100.0 * f.validation_gain
@@ -207,16 +400,86 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
     }
     let _ = writeln!(
         s,
-        "\nUnexplained structured mismatch: **{}** (share of the body_accel variance: not coherent with the road {:.4}, the noise floor; final residual spectrum in excess of twice the floor {:.4}, limit {}; final validation NRMSE² {:.4}).\n",
+        "\nUnexplained structured mismatch: **{}** (share of the body-channel variance: not coherent with the road {:.4}, the noise floor; final residual spectrum in excess of twice the floor {:.4}, limit {}). Final validation residual over the recording's own noise level: {}.\n",
         if d.unexplained { "yes" } else { "no" },
         d.noise_floor,
         d.excess,
         super::locate::MIN_EXCESS,
-        d.outcome.improved.body_validation_nrmse().powi(2)
+        d.residual_over_noise
+            .iter()
+            .map(|(c, r)| format!("{} {:.2}", c.name(), r))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
-    let _ = writeln!(s, "Acceleration biases removed (mean of measured minus simulated on the fit segment), final model: {}.\n",
-        rec.channels.iter().zip(&d.outcome.improved.biases).filter(|((c, _), _)| c.is_acceleration()).map(|((c, _), b)| format!("{} {:.4} m/s²", c.name(), b)).collect::<Vec<_>>().join(", "));
-    let _ = writeln!(s, "## Where the wear-refitted model disagrees\n");
+    let _ = writeln!(s, "## Calibration\n");
+    let _ = writeln!(
+        s,
+        "Estimated on the whole fit segment before any effect is sought, and refitted with the findings (final values below; standard errors from the Jacobian at the optimum, inflated for the residuals' autocorrelation). Wear, calibration and sensor nuisances are not missing physics.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| parameter | baseline | estimate | standard error | bounds | |\n|---|---|---|---|---|---|"
+    );
+    for e in calibration_estimates(d) {
+        let _ = writeln!(
+            s,
+            "| `{}` | {} | {} | {} | [{}, {}] | {} |",
+            e.name,
+            round6(baseline_value(d, &e.name)),
+            round6(e.value),
+            if e.sd.is_finite() {
+                format!("{}", round6(e.sd))
+            } else {
+                "–".into()
+            },
+            round6(e.lower),
+            round6(e.upper),
+            flag(e)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n| channel | gain | delay against the road [ms] | offset removed | |\n|---|---|---|---|---|"
+    );
+    for (i, (c, _)) in rec.channels.iter().enumerate() {
+        let gain = sensor_estimate(d, &format!("{}.gain", c.name()));
+        let delay = sensor_estimate(d, &format!("{}.delay_s", c.name()));
+        let sd = |e: Option<&Estimate>, scale: f64| {
+            e.filter(|e| e.sd.is_finite())
+                .map_or(String::new(), |e| format!(" ± {:.3}", scale * e.sd))
+        };
+        let flags: Vec<&str> = [gain, delay]
+            .iter()
+            .flatten()
+            .map(|e| flag(e))
+            .filter(|f| !f.is_empty())
+            .collect();
+        let _ = writeln!(
+            s,
+            "| `{}` | {:.4}{} | {:.3}{} | {} {} | {} |",
+            c.name(),
+            d.improved.sensors.gain[i],
+            sd(gain, 1.0),
+            1e3 * d.improved.sensors.delay_s[i],
+            sd(delay, 1e3),
+            round6(d.improved.fit.offsets[i]),
+            c.unit(),
+            flags.join(" ")
+        );
+    }
+    if d.calibration.not_identifiable.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nEvery calibrated parameter is identifiable from this recording.\n"
+        );
+    } else {
+        let _ = writeln!(s, "\nWhat this recording cannot tell apart:\n");
+        for n in &d.calibration.not_identifiable {
+            let _ = writeln!(s, "- {n}");
+        }
+        let _ = writeln!(s);
+    }
+    let _ = writeln!(s, "## Where the calibrated model disagrees\n");
     let m = &d.mismatch;
     let bands = |b: &[[f64; 2]]| {
         if b.is_empty() {
@@ -228,9 +491,10 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
                 .join(", ")
         }
     };
+    let body = rec.body_channel().name();
     let _ = writeln!(
         s,
-        "- Frequency bands where H road → body_accel differs beyond its statistical error (magnitude by 3 standard errors plus {:.0} %, or phase by 3 standard errors plus {} rad once a channel delay of {:.2} ms is removed) [Hz]: {}",
+        "- Frequency bands where H road → {body} differs beyond its statistical error (magnitude by 3 standard errors plus {:.0} %, or phase by 3 standard errors plus {} rad once a remaining channel delay of {:.2} ms is removed) [Hz]: {}",
         100.0 * super::locate::FRF_TOLERANCE,
         super::locate::FRF_PHASE_TOLERANCE,
         1e3 * m.delay_s,
@@ -278,7 +542,7 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
         bands(&d.remaining.time_windows_s)
     );
     let _ = writeln!(s, "## Candidates\n");
-    let _ = writeln!(s, "Sparse regression of the residual suspension and tire forces (wear-refitted model's states, fit segment) on each candidate's term:\n");
+    let _ = writeln!(s, "Sparse regression of the residual suspension and tire forces (calibrated model's states, fit segment) on each candidate's term:\n");
     let _ = writeln!(
         s,
         "| effect | signature | term | coefficient | t | explained share | kept |\n|---|---|---|---|---|---|---|"
@@ -299,8 +563,8 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
             if r.kept { "yes" } else { "no" }
         );
     }
-    let _ = writeln!(s, "\nRefits with each candidate switched on (its parameters and k1, k2, k3 free). Kept only if the fit-segment BIC improves by more than 10, the validation likelihood ratio exceeds the chi-square 0.1 % point, the validation cost (sum of NRMSE²) falls by at least 10 % and the body_accel NRMSE falls:\n");
-    let _ = writeln!(s, "| round | effect | parameters | ΔBIC (fit) | validation cost | LR | verdict |\n|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "\nRefits with each candidate switched on (its parameters and the whole calibration free), on the estimation blocks. Kept only if the estimation-block BIC improves by more than 10, the likelihood ratio on the selection blocks exceeds the chi-square 0.1 % point, the selection-block cost (sum of NRMSE²) falls by at least 10 % and the body channel's selection-block NRMSE falls:\n");
+    let _ = writeln!(s, "| round | effect | parameters | ΔBIC (estimation) | selection cost | LR | verdict |\n|---|---|---|---|---|---|---|");
     for t in &d.outcome.trials {
         let _ = writeln!(
             s,
@@ -313,8 +577,8 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
                 .collect::<Vec<_>>()
                 .join(", "),
             t.delta_bic,
-            t.validation_cost[0],
-            t.validation_cost[1],
+            t.selection_cost[0],
+            t.selection_cost[1],
             t.likelihood_ratio,
             t.verdict
         );
@@ -325,15 +589,16 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
     }
     let _ = writeln!(
         s,
-        "The improved model is `improved.json` (every parameter; give it to the FMU as start values or to `qcar simulate --params`). `signals.csv` holds the recording (acceleration biases removed) beside the baseline, wear-refitted and improved simulations, sample by sample."
+        "The improved model is `improved.json` (every parameter; give it to the FMU as start values or to `qcar simulate --params`). `signals.csv` holds the recording (offsets removed) beside each model's prediction of it, sample by sample{}.",
+        if d.split.separate() { "; `validation_signals.csv` the same for the second recording" } else { "" }
     );
     s
 }
 
 const FIGURES: [(&str, &str); 4] = [
-    ("frf.png", "FRF road → body_accel, magnitude and phase: measured (with its 95 % bounds from the coherence), baseline, wear-refitted, improved"),
+    ("frf.png", "FRF road → body channel, magnitude and phase: measured (with its 95 % bounds from the coherence), baseline, calibrated, improved (as the calibrated sensors see them)"),
     ("restoring_force.png", "Residual suspension force against suspension velocity and travel, before and after the findings"),
-    ("residual_spectra.png", "Residual spectra of body_accel against the noise floor"),
+    ("residual_spectra.png", "Residual spectra of the body channel against the noise floor"),
     ("time_windows.png", "Normalized residual over time, windows of concentrated residual shaded"),
 ];
 
@@ -363,8 +628,8 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
     let split = &d.split;
     let models: [(&str, &Comparison); 3] = [
         ("baseline", &d.baseline),
-        ("wear re-estimated", &d.wear),
-        ("improved", &d.outcome.improved),
+        ("calibrated", &d.calibrated),
+        ("improved", &d.improved),
     ];
     let mut out = Vec::new();
     // FRF: magnitude and phase (the measured phase with the channel delay removed).
@@ -439,9 +704,12 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
         .map(|b| (b[0], b[1]))
         .collect();
     let frf_panel = Panel {
-        title: "FRF road_height → body_accel, |H1| (bands of mismatch shaded)".into(),
+        title: format!(
+            "FRF road_height → {}, |H1| (bands of mismatch shaded)",
+            rec.body_channel().name()
+        ),
         x_desc: "frequency [Hz]".into(),
-        y_desc: "|H| [(m/s²)/m]".into(),
+        y_desc: format!("|H| [({})/m]", rec.body_channel().unit()),
         log_y: true,
         series: magnitude,
         spans: spans.clone(),
@@ -462,16 +730,18 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
         render_png(&[frf_panel, phase_panel])?,
     ));
     // Restoring-force maps.
-    let range = split.fit_start..rec.len();
+    let range = located_range(rec, &d.improved, split);
     let mut vel_series = Vec::new();
     let mut travel_series = Vec::new();
     for (i, (name, c)) in models.iter().enumerate().skip(1) {
         let (susp, _) = residual_forces(rec, c, range.clone());
-        let v: Vec<f64> = range.clone().map(|k| -c.sim.compression_rate[k]).collect();
+        let v: Vec<f64> = range
+            .clone()
+            .map(|k| -c.sim().compression_rate[k])
+            .collect();
         // Travel as located (measured when recorded, see locate::locate).
-        let x: Vec<f64> = rec
-            .channel(Channel::SuspTravel)
-            .unwrap_or(&c.sim.susp_travel)[range.clone()]
+        let x: Vec<f64> = measured_travel(rec, c).unwrap_or_else(|| c.sim().susp_travel.clone())
+            [range.clone()]
         .to_vec();
         vel_series.push(Series {
             label: name.to_string(),
@@ -510,7 +780,7 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
     // Residual spectra.
     let mut series = Vec::new();
     for (i, (name, c)) in models.iter().enumerate() {
-        let r = c.residual(rec, 0);
+        let r = c.residual(rec, c.body);
         if let Some((f, g)) = psd(&r[range.clone()], rec.rate_hz) {
             series.push(Series {
                 label: format!("residual, {name}"),
@@ -520,7 +790,7 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
             });
         }
     }
-    if let Some((m, _)) = frfs(rec, &d.wear, split) {
+    if let Some((m, _)) = frfs(rec, &d.calibrated, split) {
         series.push(Series {
             label: "noise floor Gyy (1 - γ²)".into(),
             color: COLORS[0],
@@ -537,9 +807,12 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
     out.push((
         "residual_spectra.png".to_string(),
         render_png(&[Panel {
-            title: "PSD of the body_accel residual (measured - model - bias)".into(),
+            title: format!(
+                "PSD of the {} residual (measured - model - offset)",
+                rec.body_channel().name()
+            ),
             x_desc: "frequency [Hz]".into(),
-            y_desc: "G [(m/s²)²/Hz]".into(),
+            y_desc: format!("G [({})²/Hz]", rec.body_channel().unit()),
             log_y: true,
             series,
             spans: vec![],
@@ -547,14 +820,15 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
     ));
     // Time windows: 0.5 s rms of the normalized body residual.
     let w = ((0.5 * rec.rate_hz).round() as usize).max(2);
-    let scale = rms(&rec.channels[0].1[range.clone()]).max(1e-12);
+    let body = rec.body();
+    let scale = rms(&rec.channels[body].1[range.clone()]).max(1e-12);
     let mut series = Vec::new();
     for (i, (name, c)) in models.iter().enumerate().skip(1) {
-        let r = c.residual(rec, 0);
+        let r = c.residual(rec, body);
         let pts = range
             .clone()
             .step_by(w)
-            .filter(|k| k + w <= rec.len())
+            .filter(|k| k + w <= range.end)
             .map(|k| (rec.time[k + w / 2], rms(&r[k..k + w]) / scale))
             .collect();
         series.push(Series {
@@ -573,10 +847,18 @@ pub fn figures(rec: &Recording, d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>,
     out.push((
         "time_windows.png".to_string(),
         render_png(&[Panel {
-            title: format!(
-                "body_accel residual rms over 0.5 s / rms(measured); validation from {:.1} s",
-                d.split.validation_s[0]
-            ),
+            title: if d.split.separate() {
+                format!(
+                    "{} residual rms over 0.5 s / rms(measured), fit recording",
+                    rec.body_channel().name()
+                )
+            } else {
+                format!(
+                    "{} residual rms over 0.5 s / rms(measured); validation from {:.1} s",
+                    rec.body_channel().name(),
+                    d.split.validation_s[0]
+                )
+            },
             x_desc: "time [s]".into(),
             y_desc: "normalized residual [-]".into(),
             log_y: false,
@@ -595,6 +877,7 @@ pub fn write(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<(), DiagnosisErr
 /// Every output file of a diagnosis, rendered in memory.
 pub fn render(
     rec: &Recording,
+    other: Option<&Recording>,
     d: &Diagnosis,
     elapsed_s: f64,
 ) -> Result<Vec<(String, Vec<u8>)>, DiagnosisError> {
@@ -607,11 +890,14 @@ pub fn render(
         ),
         ("improved.json".to_string(), improved_json(d).into_bytes()),
         ("signals.csv".to_string(), signals_csv(rec, d).into_bytes()),
-        (
-            "report.md".to_string(),
-            report_md(rec, d, elapsed_s).into_bytes(),
-        ),
     ];
+    if let Some(text) = other.and_then(|o| validation_signals_csv(o, d)) {
+        files.push(("validation_signals.csv".to_string(), text.into_bytes()));
+    }
+    files.extend([(
+        "report.md".to_string(),
+        report_md(rec, d, elapsed_s).into_bytes(),
+    )]);
     files.extend(
         figures(rec, d).map_err(|e| DiagnosisError::Output(format!("rendering figures: {e}")))?,
     );

@@ -230,6 +230,18 @@ impl Model {
         h: f64,
         input: &impl Fn(f64) -> Inputs,
     ) -> Result<(), ModelError> {
+        self.advance_observed(h, input, |_| {})
+    }
+
+    /// [`Model::advance_with`], with `observe` shown the state at the end of each RK4 substep
+    /// (the equal substeps of model.md's "Numerics", the last one landing on `t + h`): a caller
+    /// that needs the trajectory between communication points (a sensor's delay) keeps them.
+    pub fn advance_observed(
+        &mut self,
+        h: f64,
+        input: &impl Fn(f64) -> Inputs,
+        mut observe: impl FnMut(&State),
+    ) -> Result<(), ModelError> {
         if !(h > 0.0 && h.is_finite()) {
             return Err(ModelError::BadInput(format!(
                 "communication step size {h} must be finite and > 0"
@@ -242,6 +254,7 @@ impl Model {
             if watch_cubic && out_of_range.is_none() {
                 out_of_range = cubic_range_excess(p, x);
             }
+            observe(x);
         })?;
         if let Some(u) = out_of_range {
             self.raise_cubic_warning(u, self.time + h);

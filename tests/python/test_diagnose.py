@@ -1,12 +1,21 @@
-"""`qcar diagnose` against its contract (../shared/spec/diagnosis.md): a recording made from the
-native simulator's output (5 kHz road so that its held input is close to a continuous road,
-decimated to 200 Hz, sensor noise and accelerometer biases), the keys and types of diagnosis.json, improved.json applied to the FMU as fmpy start values
-reproducing the improved fit, and bad recordings refused with exit status 2, one line, nothing
-written."""
+"""`qcar diagnose` against its contract (../shared/spec/diagnosis.md).
+
+The recordings are made here from the native simulator's output (a 5 kHz road, so that its held
+input is close to a continuous road, decimated to 200 Hz) through sensors this file defines: a
+gain, a delay (a whole number of 5 kHz samples, so it is exact), an offset and white noise per
+channel. Checked against what this file put in, not against what the tool prints:
+
+- the keys and types of diagnosis.json, the calibration's estimates against the sensors and car
+  made here, the finding and its main parameter;
+- signals.csv: every reported validation NRMSE recomputed with numpy, for every model and channel;
+- improved.json run unchanged in both FMUs and in `qcar simulate` (equal to each other), seen
+  through the reported sensor gains and delays, reproduces the tool's own prediction;
+- --validate-with a second recording, and a rig with position encoders only;
+- bad recordings and options refused with exit status 2, one line, nothing written.
+"""
 
 import json
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,23 +27,32 @@ RATE = 200.0
 FINE_DT = 2e-4  # the native simulation's road and communication step
 DECIMATE = 25  # 5 kHz -> 200 Hz
 CHANNELS = ["body_accel", "wheel_accel", "susp_travel"]
-BIASES = {"body_accel": 0.04, "wheel_accel": -0.08, "susp_travel": 0.0}
+# The sensors of the recordings: gain, delay [s] (a multiple of FINE_DT), offset, noise / rms.
+SENSORS = {
+    "body_accel": (1.05, 0.003, 0.04, 0.03),
+    "wheel_accel": (0.97, 0.0012, -0.08, 0.03),
+    "susp_travel": (1.0, 0.0, 0.0005, 0.02),
+}
+TRUTH = {"friction.force": 60.0, "degradation.k2": 0.9, "payload.mass": 40.0}
 
 
-def make_recording(path, params, duration=40.0, noise=0.03, seed=1, rms_m=0.008):
-    """Writes a recording of `params` simulated by `qcar simulate`; returns the road and the
-    measured channels at 200 Hz."""
+def make_recording(path, params, duration=40.0, seed=1, rms_m=0.008, sensors=SENSORS,
+                   channels=CHANNELS):
+    """Writes a recording of `params` simulated by `qcar simulate`, measured by `sensors`; returns
+    its columns."""
     road = make_road(duration, rms=rms_m, f_lo=0.3, f_hi=25.0, seed=seed, dt=FINE_DT)
     out = run_native(road, params, path.parent)
-    idx = np.arange(0, len(road), DECIMATE)
+    idx = np.arange(int(round(0.5 / FINE_DT)), len(road), DECIMATE)  # the first 0.5 s dropped
     rng = np.random.default_rng(seed + 100)
-    t = road["time"][idx]
+    t = road["time"][idx] - road["time"][idx[0]]
     cols = {"time": t, "road_height": road["road_height"][idx]}
-    for c in CHANNELS:
-        x = np.asarray(out[c], float)[idx]
-        cols[c] = x + BIASES[c] + noise * rms(x) * rng.standard_normal(len(x))
+    for c in channels:
+        gain, delay, offset, noise = sensors[c]
+        lag = int(round(delay / FINE_DT))
+        x = np.asarray(out[c], float)[idx - lag]
+        cols[c] = gain * x + offset + noise * rms(x) * rng.standard_normal(len(x))
     with open(path, "w") as f:
-        f.write("# source: qcar simulate + noise (test_diagnose.py)\n")
+        f.write("# source: qcar simulate through sensors of test_diagnose.py\n")
         f.write(",".join(cols) + "\n")
         for k in range(len(t)):
             f.write(",".join(repr(float(cols[c][k])) for c in cols) + "\n")
@@ -44,6 +62,11 @@ def make_recording(path, params, duration=40.0, noise=0.03, seed=1, rms_m=0.008)
 def diagnose(recording, out_dir, *extra):
     cmd = [str(QCAR_BIN), "diagnose", str(recording), "--out", str(out_dir), *map(str, extra)]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+
+
+def read_signals(path):
+    return np.genfromtxt(path, delimiter=",", names=True, dtype=None, encoding="utf-8",
+                         deletechars="")
 
 
 def hermite_upsample(t, q, factor):
@@ -70,35 +93,46 @@ def hermite_upsample(t, q, factor):
 @pytest.fixture(scope="module")
 def friction_case(tmp_path_factory, qcar_bin):
     work = tmp_path_factory.mktemp("diagnose")
-    truth = {"friction.force": 60.0, "degradation.k2": 0.9}
     rec = work / "recording.csv"
-    cols = make_recording(rec, truth, duration=40.0, seed=3)
+    cols = make_recording(rec, TRUTH, duration=40.0, seed=3)
     out = work / "out"
     proc = diagnose(rec, out)
     return work, rec, cols, out, proc
 
 
-def test_exit_status_and_contract_keys(friction_case):
+def test_contract_keys_and_types(friction_case):
     work, rec, cols, out, proc = friction_case
     assert proc.returncode == 0, proc.stderr
-    assert "finding" in proc.stdout
     d = json.loads((out / "diagnosis.json").read_text())
-    assert list(d) == ["recording", "split", "baseline", "degradation", "mismatch", "findings",
-                       "improved", "unexplained"]
+    assert list(d) == ["recording", "split", "baseline", "degradation", "calibration", "mismatch",
+                       "findings", "improved", "unexplained"]
     r = d["recording"]
-    assert set(r) == {"file", "samples", "rate_hz", "channels"}
+    assert set(r) == {"file", "samples", "rate_hz", "channels", "derived"}
     assert isinstance(r["file"], str) and r["samples"] == len(cols["time"])
     assert isinstance(r["samples"], int) and abs(r["rate_hz"] - RATE) < 1e-6
-    assert r["channels"] == CHANNELS
-    assert set(d["split"]) == {"fit_s", "validation_s"}
+    assert r["channels"] == CHANNELS and r["derived"] == {}
+    assert set(d["split"]) == {"fit_s", "validation_s", "excitation_warning"}
+    assert d["split"]["excitation_warning"] is None  # a stationary road
     fit, val = d["split"]["fit_s"], d["split"]["validation_s"]
-    assert fit[0] == 0.0 and abs(val[1] - 40.0) < 1e-9 and fit[1] == val[0]
-    assert abs((val[1] - val[0]) / 40.0 - 0.3) < 0.01
-    for key in ("baseline", "improved"):
-        assert set(d[key]) == {"validation_nrmse"}
+    duration = cols["time"][-1]
+    assert fit[0] == 0.0 and abs(val[1] - duration) < 1e-9 and fit[1] == val[0]
+    assert abs((val[1] - val[0]) / duration - 0.3) < 0.01
+    for key in ("baseline", "degradation"):
         assert set(d[key]["validation_nrmse"]) == set(CHANNELS)
     assert set(d["degradation"]) == {"k1", "k2", "k3", "validation_nrmse"}
-    assert all(isinstance(d["degradation"][k], float) for k in ("k1", "k2", "k3"))
+    assert set(d["improved"]) == {"degradation", "validation_nrmse", "residual_over_noise"}
+    assert set(d["improved"]["degradation"]) == {"k1", "k2", "k3"}
+    assert set(d["improved"]["residual_over_noise"]) == set(CHANNELS)
+    c = d["calibration"]
+    assert set(c) == {"parameters", "sensors", "not_identifiable", "held"}
+    assert {"degradation.k1", "degradation.k2", "degradation.k3", "payload.mass"} <= set(c["parameters"])
+    for p in c["parameters"].values():
+        assert isinstance(p["value"], float) and isinstance(p["at_bound"], bool)
+        assert p["sd"] is None or p["sd"] >= 0
+    assert set(c["sensors"]) == set(CHANNELS)
+    for s in c["sensors"].values():
+        assert {"gain", "delay_s", "offset", "at_bound"} <= set(s)
+    assert isinstance(c["not_identifiable"], list)
     m = d["mismatch"]
     assert set(m) == {"frequency_bands_hz", "state_regions", "time_windows_s"}
     for band in m["frequency_bands_hz"] + m["time_windows_s"]:
@@ -110,69 +144,141 @@ def test_exit_status_and_contract_keys(friction_case):
     for f in d["findings"]:
         assert set(f) == {"effect", "parameters", "evidence", "validation_gain"}
         assert isinstance(f["evidence"], str) and isinstance(f["validation_gain"], float)
-    names = [f["effect"] for f in d["findings"]]
-    assert names and names[0] == "strut_friction", names
-    assert abs(d["findings"][0]["parameters"]["friction.force"] - 60.0) < 12.0
-    assert d["improved"]["validation_nrmse"]["body_accel"] <= 0.5 * d["degradation"]["validation_nrmse"]["body_accel"]
-    for name in ("report.md", "improved.json", "frf.png", "restoring_force.png",
+    for name in ("report.md", "improved.json", "signals.csv", "frf.png", "restoring_force.png",
                  "residual_spectra.png", "time_windows.png"):
         assert (out / name).stat().st_size > 100, name
 
 
-def test_signals_csv_reproduces_the_reported_nrmse(friction_case):
-    """signals.csv (recording beside the three models) recomputes diagnosis.json's validation
-    NRMSE with numpy, and its measured columns are the recording minus a constant bias."""
+def test_calibration_recovers_the_sensors_and_car_and_the_friction_is_found(friction_case):
     work, rec, cols, out, proc = friction_case
     assert proc.returncode == 0, proc.stderr
     d = json.loads((out / "diagnosis.json").read_text())
-    sig = np.genfromtxt(out / "signals.csv", delimiter=",", names=True, dtype=None, encoding="utf-8",
-                        deletechars="")
+    sensors = d["calibration"]["sensors"]
+    # (The tool sees the road at 200 Hz, interpolated; the car here drove its 5 kHz samples: the
+    # wheel's acceleration, the most sensitive to the road's finest detail, by about 1 %.)
+    for c, (gain, delay, offset, _) in SENSORS.items():
+        assert sensors[c]["gain"] == pytest.approx(gain, abs=0.015), (c, sensors[c])
+        assert sensors[c]["delay_s"] == pytest.approx(delay, abs=5e-4), (c, sensors[c])
+    parameters = d["calibration"]["parameters"]
+    assert parameters["payload.mass"]["value"] == pytest.approx(40.0, abs=4.0), parameters
+    assert d["improved"]["degradation"]["k2"] == pytest.approx(0.9, abs=0.02)
+    # A heavier body and worn damper are calibration, not findings: only the friction is.
+    assert [f["effect"] for f in d["findings"]] == ["strut_friction"], d["findings"]
+    assert d["findings"][0]["parameters"]["friction.force"] == pytest.approx(60.0, rel=0.1)
+    assert d["findings"][0]["validation_gain"] > 0.2
+    assert d["unexplained"] is False
+    # The summary names the finding (and no other).
+    lines = [line for line in proc.stdout.splitlines() if line.startswith("finding:")]
+    assert len(lines) == 1 and "strut_friction" in lines[0], proc.stdout
+    # The final model's validation error on the recorded channels is near the noise made here.
+    for c, ratio in d["improved"]["residual_over_noise"].items():
+        assert 0.8 < ratio < 1.5, (c, ratio)
+
+
+def test_signals_csv_reproduces_every_reported_nrmse(friction_case):
+    """signals.csv (recording beside the three models) recomputes every validation NRMSE of
+    diagnosis.json with numpy, and its measured columns are the recording minus a constant."""
+    work, rec, cols, out, proc = friction_case
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads((out / "diagnosis.json").read_text())
+    sig = read_signals(out / "signals.csv")
     assert len(sig) == len(cols["time"])
     assert np.array_equal(sig["time"], cols["time"])
-    segment = sig["segment"]
-    val = segment == "validation"
+    val = sig["segment"] == "validation"
     assert abs(sig["time"][val][0] - d["split"]["validation_s"][0]) < 1e-9
-    assert set(segment) == {"warmup", "fit", "validation"}
+    assert set(sig["segment"]) == {"warmup", "fit", "validation"}
+    fit = sig["segment"] == "fit"
     for c in CHANNELS:
         offset = cols[c] - sig[c]
         assert np.ptp(offset) < 1e-9 * max(1.0, rms(cols[c])), c
-        if c == "susp_travel":
-            assert np.max(np.abs(offset)) < 1e-15
-        for model, key in (("baseline", "baseline"), ("wear", "degradation"), ("improved", "improved")):
-            err = sig[c][val] - sig[f"{c}.{model}"][val]
-            nrmse = rms(err) / rms(cols[c][val])
-            if model == "improved":  # the biases written are the final model's
-                assert abs(nrmse - d[key]["validation_nrmse"][c]) < 2e-5, (c, model, nrmse)
-            else:
-                assert nrmse > 0.0
+        assert offset[0] == pytest.approx(d["calibration"]["sensors"][c]["offset"], rel=1e-4, abs=1e-12)
+        for model, key in (("baseline", "baseline"), ("calibrated", "degradation"), ("improved", "improved")):
+            pred = sig[f"{c}.{model}"]
+            # each model's own offset: the mean over the fit segment
+            bias = np.mean(cols[c][fit] - pred[fit])
+            nrmse = rms(cols[c][val] - pred[val] - bias) / rms(cols[c][val])
+            assert nrmse == pytest.approx(d[key]["validation_nrmse"][c], rel=1e-4), (c, model)
+
+
+def delayed(t, y, delay):
+    """y read `delay` late at the times t (linear interpolation of a fine series)."""
+    return np.interp(t - delay, t, y, left=y[0])
 
 
 @pytest.mark.parametrize("version", ["fmi2", "fmi3"])
-def test_improved_json_reproduces_the_fit_in_the_fmu(friction_case, version, request):
+def test_improved_json_runs_unchanged_in_the_fmu_and_in_qcar_simulate(friction_case, version, request, tmp_path):
     work, rec, cols, out, proc = friction_case
     assert proc.returncode == 0, proc.stderr
     fmu = request.getfixturevalue(f"fmu{version[-1]}_path")
     improved = json.loads((out / "improved.json").read_text())
     d = json.loads((out / "diagnosis.json").read_text())
+    sig = read_signals(out / "signals.csv")
     t, q = cols["time"], cols["road_height"]
-    factor = 20  # 0.25 ms communication steps
+    factor = 40  # 0.125 ms communication steps
     times, value, slope = hermite_upsample(t, q, factor)
     signal = np.zeros(len(times), dtype=[("time", float), ("road_height", float), ("road_velocity", float)])
     signal["time"], signal["road_height"], signal["road_velocity"] = times, value, slope
     dt = (t[1] - t[0]) / factor
     res = simulate_fmu(str(fmu), fmi_type="CoSimulation", start_values=improved, input=signal,
                        output=CHANNELS, output_interval=dt, stop_time=float(t[-1]))
-    sim_t = np.asarray(res["time"])
-    k_fit0 = int(round(2.0 * RATE))
-    k_split = int(np.searchsorted(t, d["split"]["validation_s"][0] - 1e-9))
+    native = run_native(signal, improved, tmp_path)
+    fine_t = np.asarray(res["time"])
+    val = sig["segment"] == "validation"
     for c in CHANNELS:
-        sim = np.interp(t, sim_t, np.asarray(res[c]))
-        meas = cols[c]
-        bias = np.mean(meas[k_fit0:k_split]) - np.mean(sim[k_fit0:k_split]) if "accel" in c else 0.0
-        err = meas[k_split:] - sim[k_split:] - bias
-        nrmse = rms(err) / rms(meas[k_split:])
-        expected = d["improved"]["validation_nrmse"][c]
-        assert abs(nrmse - expected) < 0.01 + 0.05 * expected, (c, nrmse, expected)
+        fmu_c = np.asarray(res[c])
+        # the same core: the FMU and qcar simulate agree to rounding
+        n = min(len(fmu_c), len(native[c]))
+        scale = rms(fmu_c)
+        assert np.max(np.abs(fmu_c[:n] - np.asarray(native[c])[:n])) <= 1e-9 * scale, c
+        # Seen through the reported sensor, the FMU gives the diagnosis's own prediction. (An
+        # output read after a step holds the road of that step's middle, 62.5 us old: the tire
+        # force, and so wheel_accel, lags the continuous road the diagnosis uses by that much.)
+        s = d["calibration"]["sensors"][c]
+        pred = s["gain"] * np.interp(t - s["delay_s"], fine_t, fmu_c, left=fmu_c[0])
+        err = rms(pred[val] - sig[f"{c}.improved"][val]) / rms(sig[f"{c}.improved"][val])
+        assert err < (1e-2 if c == "wheel_accel" else 2e-3), (c, err)
+
+
+def test_a_second_recording_validates(tmp_path, qcar_bin):
+    first = make_recording(tmp_path / "a.csv", TRUTH, duration=30.0, seed=11)
+    make_recording(tmp_path / "b.csv", TRUTH, duration=30.0, seed=12)
+    out = tmp_path / "out"
+    proc = diagnose(tmp_path / "a.csv", out, "--validate-with", tmp_path / "b.csv")
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads((out / "diagnosis.json").read_text())
+    assert set(d["split"]) == {"fit_s", "validation_file", "excitation_warning"}
+    assert d["split"]["fit_s"] == [0.0, pytest.approx(first["time"][-1])]
+    assert d["split"]["validation_file"].endswith("b.csv")
+    sig = read_signals(out / "validation_signals.csv")
+    b = np.genfromtxt(tmp_path / "b.csv", delimiter=",", names=True, skip_header=1)
+    val = sig["segment"] == "validation"
+    assert np.array_equal(sig["time"], b["time"])
+    for c in CHANNELS:
+        pred = sig[f"{c}.improved"]
+        bias = np.mean(b[c][val] - pred[val])  # the second file's own offset
+        nrmse = rms(b[c][val] - pred[val] - bias) / rms(b[c][val])
+        assert nrmse == pytest.approx(d["improved"]["validation_nrmse"][c], rel=1e-4), c
+    assert [f["effect"] for f in d["findings"]] == ["strut_friction"]
+
+
+def test_a_rig_with_position_encoders_only(tmp_path, qcar_bin):
+    """body_pos and wheel_pos only: accepted, accelerations derived with a stated filter."""
+    sensors = {"body_pos": (1.0, 0.0, 0.001, 0.01), "wheel_pos": (1.0, 0.0, -0.002, 0.01)}
+    make_recording(tmp_path / "rig.csv", {"degradation.k2": 0.8}, duration=30.0, seed=4,
+                   sensors=sensors, channels=list(sensors))
+    out = tmp_path / "out"
+    proc = diagnose(tmp_path / "rig.csv", out)
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads((out / "diagnosis.json").read_text())
+    assert d["recording"]["channels"] == ["body_pos", "wheel_pos"]
+    derived = d["recording"]["derived"]
+    assert set(derived) == {"body_accel", "wheel_accel"}
+    assert "low-pass" in derived["body_accel"] and "body_pos" in derived["body_accel"]
+    assert "low-pass" in (out / "report.md").read_text()
+    assert d["findings"] == []
+    assert d["improved"]["degradation"]["k2"] == pytest.approx(0.8, abs=0.03)
+    for c in ("body_pos", "wheel_pos"):
+        assert d["improved"]["validation_nrmse"][c] < 0.05
 
 
 def write_rows(path, header, rows, comments=()):
@@ -186,6 +292,15 @@ def write_rows(path, header, rows, comments=()):
 
 def good_rows(n=4001, rate=200.0):
     return [[repr(k / rate), "0.001", "0.1", "0.2"] for k in range(n)]
+
+
+def check_refused(proc, out, *needles):
+    assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+    assert not out.exists() or not any(out.iterdir())
 
 
 @pytest.mark.parametrize("case", ["missing_column", "nan", "non_monotone", "too_short"])
@@ -203,11 +318,16 @@ def test_bad_recordings_exit_2_and_write_nothing(tmp_path, qcar_bin, case):
     rec = tmp_path / "bad.csv"
     write_rows(rec, header, rows, comments=["speed_mps: 20"])
     out = tmp_path / "out"
-    proc = diagnose(rec, out)
-    assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert "bad.csv" in lines[0] and "column '" in lines[0], lines[0]
     line = {"missing_column": ":2:", "nan": ":13:", "non_monotone": ":13:", "too_short": ":2002:"}[case]
-    assert line in lines[0], lines[0]
-    assert not out.exists() or not any(out.iterdir())
+    check_refused(diagnose(rec, out), out, "bad.csv", "column '", line)
+
+
+def test_bad_options_exit_2_and_write_nothing(tmp_path, qcar_bin):
+    rec = tmp_path / "ok.csv"
+    write_rows(rec, "time,road_height,body_accel,wheel_accel", good_rows())
+    out = tmp_path / "out"
+    check_refused(diagnose(rec, out, "--calibrate", "spring.c9"), out, "--calibrate", "spring.c9")
+    check_refused(diagnose(rec, out, "--calibrate", "solver.step"), out, "solver.step")
+    other = tmp_path / "other.csv"
+    write_rows(other, "time,road_height,body_accel", [r[:3] for r in good_rows()])
+    check_refused(diagnose(rec, out, "--validate-with", other), out, "other.csv", "--validate-with")

@@ -177,8 +177,8 @@ def test_simulate_refuses_bad_road_files(qcar_bin, tmp_path, case):
         "huge": (f"{t},{'1' * 5_000_000}.5", ["column 'road_height'", "5000002 characters"]),
         "cut": (None, ["cut off"]),
     }[case]
-    if case == "cut":
-        text = "\n".join(lines[:bad - 1]) + "\n" + lines[bad - 1][:-3]
+    if case == "cut":  # inside the time field: fewer fields than the header
+        text = "\n".join(lines[:bad - 1]) + "\n" + lines[bad - 1].split(",")[0][:-1]
         payload = text.encode()
     else:
         lines[bad - 1] = data

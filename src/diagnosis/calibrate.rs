@@ -1,0 +1,638 @@
+//! Calibration before the search for physics (diagnosis.md): a tester's model is only roughly
+//! right, sensors have gains and delays, actuators their own gain and lag. Estimated on the fit
+//! data, jointly, by [`super::fit`]:
+//!
+//! - the wear factors `degradation.k1..k3` and the signed `payload.mass`, always;
+//! - `actuator.gain` and `actuator.lag` when an actuator force is recorded;
+//! - any baseline parameter named with `--calibrate`;
+//! - the gain and the delay of every recorded channel against the road.
+//!
+//! What the recording cannot tell apart is found twice: structurally before the fit (a
+//! parameter named in `--calibrate` that a wear factor scales exactly, `m2` beside the payload),
+//! and numerically after it, from the collinearity of the Jacobian at the optimum (a direction
+//! along which the fit barely changes). In both cases one member of the group is held at its
+//! baseline value, the one an engineer trusts most (the body mass first), and the group is named
+//! in `not_identifiable`. Every estimate that ends at a bound is flagged.
+
+use crate::model::Params;
+use crate::variables::{by_name, Slot, VarType};
+
+use super::compare::{Data, Sensors};
+use super::fit::{
+    apply_sensors, fit, weakest_direction, Bound, FitResult, Problem, Spec, Target, Transform,
+};
+use super::recording::Recording;
+use super::split::Part;
+use super::DiagnosisError;
+
+/// Iterations of the calibration's Levenberg-Marquardt.
+pub const ITERATIONS: usize = 30;
+/// A direction whose collinearity index exceeds this is not identifiable.
+pub const MAX_COLLINEARITY: f64 = 40.0;
+/// ... or whose standard deviation exceeds this (transformed units: 1 is a factor e on a
+/// positive parameter).
+pub const MAX_DIRECTION_SD: f64 = 0.5;
+/// At most this many parameters are held for non-identifiability.
+const MAX_HELD: usize = 6;
+
+/// An estimate of the calibration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    pub name: String,
+    pub value: f64,
+    pub sd: f64,
+    pub at_bound: Option<Bound>,
+    pub lower: f64,
+    pub upper: f64,
+}
+
+/// A parameter held at its baseline value because the recording cannot tell it apart.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Held {
+    pub name: String,
+    pub value: f64,
+}
+
+/// The calibrated model and sensors.
+#[derive(Debug, Clone)]
+pub struct Calibration {
+    pub params: Params,
+    pub sensors: Sensors,
+    /// Model parameters first, then the sensors, in plan order.
+    pub estimates: Vec<Estimate>,
+    /// Groups of parameters the recording cannot tell apart, in words.
+    pub not_identifiable: Vec<String>,
+    pub held: Vec<Held>,
+    /// The free variables (with the calibrated values as their start), for later refits.
+    pub specs: Vec<Spec>,
+    pub fit: FitResult,
+}
+
+/// Model parameters whose physical value is positive: fitted on a log scale.
+const POSITIVE: [&str; 12] = [
+    "m1",
+    "m2",
+    "spring.c1",
+    "tire.c3",
+    "damper.x2",
+    "damper.x3",
+    "damper.sigma_dz",
+    "friction.v_eps",
+    "degradation.k1",
+    "degradation.k2",
+    "degradation.k3",
+    "actuator.lag",
+];
+
+/// Which parameters to hold first when a group is not identifiable: the body mass (weighed
+/// easily, and the scale of every force), then the wheel mass, then the wear factors.
+const HOLD_FIRST: [&str; 8] = [
+    "payload.mass",
+    "m2",
+    "m1",
+    "degradation.k1",
+    "degradation.k3",
+    "degradation.k2",
+    "actuator.lag",
+    "actuator.gain",
+];
+
+fn value_of(p: &Params, name: &str) -> f64 {
+    match by_name(name).map(|v| v.slot) {
+        Some(Slot::Param(param)) => param.get(p),
+        _ => f64::NAN,
+    }
+}
+
+/// The name as the `&'static str` of the variable table, if it is a Real parameter one may
+/// calibrate.
+fn calibratable(name: &str) -> Result<&'static str, String> {
+    let v = by_name(name).ok_or_else(|| format!("unknown parameter '{name}'"))?;
+    if !matches!(v.slot, Slot::Param(_)) {
+        return Err(format!("'{name}' is not a parameter"));
+    }
+    if v.ty != VarType::Real || matches!(name, "solver.step" | "gravity") {
+        return Err(format!(
+            "'{name}' cannot be calibrated (a switch or a numerical setting, not a physical value)"
+        ));
+    }
+    Ok(v.name)
+}
+
+/// A spec for parameter `name` started at its baseline value: log scale within a factor 10 for
+/// positive ones, else a linear scale of its magnitude within its declared minimum.
+fn calibrate_spec(name: &'static str, base: &Params) -> Spec {
+    let x0 = value_of(base, name);
+    if POSITIVE.contains(&name) && x0 > 0.0 {
+        return Spec::param(name, x0, x0 / 10.0, x0 * 10.0, Transform::Log);
+    }
+    let typical = value_of(&Params::plausible(), name).abs();
+    let scale = if x0 != 0.0 {
+        x0.abs()
+    } else {
+        typical.max(1.0)
+    };
+    let min = by_name(name)
+        .and_then(|v| v.min)
+        .unwrap_or(f64::NEG_INFINITY);
+    Spec::param(
+        name,
+        x0,
+        (x0 - 10.0 * scale).max(min),
+        x0 + 10.0 * scale,
+        Transform::Linear(scale),
+    )
+}
+
+/// The wear factors on a log scale, bounded to [0.1, 3].
+pub fn wear_spec(name: &'static str, value: f64) -> Spec {
+    Spec::param(name, value.clamp(0.1, 3.0), 0.1, 3.0, Transform::Log)
+}
+
+/// The free variables before any numerical analysis and the structural groups the recording
+/// cannot tell apart.
+pub struct Plan {
+    pub specs: Vec<Spec>,
+    pub not_identifiable: Vec<String>,
+    pub held: Vec<Held>,
+}
+
+/// Builds the calibration's free variables for `rec` and `base` (see the module documentation).
+pub fn plan(rec: &Recording, base: &Params, calibrate: &[String]) -> Result<Plan, DiagnosisError> {
+    let mut names: Vec<&'static str> = Vec::new();
+    for n in calibrate {
+        let name = calibratable(n.trim())
+            .map_err(|e| DiagnosisError::Input(format!("--calibrate: {e}")))?;
+        if !names.contains(&name) {
+            names.push(name);
+        }
+    }
+    let mut not_identifiable = Vec::new();
+    let mut held = Vec::new();
+    let mut hold = |name: &'static str, why: String, held: &mut Vec<Held>| {
+        not_identifiable.push(why);
+        held.push(Held {
+            name: name.to_string(),
+            value: value_of(base, name),
+        });
+    };
+    // Exact confounding: a wear factor scales what --calibrate frees.
+    let mut wear: Vec<&'static str> = vec!["degradation.k1", "degradation.k2", "degradation.k3"];
+    let confounded = [
+        ("degradation.k1", &["spring.c1", "spring.c2"][..]),
+        (
+            "degradation.k2",
+            &["damper.x1", "damper.x2", "damper.x3", "damper.x4"][..],
+        ),
+        ("degradation.k3", &["tire.c3", "tire.c4", "tire.c5"][..]),
+    ];
+    for (k, scaled) in confounded {
+        let freed: Vec<&str> = scaled
+            .iter()
+            .copied()
+            .filter(|s| names.contains(s))
+            .collect();
+        if !freed.is_empty() {
+            wear.retain(|w| *w != k);
+            hold(
+                k,
+                format!(
+                    "{k} with {} ({k} scales {}: held at {})",
+                    freed.join(", "),
+                    scaled.join(", "),
+                    value_of(base, k)
+                ),
+                &mut held,
+            );
+        }
+    }
+    if names.contains(&"m2") {
+        names.retain(|n| *n != "m2");
+        hold(
+            "m2",
+            "m2 with payload.mass (only the sprung mass m2 + payload.mass acts: m2 held, the payload estimated)".into(),
+            &mut held,
+        );
+    }
+    names.retain(|n| {
+        !matches!(
+            *n,
+            "degradation.k1"
+                | "degradation.k2"
+                | "degradation.k3"
+                | "payload.mass"
+                | "actuator.gain"
+                | "actuator.lag"
+        )
+    });
+    let mut specs: Vec<Spec> = wear
+        .iter()
+        .map(|&k| wear_spec(k, value_of(base, k)))
+        .collect();
+    let m2 = base.m2;
+    specs.push(Spec::param(
+        "payload.mass",
+        base.payload_mass,
+        -0.45 * m2,
+        2.0 * m2,
+        Transform::Linear(0.1 * m2),
+    ));
+    if rec.has_actuator {
+        let g0 = base.actuator_gain;
+        let span = 50.0 * g0.abs().max(1.0);
+        specs.push(Spec::param(
+            "actuator.gain",
+            g0,
+            -span,
+            span,
+            Transform::Linear(g0.abs().max(1.0)),
+        ));
+        let lower = (0.5 * base.solver_step).max(2e-4);
+        specs.push(Spec::param(
+            "actuator.lag",
+            base.actuator_lag.max(0.005),
+            lower,
+            0.5,
+            Transform::Log,
+        ));
+    }
+    specs.extend(names.iter().map(|&n| calibrate_spec(n, base)));
+    for i in 0..rec.channels.len() {
+        specs.push(Spec {
+            target: Target::Gain(i),
+            initial: 1.0,
+            lower: 0.5,
+            upper: 2.0,
+            transform: Transform::Linear(0.1),
+        });
+        specs.push(Spec {
+            target: Target::Delay(i),
+            initial: 0.0,
+            lower: -0.03,
+            upper: 0.03,
+            transform: Transform::Linear(0.005),
+        });
+    }
+    Ok(Plan {
+        specs,
+        not_identifiable,
+        held,
+    })
+}
+
+/// A fit of `specs` (plus `fixed`) on the fit samples `part`; returns the parameters, the
+/// sensors and the fit.
+pub fn run(
+    data: &Data,
+    part: Part,
+    base: &Params,
+    sensors: &Sensors,
+    fixed: Vec<(&'static str, f64)>,
+    specs: Vec<Spec>,
+    iterations: usize,
+) -> Option<(Params, Sensors, FitResult)> {
+    let problem = Problem::new(
+        data.rec,
+        data.split.indices(part),
+        base.clone(),
+        sensors.clone(),
+        fixed,
+        specs,
+    );
+    let result = fit(&problem, iterations)?;
+    let params = problem.params(&result.x)?;
+    let sensors = apply_sensors(&problem.sensors, &problem.specs, &result.x);
+    Some((params, sensors, result))
+}
+
+/// `specs` started at the values `x` (a fit's result), clamped into their bounds.
+pub fn restarted(specs: &[Spec], x: &[f64]) -> Vec<Spec> {
+    specs
+        .iter()
+        .zip(x)
+        .map(|(s, &v)| Spec {
+            initial: v.clamp(s.lower, s.upper),
+            ..s.clone()
+        })
+        .collect()
+}
+
+fn hold_rank(name: &str) -> usize {
+    HOLD_FIRST.iter().position(|n| *n == name).unwrap_or(
+        HOLD_FIRST.len() + usize::from(name.contains(".gain") || name.contains(".delay_s")),
+    )
+}
+
+/// Calibrates `base` on the fit samples `part` of `data` (see the module documentation).
+pub fn calibrate(
+    data: &Data,
+    part: Part,
+    base: &Params,
+    calibrate: &[String],
+) -> Result<Calibration, DiagnosisError> {
+    let rec = data.rec;
+    let Plan {
+        mut specs,
+        mut not_identifiable,
+        mut held,
+    } = plan(rec, base, calibrate)?;
+    let failed = || {
+        DiagnosisError::Model(format!(
+            "{}: calibrating the model failed (it cannot be simulated with the recorded road)",
+            rec.file
+        ))
+    };
+    let sensors0 = Sensors::identity(rec.channels.len());
+    let mut fixed: Vec<(&'static str, f64)> = Vec::new();
+    let (mut params, mut sensors, mut result) = run(
+        data,
+        part,
+        base,
+        &sensors0,
+        fixed.clone(),
+        specs.clone(),
+        ITERATIONS,
+    )
+    .ok_or_else(failed)?;
+    // Numerical identifiability: hold one member of each barely constrained direction.
+    for _ in 0..MAX_HELD {
+        let Some(weak) = weakest_direction(&result.jacobian, result.sigma2) else {
+            break;
+        };
+        if weak.index <= MAX_COLLINEARITY && weak.sd <= MAX_DIRECTION_SD {
+            break;
+        }
+        let names: Vec<String> = weak
+            .members
+            .iter()
+            .map(|(j, _)| specs[*j].name(rec))
+            .collect();
+        let Some(&(j, _)) = weak
+            .members
+            .iter()
+            .min_by_key(|(j, _)| hold_rank(&specs[*j].name(rec)))
+        else {
+            break;
+        };
+        let name = specs[j].name(rec);
+        let value = match specs[j].target {
+            Target::Param(n) => value_of(base, n),
+            Target::Gain(_) => 1.0,
+            Target::Delay(_) => 0.0,
+        };
+        let others: Vec<String> = names.iter().filter(|n| **n != name).cloned().collect();
+        not_identifiable.push(format!(
+            "{name} with {} (collinearity index {:.0}, standard deviation along the combination {:.2}): {name} held at {}",
+            if others.is_empty() { "the rest of the model".to_string() } else { others.join(", ") },
+            weak.index,
+            weak.sd,
+            super::report::round6(value)
+        ));
+        held.push(Held {
+            name: name.clone(),
+            value,
+        });
+        if let Target::Param(n) = specs[j].target {
+            fixed.push((n, value));
+        }
+        let x: Vec<f64> = result
+            .x
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| *k != j)
+            .map(|(_, v)| *v)
+            .collect();
+        specs.remove(j);
+        let start = restarted(&specs, &x);
+        let sensors_start = match held.last() {
+            Some(h) if h.name.ends_with(".gain") || h.name.ends_with(".delay_s") => {
+                let mut s = sensors.clone();
+                if let Some(i) = rec
+                    .channels
+                    .iter()
+                    .position(|(c, _)| h.name.starts_with(c.name()))
+                {
+                    if h.name.ends_with(".gain") {
+                        s.gain[i] = 1.0;
+                    } else {
+                        s.delay_s[i] = 0.0;
+                    }
+                }
+                s
+            }
+            _ => sensors.clone(),
+        };
+        let (p, s, r) = run(
+            data,
+            part,
+            base,
+            &sensors_start,
+            fixed.clone(),
+            start,
+            ITERATIONS,
+        )
+        .ok_or_else(failed)?;
+        params = p;
+        sensors = s;
+        result = r;
+    }
+    let estimates = specs
+        .iter()
+        .enumerate()
+        .map(|(j, s)| Estimate {
+            name: s.name(rec),
+            value: result.x[j],
+            sd: result.sd[j],
+            at_bound: result.at_bound[j],
+            lower: s.lower,
+            upper: s.upper,
+        })
+        .collect();
+    let specs = restarted(&specs, &result.x);
+    Ok(Calibration {
+        params,
+        sensors,
+        estimates,
+        not_identifiable,
+        held,
+        specs,
+        fit: result,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnosis::recording::Channel;
+    use crate::diagnosis::split::Split;
+    use crate::diagnosis::synthetic::Setup;
+
+    fn estimate<'a>(c: &'a Calibration, name: &str) -> &'a Estimate {
+        c.estimates
+            .iter()
+            .find(|e| e.name == name)
+            .unwrap_or_else(|| panic!("no estimate {name}: {:?}", c.estimates))
+    }
+
+    fn baseline() -> Params {
+        Params {
+            solver_step: 0.002,
+            ..Params::plausible()
+        }
+    }
+
+    #[test]
+    fn wear_payload_and_sensor_nuisances_are_recovered_together() {
+        let truth = Params {
+            k2: 0.83,
+            payload_mass: -40.0,
+            ..Params::plausible()
+        };
+        let mut setup = Setup::car(truth, 40.0, 100.0, 0.02, 3);
+        setup.channels = vec![
+            (Channel::BodyAccel, 1.06, 0.004, 0.05),
+            (Channel::WheelAccel, 0.95, 0.002, -0.1),
+            (Channel::SuspTravel, 1.0, 0.0, 0.0),
+        ];
+        let rec = setup.record();
+        let data = Data {
+            rec: &rec,
+            other: None,
+            split: Split::new(&rec, 0.3).unwrap(),
+        };
+        let c = calibrate(&data, Part::Fit, &baseline(), &[]).unwrap();
+        let summary = format!("{:#?}\n{:?}", c.estimates, c.not_identifiable);
+        assert!((c.params.k2 - 0.83).abs() < 0.03, "{summary}");
+        assert!((c.params.payload_mass + 40.0).abs() < 5.0, "{summary}");
+        assert!((c.sensors.gain[0] - 1.06).abs() < 0.015, "{summary}");
+        assert!((c.sensors.gain[1] - 0.95).abs() < 0.015, "{summary}");
+        assert!((c.sensors.delay_s[0] - 0.004).abs() < 0.001, "{summary}");
+        assert!((c.sensors.delay_s[1] - 0.002).abs() < 0.001, "{summary}");
+        // Standard errors are finite, and the payload's covers its error at a few sigma.
+        let payload = estimate(&c, "payload.mass");
+        assert!(payload.sd.is_finite() && payload.sd > 0.0, "{summary}");
+        assert!(payload.at_bound.is_none());
+    }
+
+    #[test]
+    fn an_actuator_gain_of_either_sign_and_its_lag_are_recovered() {
+        let truth = Params {
+            actuator_gain: -2.5,
+            actuator_lag: 0.02,
+            ..Params::plausible()
+        };
+        let mut setup = Setup::car(truth, 30.0, 100.0, 0.02, 4);
+        setup.actuator_rms = 60.0;
+        let rec = setup.record();
+        let data = Data {
+            rec: &rec,
+            other: None,
+            split: Split::new(&rec, 0.3).unwrap(),
+        };
+        let c = calibrate(&data, Part::Fit, &baseline(), &[]).unwrap();
+        let summary = format!("{:#?}\n{:?}", c.estimates, c.not_identifiable);
+        assert!((c.params.actuator_gain + 2.5).abs() < 0.1, "{summary}");
+        assert!((c.params.actuator_lag - 0.02).abs() < 0.003, "{summary}");
+    }
+
+    #[test]
+    fn a_parameter_a_wear_factor_scales_is_named_and_the_factor_held() {
+        let rec = Setup::car(Params::plausible(), 20.0, 100.0, 0.02, 5).record();
+        let p = plan(&rec, &Params::plausible(), &["tire.c3".into(), "m2".into()]).unwrap();
+        let names: Vec<String> = p.specs.iter().map(|s| s.name(&rec)).collect();
+        assert!(names.contains(&"tire.c3".to_string()));
+        assert!(!names.contains(&"degradation.k3".to_string()), "{names:?}");
+        assert!(!names.contains(&"m2".to_string()), "{names:?}");
+        assert!(p
+            .not_identifiable
+            .iter()
+            .any(|n| n.starts_with("degradation.k3 with tire.c3")));
+        assert!(p
+            .not_identifiable
+            .iter()
+            .any(|n| n.starts_with("m2 with payload.mass")));
+        let e = plan(&rec, &Params::plausible(), &["solver.step".into()])
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("solver.step"), "{e}");
+        let e = plan(&rec, &Params::plausible(), &["spring.c9".into()])
+            .err()
+            .unwrap();
+        assert!(
+            e.to_string().contains("unknown parameter 'spring.c9'"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn an_unobservable_scale_is_named_and_the_body_mass_held() {
+        // A rig-like system driven by an actuator of unknown gain: scaling every mass,
+        // stiffness, damping and the gain together leaves the motion unchanged.
+        let truth = Params {
+            m1: 1.2,
+            m2: 2.5,
+            c1: 900.0,
+            c2: 0.0,
+            c3: 4000.0,
+            c4: 0.0,
+            x2: 15.0,
+            x3: 15.0,
+            x4: 0.0,
+            x6: 0.0,
+            actuator_gain: -4.0,
+            actuator_lag: 0.01,
+            solver_step: 0.001,
+            ..Params::plausible()
+        };
+        let mut setup = Setup::car(truth.clone(), 30.0, 200.0, 0.01, 6);
+        setup.channels = vec![
+            (Channel::BodyPos, 1.0, 0.0, 0.0),
+            (Channel::WheelPos, 1.0, 0.0, 0.0),
+        ];
+        setup.road_rms = 0.002;
+        setup.actuator_rms = 1.0;
+        let rec = setup.record();
+        let data = Data {
+            rec: &rec,
+            other: None,
+            split: Split::new(&rec, 0.3).unwrap(),
+        };
+        let manual = Params {
+            m1: 0.8,
+            c1: 500.0,
+            c3: 6000.0,
+            x2: 30.0,
+            x3: 30.0,
+            actuator_gain: 1.0,
+            actuator_lag: 0.0,
+            ..truth.clone()
+        };
+        let names: Vec<String> = ["m1", "spring.c1", "tire.c3", "damper.x2", "damper.x3"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let c = calibrate(&data, Part::Fit, &manual, &names).unwrap();
+        let summary = format!("{:#?}\n{:#?}", c.estimates, c.not_identifiable);
+        assert!(c.held.iter().any(|h| h.name == "payload.mass"), "{summary}");
+        assert!(
+            c.not_identifiable
+                .iter()
+                .any(|n| n.starts_with("payload.mass with")),
+            "{summary}"
+        );
+        // With the body mass held at the (true) manual value, the rest is found.
+        for (name, truth) in [
+            ("m1", 1.2),
+            ("spring.c1", 900.0),
+            ("tire.c3", 4000.0),
+            ("damper.x2", 15.0),
+            ("actuator.gain", -4.0),
+        ] {
+            let e = estimate(&c, name);
+            assert!(
+                (e.value - truth).abs() < 0.05 * truth.abs(),
+                "{name}: {summary}"
+            );
+        }
+    }
+}

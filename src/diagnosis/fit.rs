@@ -1,0 +1,582 @@
+//! Bounded nonlinear least squares of model parameters and sensor nuisances against the
+//! recording: Levenberg-Marquardt (Marquardt's diagonal scaling) in transformed variables (the
+//! logarithm for positive physical parameters, a scaled value otherwise), with box bounds by an
+//! active set and projection, forward-difference Jacobians whose model columns are simulated in
+//! parallel threads and whose sensor columns reuse one simulation. Standard errors come from the
+//! Jacobian at the optimum, inflated for the residuals' autocorrelation; the collinearity
+//! analysis of the same Jacobian names what the data cannot tell apart.
+//!
+//! The residuals are every recorded channel over the chosen fit samples, each channel's offset
+//! profiled out, normalized by the channel's measured rms and the square root of the sample
+//! count, so the cost is the sum over channels of the squared NRMSE.
+
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+
+use crate::model::Params;
+use crate::variables::set_parameter;
+
+use super::compare::{predict, predict_channel, rms, simulate, Sensors, SimRun};
+use super::rank::autocorrelation_time;
+use super::recording::Recording;
+
+/// What a free variable of a fit acts on.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Target {
+    /// A model parameter by its FMI name.
+    Param(&'static str),
+    /// The gain of recorded channel `i`.
+    Gain(usize),
+    /// The delay [s] of recorded channel `i` against the road.
+    Delay(usize),
+}
+
+/// How a variable is transformed for the optimizer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Transform {
+    /// `u = ln(x)`: for positive physical parameters (a relative step is natural).
+    Log,
+    /// `u = x / scale`.
+    Linear(f64),
+}
+
+/// One free variable: target, start value, bounds and transform.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spec {
+    pub target: Target,
+    pub initial: f64,
+    pub lower: f64,
+    pub upper: f64,
+    pub transform: Transform,
+}
+
+impl Spec {
+    pub fn param(name: &'static str, initial: f64, lower: f64, upper: f64, t: Transform) -> Self {
+        Self {
+            target: Target::Param(name),
+            initial,
+            lower,
+            upper,
+            transform: t,
+        }
+    }
+
+    fn to_u(&self, x: f64) -> f64 {
+        match self.transform {
+            Transform::Log => x.max(f64::MIN_POSITIVE).ln(),
+            Transform::Linear(s) => x / s,
+        }
+    }
+
+    fn to_x(&self, u: f64) -> f64 {
+        match self.transform {
+            Transform::Log => u.exp(),
+            Transform::Linear(s) => u * s,
+        }
+    }
+
+    /// `dx / du` at `x` (standard errors from the transformed covariance).
+    fn dx_du(&self, x: f64) -> f64 {
+        match self.transform {
+            Transform::Log => x,
+            Transform::Linear(s) => s,
+        }
+    }
+
+    /// The parameter's name in the report: its FMI name, or `CHANNEL.gain` / `CHANNEL.delay_s`.
+    pub fn name(&self, rec: &Recording) -> String {
+        match &self.target {
+            Target::Param(n) => (*n).to_string(),
+            Target::Gain(i) => format!("{}.gain", rec.channels[*i].0.name()),
+            Target::Delay(i) => format!("{}.delay_s", rec.channels[*i].0.name()),
+        }
+    }
+
+    fn is_sensor(&self) -> bool {
+        !matches!(self.target, Target::Param(_))
+    }
+}
+
+/// `base` with `fixed` and the parameter specs at `x` applied; `None` if not physical.
+pub fn apply(
+    base: &Params,
+    fixed: &[(&'static str, f64)],
+    specs: &[Spec],
+    x: &[f64],
+) -> Option<Params> {
+    let mut p = base.clone();
+    for (name, v) in fixed {
+        set_parameter(&mut p, name, *v).ok()?;
+    }
+    for (s, v) in specs.iter().zip(x) {
+        if let Target::Param(name) = s.target {
+            set_parameter(&mut p, name, *v).ok()?;
+        }
+    }
+    p.validate().ok()?;
+    Some(p)
+}
+
+/// `sensors` with the sensor specs at `x` applied.
+pub fn apply_sensors(sensors: &Sensors, specs: &[Spec], x: &[f64]) -> Sensors {
+    let mut out = sensors.clone();
+    for (s, v) in specs.iter().zip(x) {
+        match s.target {
+            Target::Gain(i) => out.gain[i] = *v,
+            Target::Delay(i) => out.delay_s[i] = *v,
+            Target::Param(_) => {}
+        }
+    }
+    out
+}
+
+/// A least-squares problem on the fit recording.
+pub struct Problem<'a> {
+    pub rec: &'a Recording,
+    /// The samples whose residuals enter the cost (ascending).
+    pub indices: Vec<usize>,
+    pub base: Params,
+    /// Sensors the sensor specs start from (and that stay for the channels not fitted).
+    pub sensors: Sensors,
+    pub fixed: Vec<(&'static str, f64)>,
+    pub specs: Vec<Spec>,
+    weights: Vec<f64>,
+    end: usize,
+}
+
+impl<'a> Problem<'a> {
+    pub fn new(
+        rec: &'a Recording,
+        indices: Vec<usize>,
+        base: Params,
+        sensors: Sensors,
+        fixed: Vec<(&'static str, f64)>,
+        specs: Vec<Spec>,
+    ) -> Self {
+        let norm = (indices.len().max(1) as f64).sqrt();
+        let weights = rec
+            .channels
+            .iter()
+            .map(|(_, m)| {
+                let values: Vec<f64> = indices.iter().map(|&k| m[k]).collect();
+                1.0 / (rms(&values).max(1e-300) * norm)
+            })
+            .collect();
+        let end = indices.last().map_or(2, |k| k + 1);
+        Self {
+            rec,
+            indices,
+            base,
+            sensors,
+            fixed,
+            specs,
+            weights,
+            end,
+        }
+    }
+
+    pub fn params(&self, x: &[f64]) -> Option<Params> {
+        apply(&self.base, &self.fixed, &self.specs, x)
+    }
+
+    pub fn sensors_at(&self, x: &[f64]) -> Sensors {
+        apply_sensors(&self.sensors, &self.specs, x)
+    }
+
+    fn simulate(&self, x: &[f64]) -> Option<SimRun> {
+        simulate(&self.params(x)?, self.rec, self.end).ok()
+    }
+
+    /// Residual of channel `i` from its prediction, offset profiled, weighted.
+    fn channel_residuals(&self, pred: &[f64], i: usize, out: &mut Vec<f64>) {
+        let m = &self.rec.channels[i].1;
+        let n = self.indices.len().max(1) as f64;
+        let offset = self.indices.iter().map(|&k| m[k] - pred[k]).sum::<f64>() / n;
+        let w = self.weights[i];
+        out.extend(self.indices.iter().map(|&k| (m[k] - pred[k] - offset) * w));
+    }
+
+    fn residuals_of(&self, sim: &SimRun, sensors: &Sensors) -> Vec<f64> {
+        let pred = predict(self.rec, sim, sensors);
+        let mut out = Vec::with_capacity(self.indices.len() * pred.len());
+        for (i, p) in pred.iter().enumerate() {
+            self.channel_residuals(p, i, &mut out);
+        }
+        out
+    }
+
+    /// Weighted residuals at `x`; `None` where the model cannot be simulated.
+    pub fn residuals(&self, x: &[f64]) -> Option<Vec<f64>> {
+        let sim = self.simulate(x)?;
+        Some(self.residuals_of(&sim, &self.sensors_at(x)))
+    }
+
+    /// Residuals with only channel `i`'s sensor changed (the others kept from `base`).
+    fn with_sensor(&self, sim: &SimRun, sensors: &Sensors, i: usize, base: &[f64]) -> Vec<f64> {
+        let n = self.indices.len();
+        let mut out = base.to_vec();
+        let pred = predict_channel(self.rec, sim, sensors, i);
+        let mut column = Vec::with_capacity(n);
+        self.channel_residuals(&pred, i, &mut column);
+        out[i * n..(i + 1) * n].copy_from_slice(&column);
+        out
+    }
+}
+
+/// Which bound an estimate ended at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Bound {
+    Lower,
+    Upper,
+}
+
+/// The result of a fit.
+#[derive(Debug, Clone)]
+pub struct FitResult {
+    pub x: Vec<f64>,
+    /// Sum of squared weighted residuals (sum over channels of the squared NRMSE).
+    pub cost: f64,
+    pub iterations: usize,
+    pub evaluations: usize,
+    /// Standard errors of `x` (NaN where the information matrix is singular).
+    pub sd: Vec<f64>,
+    /// The bound each estimate ended at, if any.
+    pub at_bound: Vec<Option<Bound>>,
+    /// Jacobian of the weighted residuals in the transformed variables at the optimum.
+    pub jacobian: DMatrix<f64>,
+    /// Residual variance per sample times the autocorrelation time (the covariance's factor).
+    pub sigma2: f64,
+}
+
+fn cost_of(r: &[f64]) -> f64 {
+    r.iter().map(|v| v * v).sum()
+}
+
+/// Runs closures in at most `available_parallelism` threads, results in order.
+pub fn par_map<T: Send, F: Fn(usize) -> T + Sync>(n: usize, f: F) -> Vec<T> {
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .clamp(1, 8)
+        .min(n.max(1));
+    if threads <= 1 {
+        return (0..n).map(&f).collect();
+    }
+    let mut out: Vec<Option<T>> = (0..n).map(|_| None).collect();
+    let size = n.div_ceil(threads);
+    std::thread::scope(|scope| {
+        for (ci, chunk) in out.chunks_mut(size).enumerate() {
+            let f = &f;
+            scope.spawn(move || {
+                for (j, slot) in chunk.iter_mut().enumerate() {
+                    *slot = Some(f(ci * size + j));
+                }
+            });
+        }
+    });
+    out.into_iter()
+        .map(|v| v.expect("every slot filled"))
+        .collect()
+}
+
+/// Step of the forward differences in the transformed variables.
+const DIFFERENCE_STEP: f64 = 1e-4;
+
+/// The Jacobian in transformed variables at `u` (residuals `r` there): model columns by new
+/// simulations (in parallel), sensor columns from the one simulation `sim`.
+fn jacobian(problem: &Problem, u: &[f64], r: &[f64], sim: &SimRun) -> Option<DMatrix<f64>> {
+    let specs = &problem.specs;
+    let m = specs.len();
+    let x: Vec<f64> = specs.iter().zip(u).map(|(s, &v)| s.to_x(v)).collect();
+    let step = |j: usize| {
+        let s = &specs[j];
+        let upper = s.to_u(s.upper);
+        if u[j] + DIFFERENCE_STEP > upper {
+            -DIFFERENCE_STEP
+        } else {
+            DIFFERENCE_STEP
+        }
+    };
+    let moved = |j: usize, h: f64| {
+        let mut xp = x.clone();
+        xp[j] = specs[j].to_x(u[j] + h);
+        xp
+    };
+    let model: Vec<usize> = (0..m).filter(|&j| !specs[j].is_sensor()).collect();
+    let columns = par_map(model.len(), |c| {
+        let j = model[c];
+        let h = step(j);
+        problem.residuals(&moved(j, h)).map(|rp| (j, h, rp))
+    });
+    let mut jac = DMatrix::<f64>::zeros(r.len(), m);
+    for column in columns {
+        let (j, h, rp) = column?;
+        for (i, (a, b)) in rp.iter().zip(r).enumerate() {
+            jac[(i, j)] = (a - b) / h;
+        }
+    }
+    for j in (0..m).filter(|&j| specs[j].is_sensor()) {
+        let h = step(j);
+        let xp = moved(j, h);
+        let (Target::Gain(i) | Target::Delay(i)) = specs[j].target else {
+            unreachable!()
+        };
+        let rp = problem.with_sensor(sim, &problem.sensors_at(&xp), i, r);
+        for (row, (a, b)) in rp.iter().zip(r).enumerate() {
+            jac[(row, j)] = (a - b) / h;
+        }
+    }
+    Some(jac)
+}
+
+/// Levenberg-Marquardt on `problem` from its specs' initial values, at most `max_iterations`.
+pub fn fit(problem: &Problem, max_iterations: usize) -> Option<FitResult> {
+    let specs = &problem.specs;
+    let m = specs.len();
+    let lo: Vec<f64> = specs.iter().map(|s| s.to_u(s.lower)).collect();
+    let hi: Vec<f64> = specs.iter().map(|s| s.to_u(s.upper)).collect();
+    let clamp = |u: &mut [f64]| {
+        for j in 0..m {
+            u[j] = u[j].clamp(lo[j], hi[j]);
+        }
+    };
+    let to_x = |u: &[f64]| -> Vec<f64> { specs.iter().zip(u).map(|(s, &v)| s.to_x(v)).collect() };
+    let mut u: Vec<f64> = specs.iter().map(|s| s.to_u(s.initial)).collect();
+    clamp(&mut u);
+    let mut sim = problem.simulate(&to_x(&u))?;
+    let mut r = problem.residuals_of(&sim, &problem.sensors_at(&to_x(&u)));
+    let mut cost = cost_of(&r);
+    let mut evaluations = 1;
+    let mut lambda = 1e-3;
+    let mut iterations = 0;
+    let mut jac = DMatrix::<f64>::zeros(r.len(), m);
+    let mut fresh = false;
+    while iterations < max_iterations && m > 0 {
+        iterations += 1;
+        jac = jacobian(problem, &u, &r, &sim)?;
+        fresh = true;
+        evaluations += specs.iter().filter(|s| !s.is_sensor()).count();
+        let jtj = jac.transpose() * &jac;
+        let g = jac.transpose() * DVector::from_column_slice(&r);
+        // Active set: a variable at a bound whose descent direction leaves the box stays there.
+        let free: Vec<usize> = (0..m)
+            .filter(|&j| {
+                let at_lo = u[j] <= lo[j] + 1e-12 && g[j] > 0.0;
+                let at_hi = u[j] >= hi[j] - 1e-12 && g[j] < 0.0;
+                !(at_lo || at_hi)
+            })
+            .collect();
+        if free.is_empty() {
+            break;
+        }
+        let mut improved = false;
+        let mut converged = false;
+        for _ in 0..10 {
+            let k = free.len();
+            let mut a = DMatrix::<f64>::zeros(k, k);
+            let mut b = DVector::<f64>::zeros(k);
+            for (p, &i) in free.iter().enumerate() {
+                b[p] = -g[i];
+                for (q, &j) in free.iter().enumerate() {
+                    a[(p, q)] = jtj[(i, j)];
+                }
+                a[(p, p)] += lambda * jtj[(i, i)].max(1e-12);
+            }
+            let Some(delta) = a.cholesky().map(|c| c.solve(&b)) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let mut un = u.clone();
+            for (p, &i) in free.iter().enumerate() {
+                un[i] += delta[p];
+            }
+            clamp(&mut un);
+            let step = (0..m).map(|i| (un[i] - u[i]).abs()).fold(0.0, f64::max);
+            if step < 1e-10 {
+                converged = true;
+                break;
+            }
+            evaluations += 1;
+            let xn = to_x(&un);
+            if let Some(sn) = problem.simulate(&xn) {
+                let rn = problem.residuals_of(&sn, &problem.sensors_at(&xn));
+                let cn = cost_of(&rn);
+                if cn < cost {
+                    let relative = (cost - cn) / cost.max(1e-300);
+                    u = un;
+                    r = rn;
+                    sim = sn;
+                    cost = cn;
+                    fresh = false;
+                    lambda = (lambda / 3.0).max(1e-9);
+                    improved = true;
+                    converged = relative < 1e-9 || step < 1e-7;
+                    break;
+                }
+            }
+            lambda *= 4.0;
+        }
+        if !improved || converged {
+            break;
+        }
+    }
+    if !fresh && m > 0 {
+        jac = jacobian(problem, &u, &r, &sim)?;
+        evaluations += specs.iter().filter(|s| !s.is_sensor()).count();
+    }
+    let x = to_x(&u);
+    let at_bound = (0..m)
+        .map(|j| {
+            let tol = 1e-6 * (hi[j] - lo[j]).max(1e-12);
+            if u[j] <= lo[j] + tol {
+                Some(Bound::Lower)
+            } else if u[j] >= hi[j] - tol {
+                Some(Bound::Upper)
+            } else {
+                None
+            }
+        })
+        .collect();
+    let n = r.len();
+    let channels = problem.rec.channels.len().max(1);
+    let per_channel = n / channels;
+    // Autocorrelation time of the body channel's residual (the first block of rows).
+    let tau = autocorrelation_time(&r[..per_channel.min(n)]);
+    let dof = n.saturating_sub(m).max(1) as f64;
+    let sigma2 = cost / dof * tau;
+    let covariance = covariance(&jac, sigma2);
+    let sd = (0..m)
+        .map(|j| {
+            covariance.as_ref().map_or(f64::NAN, |c| {
+                c[(j, j)].max(0.0).sqrt() * specs[j].dx_du(x[j])
+            })
+        })
+        .collect();
+    Some(FitResult {
+        x,
+        cost,
+        iterations,
+        evaluations,
+        sd,
+        at_bound,
+        jacobian: jac,
+        sigma2,
+    })
+}
+
+/// `sigma2 (J^T J)^-1`, or `None` if singular.
+pub fn covariance(jac: &DMatrix<f64>, sigma2: f64) -> Option<DMatrix<f64>> {
+    let jtj = jac.transpose() * jac;
+    let inv = jtj.clone().try_inverse()?;
+    if inv.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    Some(inv * sigma2)
+}
+
+/// A direction in parameter space the data barely constrain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Collinear {
+    /// Collinearity index `1 / sqrt(lambda_min)` of the column-normalized information matrix
+    /// (Brun, Reichert and Kuensch 2001): how much a combination of the parameters can change
+    /// with the fit changing as much as one parameter alone changing by one unit.
+    pub index: f64,
+    /// Standard deviation along the direction, in transformed units (log: relative).
+    pub sd: f64,
+    /// The parameters taking part (index, component of the unit direction), largest first.
+    pub members: Vec<(usize, f64)>,
+}
+
+/// Smallest component of the near-null direction for a parameter to be named in it.
+const MEMBER_COMPONENT: f64 = 0.2;
+
+/// The weakest direction of the Jacobian: the eigenvector of the smallest eigenvalue of the
+/// column-normalized information matrix.
+pub fn weakest_direction(jac: &DMatrix<f64>, sigma2: f64) -> Option<Collinear> {
+    let m = jac.ncols();
+    if m < 2 {
+        return None;
+    }
+    let norms: Vec<f64> = (0..m).map(|j| jac.column(j).norm()).collect();
+    if norms.iter().any(|n| *n <= 0.0 || !n.is_finite()) {
+        // A parameter with no effect at all is its own null direction.
+        let j = norms.iter().position(|n| *n <= 0.0 || !n.is_finite())?;
+        return Some(Collinear {
+            index: f64::INFINITY,
+            sd: f64::INFINITY,
+            members: vec![(j, 1.0)],
+        });
+    }
+    let normalized = DMatrix::from_fn(jac.nrows(), m, |i, j| jac[(i, j)] / norms[j]);
+    let s = normalized.transpose() * &normalized;
+    let eigen = SymmetricEigen::new(s);
+    let (k, lambda) = eigen
+        .eigenvalues
+        .iter()
+        .copied()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let v = eigen.eigenvectors.column(k);
+    // The same direction in unnormalized transformed units: w_j = v_j / norm_j, then unit length.
+    let w: Vec<f64> = (0..m).map(|j| v[j] / norms[j]).collect();
+    let wn = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let information = {
+        let jw = jac * DVector::from_iterator(m, w.iter().map(|x| x / wn));
+        jw.norm_squared()
+    };
+    let mut members: Vec<(usize, f64)> = (0..m)
+        .map(|j| (j, v[j]))
+        .filter(|(_, c)| c.abs() >= MEMBER_COMPONENT)
+        .collect();
+    members.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+    Some(Collinear {
+        index: 1.0 / lambda.max(1e-300).sqrt(),
+        sd: (sigma2 / information.max(1e-300)).sqrt(),
+        members,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn collinear_columns_are_found_and_named() {
+        // Columns 0 and 2 are the same direction up to scale; column 1 is independent.
+        let jac = DMatrix::from_fn(200, 3, |i, j| {
+            let t = i as f64 * 0.05;
+            match j {
+                0 => t.sin(),
+                1 => (3.0 * t).cos(),
+                _ => -2.0 * t.sin() + 1e-9 * t,
+            }
+        });
+        let c = weakest_direction(&jac, 1e-6).unwrap();
+        assert!(c.index > 1e4, "{c:?}");
+        let names: Vec<usize> = c.members.iter().map(|m| m.0).collect();
+        assert!(
+            names.contains(&0) && names.contains(&2) && !names.contains(&1),
+            "{c:?}"
+        );
+        // Orthogonal columns: index 1.
+        let jac = DMatrix::from_fn(200, 2, |i, j| {
+            let t = i as f64 * 0.05;
+            if j == 0 {
+                t.sin()
+            } else {
+                t.cos()
+            }
+        });
+        let c = weakest_direction(&jac, 1e-6).unwrap();
+        assert!(c.index < 1.2, "{c:?}");
+    }
+
+    #[test]
+    fn transforms_round_trip_and_scale_standard_errors() {
+        let s = Spec::param("spring.c1", 5e4, 5e3, 5e5, Transform::Log);
+        assert!((s.to_x(s.to_u(7e4)) - 7e4).abs() < 1e-6);
+        assert_eq!(s.dx_du(7e4), 7e4);
+        let s = Spec::param("payload.mass", 0.0, -100.0, 500.0, Transform::Linear(25.0));
+        assert_eq!(s.to_u(50.0), 2.0);
+        assert_eq!(s.dx_du(3.0), 25.0);
+    }
+}
