@@ -1,29 +1,39 @@
 #!/usr/bin/env python3
-"""Benchmark of `qcar diagnose` on recordings with concealed effects (issue 4).
+"""Benchmark of `qcar diagnose` on recordings with concealed effects and imperfect measurements
+(issues 4 and 9).
 
-Generates every case of `scripts/truth.py` (the independent truth generator), runs
+Generates every case of `scripts/truth.py` (the independent truth generator) for each seed (a
+case with drawn values is another car or rig per seed), runs
 
-    target/release/qcar diagnose REC --baseline baseline.json --out DIR
+    target/release/qcar diagnose REC --baseline baseline.json [--calibrate ...] [--validate-with ...] --out DIR
 
-on each, and scores the diagnosis against the truth:
-- named: the set of library effects found equals the truth's (controls: none; the out-of-library
-  case: no library effect, and `unexplained` or a finding outside the library);
-- main parameter (as diagnosis.md names it) within 20 % of the truth;
-- validation NRMSE of body_accel against the recording, baseline vs improved, and their ratio;
-- the models' validation error against the true motion (the generator's noise-free signals), the
-  model's own error that the recording's noise hides, and its ratio (target <= 0.5 where a library
-  effect is present: "validation error at least halved");
-- false positives on the controls (target: none);
+on each (the options the case's engineer would give, from truth.json), and scores the diagnosis
+against the truth, on data that decided nothing:
+- named: the set of library effects found equals the truth's (cases without missing physics:
+  none; the out-of-library cases: no library effect, and `unexplained` or a finding outside the
+  library);
+- main parameter of each found effect (as diagnosis.md names it) within 20 % of the truth;
+- every calibration estimate the case scores (wear, payload, actuator gain and lag, the
+  `--calibrate` parameters, sensor gains and delays) within 10 % of its truth, or within an
+  absolute floor for values near zero (0.01 for gains, 0.5 ms for delays, 2 kg for the payload,
+  1 ms for a lag), unless the tool names it as not identifiable;
+- validation NRMSE of the body channel against the recording, baseline vs improved;
+- the models' validation error against the true motion seen through the sensors without their
+  noise (the generator's noise-free channels), the model's own error that the recording's noise
+  hides, and its ratio (target <= 0.5 where a library effect is present);
+- on a second recording (the rig): the improved model's NRMSE within 1.2 times the true model's
+  (the noise alone);
 - runtime of `qcar diagnose` per case (target: a 120 s recording at 200 Hz in under 30 s).
 
-Prints a Markdown table (for the README) and writes it to out/bench/diagnosis.md, with the raw
-scores in out/bench/diagnosis.json. Generated cases are cached in out/bench/cases/NAME/ and reused
-while truth.py, the seed, duration and rate are unchanged; --rescore scores the diagnoses already
-there without running qcar. Exits 0 even when targets are missed (it
-is a benchmark) and lists the missed targets.
+Writes out/bench/diagnosis.md (one row per case and seed, and the missed targets),
+out/bench/diagnosis.json (the raw scores) and out/bench/readme_table.md (one row per case, over the
+seeds: the README's table; `--readme` puts it into README.md between its markers). Generated cases
+are cached in out/bench/cases/NAME-sSEED/ and reused while truth.py, the seed, duration and rate are
+unchanged; --rescore scores the diagnoses already there without running qcar. Exits 0 even when
+targets are missed (it is a benchmark) and lists the missed targets.
 
-    .venv/bin/python scripts/bench_diagnosis.py [--cases a,b] [--seed 1] [--duration 120] [--rate 200]
-        [--out out/bench] [--qcar target/release/qcar] [--regenerate] [--rescore] [--jobs 1]
+    .venv/bin/python scripts/bench_diagnosis.py [--cases a,b] [--seeds 1,2,3] [--duration 120] [--rate 200]
+        [--out out/bench] [--qcar target/release/qcar] [--regenerate] [--rescore] [--jobs 1] [--readme]
 """
 
 from __future__ import annotations
@@ -47,9 +57,26 @@ import truth  # noqa: E402
 TARGET_DIR = Path(os.environ.get("CARGO_TARGET_DIR") or REPO / "target")
 QCAR = (TARGET_DIR if TARGET_DIR.is_absolute() else REPO / TARGET_DIR) / "release" / "qcar"
 
-PARAM_TOLERANCE = 0.20   # main parameter within 20 %
-NRMSE_RATIO_TARGET = 0.5  # validation error at least halved
-RUNTIME_TARGET_S = 30.0   # for a 120 s recording at 200 Hz
+PARAM_TOLERANCE = 0.20       # an effect's main parameter within 20 %
+ESTIMATE_TOLERANCE = 0.10    # a calibration estimate within 10 %
+NRMSE_RATIO_TARGET = 0.5     # validation error at least halved
+SECOND_FILE_TARGET = 1.2     # on a second recording, within 1.2 times the true model's NRMSE
+RUNTIME_TARGET_S = 30.0      # for a 120 s recording at 200 Hz
+README_BEGIN = "<!-- bench_diagnosis table: begin -->"
+README_END = "<!-- bench_diagnosis table: end -->"
+
+
+def floor_of(name: str) -> float:
+    """The absolute tolerance of an estimate near zero."""
+    if name.endswith(".delay_s"):
+        return 5e-4
+    if name.endswith(".gain") and not name.startswith("actuator"):
+        return 0.01
+    if name == "payload.mass":
+        return 2.0
+    if name == "actuator.lag":
+        return 1e-3
+    return 0.0
 
 
 # ------------------------------------------------------------------------------ generation
@@ -63,9 +90,9 @@ def _case_key(name, seed, duration, rate):
 
 
 def ensure_case(name, root: Path, seed, duration, rate, regenerate=False):
-    """Generates case `name` into root/name unless an up-to-date copy is there; returns its dir
-    and whether it was generated now."""
-    d = root / name
+    """Generates case `name` for `seed` into root/NAME-sSEED unless an up-to-date copy is there;
+    returns its dir and whether it was generated now."""
+    d = root / f"{name}-s{seed}"
     key = _case_key(name, seed, duration, rate)
     stamp = d / ".key"
     if not regenerate and stamp.exists() and stamp.read_text() == key and (d / "truth.json").exists():
@@ -79,7 +106,7 @@ def _generate_one(args):
     name, root, seed, duration, rate, regenerate = args
     t = time.perf_counter()
     d, fresh = ensure_case(name, Path(root), seed, duration, rate, regenerate)
-    return name, str(d), fresh, time.perf_counter() - t
+    return name, seed, str(d), fresh, time.perf_counter() - t
 
 
 # ------------------------------------------------------------------------------- diagnosis
@@ -92,11 +119,13 @@ def qcar_has_diagnose(qcar: Path) -> bool:
 
 
 def run_diagnose(qcar: Path, case_dir: Path, timeout=900):
-    """Runs `qcar diagnose` on one case; returns (diagnosis dict or None, improved parameters or None,
-    seconds, error text). The runtime is kept beside the diagnosis for --rescore."""
+    """Runs `qcar diagnose` on one case with its options; returns (diagnosis dict or None, improved
+    parameters or None, seconds, error text). The runtime is kept beside the diagnosis."""
     out = case_dir / "diagnosis"
+    tr = json.loads((case_dir / "truth.json").read_text())
+    options = [str(case_dir / o) if o.endswith(".csv") else o for o in tr.get("diagnose_options", [])]
     cmd = [str(qcar), "diagnose", str(case_dir / "recording.csv"), "--baseline", str(case_dir / "baseline.json"),
-           "--out", str(out)]
+           *options, "--out", str(out)]
     t = time.perf_counter()
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
@@ -129,18 +158,36 @@ def read_diagnosis(case_dir: Path):
 
 # --------------------------------------------------------------------------------- scoring
 
+def estimate_of(diag: dict, name: str):
+    """The tool's final estimate of a calibration quantity, or None."""
+    cal = diag.get("calibration") or {}
+    if name in (cal.get("parameters") or {}):
+        return cal["parameters"][name]["value"]
+    for suffix, key in ((".gain", "gain"), (".delay_s", "delay_s")):
+        channel = name[: -len(suffix)]
+        if name.endswith(suffix) and channel in (cal.get("sensors") or {}):
+            return cal["sensors"][channel][key]
+    if name.startswith("degradation.k"):
+        return ((diag.get("improved") or {}).get("degradation") or {}).get(name.split(".")[1])
+    return None
+
+
 def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, error: str,
           case_dir: Path | None = None) -> dict:
     """Scores one diagnosis against its truth (see the module docstring)."""
     expected = set(tr["expected"]["effects"])
     out_of_library = tr["out_of_library"]
     kind = "control" if not expected and not out_of_library else ("outside" if out_of_library else "effect")
-    row = {"case": tr["case"], "kind": kind, "expected": sorted(expected), "seconds": seconds, "error": error,
-           "effect_nrmse": tr["diagnostics"].get("effect_nrmse_validation", {}).get("body_accel"),
-           "sensor_nrmse": tr["diagnostics"]["sensor_nrmse_validation"]["body_accel"],
+    body = "body_accel" if "body_accel" in tr["diagnostics"]["noise_nrmse_validation"] else \
+        next(iter(tr["diagnostics"]["noise_nrmse_validation"]))
+    row = {"case": tr["case"], "seed": tr["seed"], "kind": kind, "expected": sorted(expected),
+           "seconds": seconds, "error": error, "duration": tr["duration_s"], "rate": tr["rate_hz"],
+           "body": body,
+           "effect_nrmse": tr["diagnostics"].get("effect_nrmse_validation", {}).get(body),
+           "noise_nrmse": tr["diagnostics"]["noise_nrmse_validation"][body],
            "truth_k": [tr["params"][f"degradation.k{i}"] for i in (1, 2, 3)]}
     if diag is None:
-        row.update(found=None, named=False, verdict="no diagnosis")
+        row.update(found=None, named=False, verdict="no diagnosis", params=[], estimates=[])
         return row
     findings = diag.get("findings") or []
     found = [f.get("effect") for f in findings]
@@ -165,150 +212,208 @@ def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, er
         row["verdict"] = "found" if row["named"] else "; ".join(
             ([f"missed {', '.join(sorted(missing))}"] if missing else []) +
             ([f"extra {', '.join(sorted(extra))}"] if extra else []))
-    # main parameters
-    estimates = {}
+    # main parameters of the effects
+    values = {}
     for f in findings:
-        estimates.update(f.get("parameters") or {})
+        values.update(f.get("parameters") or {})
     params = []
     for effect in sorted(expected):
         name = truth.MAIN_PARAMETER[effect]
         if name is None:
             continue
         true = tr["expected"]["main"][name]
-        est = estimates.get(name)
+        est = values.get(name)
         rel = None if est is None else abs(est - true) / abs(true)
         params.append({"name": name, "true": true, "estimate": est, "rel_error": rel, "main": True,
                        "ok": rel is not None and rel <= PARAM_TOLERANCE})
         if effect == "bump_stop":  # reported beside the gap, not scored (the contract's main is the gap)
             true = tr["expected"]["main"]["bump_stop.stiffness"]
-            est = estimates.get("bump_stop.stiffness")
+            est = values.get("bump_stop.stiffness")
             params.append({"name": "bump_stop.stiffness", "true": true, "estimate": est, "main": False,
                            "rel_error": None if est is None else abs(est - true) / abs(true), "ok": None})
     row["params"] = params
-    # wear of the final model (improved.json); the degradation stage's own estimate comes before the
-    # findings and may absorb part of an effect (a payload looks like a softer spring at first)
-    deg = diag.get("degradation") or {}
-    row["wear_stage_k"] = [deg.get(f"k{i}") for i in (1, 2, 3)]
-    row["estimated_k"] = ([improved.get(f"degradation.k{i}") for i in (1, 2, 3)] if improved
-                          else row["wear_stage_k"])
-    base = ((diag.get("baseline") or {}).get("validation_nrmse") or {}).get("body_accel")
-    final = ((diag.get("improved") or {}).get("validation_nrmse") or {}).get("body_accel")
+    # calibration estimates
+    held = set(((diag.get("calibration") or {}).get("held") or {}))
+    estimates = []
+    for name, true in (tr["expected"].get("calibration") or {}).items():
+        est = estimate_of(diag, name)
+        tol = max(ESTIMATE_TOLERANCE * abs(true), floor_of(name))
+        estimates.append({"name": name, "true": true, "estimate": est, "held": name in held,
+                          "error": None if est is None else est - true,
+                          "ok": est is not None and abs(est - true) <= tol})
+    row["estimates"] = estimates
+    row["not_identifiable"] = (diag.get("calibration") or {}).get("not_identifiable") or []
+    row["at_bound"] = sorted(n for n, p in ((diag.get("calibration") or {}).get("parameters") or {}).items()
+                             if p.get("at_bound"))
+    row["estimated_k"] = [((diag.get("improved") or {}).get("degradation") or {}).get(f"k{i}") for i in (1, 2, 3)]
+    base = ((diag.get("baseline") or {}).get("validation_nrmse") or {}).get(body)
+    final = ((diag.get("improved") or {}).get("validation_nrmse") or {}).get(body)
     row["nrmse_baseline"], row["nrmse_improved"] = base, final
     row["nrmse_ratio"] = final / base if base and final is not None else None
-    # the best ratio a perfect model could show: sensor noise and gain error remain
-    row["ratio_floor"] = row["sensor_nrmse"] / base if base else None
-    row.update(model_error(case_dir))
+    second = tr["diagnostics"].get("noise_nrmse_validation_file")
+    if second:
+        finals = (diag.get("improved") or {}).get("validation_nrmse") or {}
+        row["second_file_ratio"] = max(finals[c] / second[c] for c in second if c in finals)
+    row.update(model_error(case_dir, body))
     return row
 
 
-def model_error(case_dir: Path | None) -> dict:
-    """The models' error against the true motion (not the noisy recording) on the validation
-    segment: rms(simulated - true) / rms(true) of body_accel, from the diagnosis' signals.csv and
-    the generator's true_signals.npz. The truth is taken as a perfect sensor behind the same
-    anti-alias filter sees it (the road channel went through that filter too, so the simulation
-    driven by it is filtered alike). Sensor noise, bias and gain error drop out; what remains is
-    the model's own error (and the road sensor's noise, which every model shares)."""
+def model_error(case_dir: Path | None, body: str) -> dict:
+    """The models' error against the true motion on the validation segment: rms(predicted - true)
+    / rms(true) of the body channel, the predictions from the diagnosis' signals.csv (the model as
+    its calibrated sensors see it), the truth the generator's noise-free recording (the whole
+    sensor chain, without its noise), both with their offsets removed. The recording's noise drops
+    out; what remains is the model's own error (and the road sensor's noise, which every model
+    shares). For a case validated on a second recording, on that recording."""
     if case_dir is None:
         return {}
+    second = (case_dir / "validation.csv").exists()
     try:
-        true = np.load(case_dir / "true_signals.npz")
-        sig = np.genfromtxt(case_dir / "diagnosis" / "signals.csv", delimiter=",", names=True,
-                            dtype=None, encoding="utf-8", deletechars="")
+        true = np.load(case_dir / ("true_validation.npz" if second else "true_signals.npz"))
+        sig = np.genfromtxt(case_dir / "diagnosis" / ("validation_signals.csv" if second else "signals.csv"),
+                            delimiter=",", names=True, dtype=None, encoding="utf-8", deletechars="")
     except (OSError, ValueError):
         return {}
-    if len(sig) != len(true["time"]):
+    if len(sig) != len(true["time"]) or f"{body}_noise_free" not in true.files:
         return {}
     val = sig["segment"] == "validation"
-    ref = true["body_accel_filtered"][val]
+    ref = true[f"{body}_noise_free"][val]
+    ref = ref - np.mean(ref)
     scale = float(np.sqrt(np.mean(ref**2)))
     out = {}
-    for model in ("baseline", "wear", "improved"):
-        err = sig[f"body_accel.{model}"][val] - ref
+    for model in ("baseline", "calibrated", "improved"):
+        pred = sig[f"{body}.{model}"][val]
+        err = (pred - np.mean(pred)) - ref
         out[f"model_error_{model}"] = float(np.sqrt(np.mean(err**2))) / scale
     b, i = out["model_error_baseline"], out["model_error_improved"]
     out["model_error_ratio"] = i / b if b > 0 else None
     return out
 
 
-def missed_targets(rows, duration, rate):
+def missed_targets(rows):
     missed = []
     for r in rows:
+        label = f"{r['case']} (seed {r['seed']})"
         if r["error"]:
-            missed.append(f"{r['case']}: no diagnosis ({r['error']})")
+            missed.append(f"{label}: no diagnosis ({r['error']})")
             continue
         if r["kind"] == "control" and not r["named"]:
-            missed.append(f"{r['case']}: control not clean ({r['verdict']})")
+            missed.append(f"{label}: no missing physics, yet {r['verdict']}")
         if r["kind"] == "effect":
             if not r["named"]:
-                missed.append(f"{r['case']}: effect not named correctly ({r['verdict']})")
+                missed.append(f"{label}: effect not named correctly ({r['verdict']})")
             for p in r["params"]:
                 if p["main"] and not p["ok"]:
                     est = "none" if p["estimate"] is None else f"{p['estimate']:.4g}"
-                    missed.append(f"{r['case']}: {p['name']} {est} vs truth {p['true']:g} (beyond 20 %)")
+                    missed.append(f"{label}: {p['name']} {est} vs truth {p['true']:g} (beyond 20 %)")
             ratio = r.get("model_error_ratio")
             if ratio is None or ratio > NRMSE_RATIO_TARGET:
                 text = "n/a" if ratio is None else f"{ratio:.2f}"
-                missed.append(f"{r['case']}: validation error against the true motion, ratio {text} "
-                              f"(target <= {NRMSE_RATIO_TARGET}; recorded NRMSE ratio "
-                              f"{_f(r.get('nrmse_ratio'), '{:.2f}')}, sensor floor {_f(r.get('ratio_floor'), '{:.2f}')})")
+                missed.append(f"{label}: validation error against the true motion, ratio {text} "
+                              f"(target <= {NRMSE_RATIO_TARGET})")
         if r["kind"] == "outside" and not r["named"]:
-            missed.append(f"{r['case']}: out-of-library effect {r['verdict']}")
-        if duration >= 120 and rate >= 200 and r["seconds"] > RUNTIME_TARGET_S:  # (NaN: not timed)
-            missed.append(f"{r['case']}: runtime {r['seconds']:.1f} s (target < {RUNTIME_TARGET_S:g} s)")
+            missed.append(f"{label}: out-of-library effect {r['verdict']}")
+        for e in r["estimates"]:
+            if not e["ok"]:
+                est = "none" if e["estimate"] is None else f"{e['estimate']:.4g}"
+                why = " (held as not identifiable)" if e["held"] else ""
+                missed.append(f"{label}: {e['name']} {est} vs truth {e['true']:.4g} (beyond 10 %){why}")
+        if r.get("second_file_ratio") is not None and r["second_file_ratio"] > SECOND_FILE_TARGET:
+            missed.append(f"{label}: NRMSE on the second recording {r['second_file_ratio']:.2f} times the true "
+                          f"model's (target <= {SECOND_FILE_TARGET})")
+        if r["duration"] >= 120 and r["rate"] >= 200 and r["seconds"] > RUNTIME_TARGET_S:  # (NaN: not timed)
+            missed.append(f"{label}: runtime {r['seconds']:.1f} s (target < {RUNTIME_TARGET_S:g} s)")
     return missed
 
 
-# --------------------------------------------------------------------------------- table
+# --------------------------------------------------------------------------------- tables
 
 def _f(x, fmt="{:.3f}"):
     return "–" if x is None else fmt.format(x)
 
 
-def markdown(rows, duration, rate, seed, have_diagnose):
+def _estimates_text(r):
+    parts = []
+    for e in r["estimates"]:
+        if e["estimate"] is None:
+            parts.append(f"{e['name']} –")
+        elif e["name"].endswith(".delay_s"):
+            parts.append(f"{e['name']} {1e3 * e['true']:.2f} → {1e3 * e['estimate']:.2f} ms")
+        else:
+            parts.append(f"{e['name']} {e['true']:.4g} → {e['estimate']:.4g}")
+    return "; ".join(parts) or "–"
+
+
+def markdown(rows, have_diagnose):
+    """One row per case and seed."""
     lines = [
-        f"Diagnosis benchmark: {len(rows)} synthetic recordings of {duration:g} s at {rate:g} Hz "
-        f"(`scripts/truth.py`, seed {seed}), each diagnosed by `qcar diagnose` with the baseline the "
-        "engineer has (`plausible`, new car unless stated).",
-        "",
-        "| case | truth | found | verdict | main parameter: truth → estimate (error) | k1/k2/k3 final (truth) "
-        "| body NRMSE baseline → improved (ratio) | body error vs true motion baseline → improved (ratio) "
-        "| effect size | sensor floor | runtime [s] |",
+        "| case | seed | truth | found | verdict | effect parameter: truth → estimate | calibration: truth → estimate | "
+        "body NRMSE baseline → improved | model error vs true motion baseline → improved (ratio) | noise floor | runtime [s] |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        tr_effects = ", ".join(r["expected"]) or ("top mount (outside library)" if r["kind"] == "outside" else "none")
-        if r.get("found") is None:
-            found = "–"
-        else:
-            found = ", ".join(r["found"]) or "none"
-            if r.get("unexplained"):
-                found += " + unexplained"
-        params = "; ".join(
-            f"{p['name']} {p['true']:g} → {_f(p['estimate'], '{:.4g}')} ({_f(p['rel_error'], '{:.0%}')})"
-            for p in r.get("params", [])) or "–"
-        k_est = r.get("estimated_k") or [None] * 3
-        ks = "/".join(_f(k, "{:.3f}") for k in k_est) + " (" + "/".join(f"{k:g}" for k in r["truth_k"]) + ")"
-        nrmse = (f"{_f(r.get('nrmse_baseline'))} → {_f(r.get('nrmse_improved'))} ({_f(r.get('nrmse_ratio'), '{:.2f}')})"
-                 if r.get("found") is not None else "–")
-        truth_error = (f"{_f(r.get('model_error_baseline'))} → {_f(r.get('model_error_improved'))} "
-                       f"({_f(r.get('model_error_ratio'), '{:.2f}')})" if "model_error_baseline" in r else "–")
+        tr_effects = ", ".join(r["expected"]) or ("outside library" if r["kind"] == "outside" else "none")
+        found = "–" if r.get("found") is None else (", ".join(r["found"]) or "none")
+        if r.get("unexplained"):
+            found += " + unexplained"
+        params = "; ".join(f"{p['name']} {p['true']:g} → {_f(p['estimate'], '{:.4g}')}" for p in r["params"]) or "–"
+        nrmse = f"{_f(r.get('nrmse_baseline'))} → {_f(r.get('nrmse_improved'))}" if r.get("found") is not None else "–"
+        if r.get("second_file_ratio") is not None:
+            nrmse += f" (second recording: {r['second_file_ratio']:.2f} × the true model's)"
+        err = (f"{_f(r.get('model_error_baseline'))} → {_f(r.get('model_error_improved'))} "
+               f"({_f(r.get('model_error_ratio'), '{:.2f}')})" if "model_error_baseline" in r else "–")
         runtime = f"{r['seconds']:.1f}" if have_diagnose and r["seconds"] == r["seconds"] else "–"
-        lines.append(f"| {r['case']} | {tr_effects} | {found} | {r['verdict']} | {params} | {ks} | {nrmse} "
-                     f"| {truth_error} | {_f(r['effect_nrmse'])} | {_f(r['sensor_nrmse'])} | {runtime} |")
-    lines += [
-        "",
-        "Effect size: NRMSE of the true body acceleration against the same car without the effect (wear kept), "
-        "validation segment, before any sensor error. Sensor floor: NRMSE of the recorded body acceleration "
-        "(bias removed) against the true one through the same anti-alias filter, i.e. noise and gain error, "
-        "the least a perfect model can show. Body error vs true motion: rms(simulated - true) / rms(true) of "
-        "body_accel on the validation segment, the simulation from the diagnosis' signals.csv, the truth as "
-        "a perfect sensor behind the same anti-alias filter sees it (no noise, gain or bias); it is the "
-        "model's own error, which the recording's noise hides. k final: the wear "
-        "of improved.json. Targets: controls clean, every library effect named with its main parameter "
-        "within 20 %, validation error (against the true motion) at least halved where a library effect is "
-        "present, under 30 s per 120 s recording at 200 Hz.",
-    ]
+        lines.append(f"| {r['case']} | {r['seed']} | {tr_effects} | {found} | {r['verdict']} | {params} | "
+                     f"{_estimates_text(r)} | {nrmse} | {err} | {_f(r['noise_nrmse'])} | {runtime} |")
     return "\n".join(lines)
+
+
+def readme_table(rows):
+    """One row per case over its seeds: what was found, the worst estimate and parameter errors,
+    the worst ratios, the slowest run."""
+    by_case = {}
+    for r in rows:
+        by_case.setdefault(r["case"], []).append(r)
+    lines = [
+        "| case | truth | seeds | verdicts | worst effect parameter error | worst calibration estimate (error / tolerance) | "
+        "model error vs true motion, improved / baseline (worst) | slowest [s] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, rs in by_case.items():
+        r0 = rs[0]
+        tr_effects = ", ".join(r0["expected"]) or ("outside the library" if r0["kind"] == "outside" else "nothing missing")
+        verdicts = {}
+        for r in rs:
+            verdicts[r["verdict"]] = verdicts.get(r["verdict"], 0) + 1
+        verdict = ", ".join(f"{v} {n}/{len(rs)}" for v, n in verdicts.items())
+        rel = [p["rel_error"] for r in rs for p in r["params"] if p["main"] and p["rel_error"] is not None]
+        worst_param = f"{max(rel):.0%}" if rel else "–"
+        # each estimate's error over its tolerance (10 %, or the floor near zero); the worst
+        est = [(abs(e["error"]) / max(ESTIMATE_TOLERANCE * abs(e["true"]), floor_of(e["name"])), e["name"])
+               for r in rs for e in r["estimates"] if e["estimate"] is not None]
+        missing = sum(1 for r in rs for e in r["estimates"] if e["estimate"] is None)
+        worst_est = f"{max(est)[1]}: {max(est)[0]:.2f} of its tolerance" if est else "–"
+        if missing:
+            worst_est += f" ({missing} not estimated)"
+        ratios = [r.get("model_error_ratio") for r in rs if r.get("model_error_ratio") is not None]
+        ratio = f"{max(ratios):.2f}" if ratios else "–"
+        second = [r["second_file_ratio"] for r in rs if r.get("second_file_ratio") is not None]
+        if second:
+            ratio += f"; second recording {max(second):.2f} × the true model's NRMSE"
+        slowest = max((r["seconds"] for r in rs if r["seconds"] == r["seconds"]), default=float("nan"))
+        lines.append(f"| {name} | {tr_effects} | {len(rs)} | {verdict} | {worst_param} | {worst_est} | {ratio} | "
+                     f"{slowest:.1f} |")
+    return "\n".join(lines)
+
+
+def write_readme(table: str, summary: str):
+    path = REPO / "README.md"
+    text = path.read_text()
+    if README_BEGIN not in text or README_END not in text:
+        raise SystemExit(f"README.md has no {README_BEGIN} ... {README_END} markers")
+    head, rest = text.split(README_BEGIN, 1)
+    _, tail = rest.split(README_END, 1)
+    path.write_text(f"{head}{README_BEGIN}\n{table}\n\n{summary}\n{README_END}{tail}")
 
 
 # ---------------------------------------------------------------------------------- main
@@ -316,7 +421,7 @@ def markdown(rows, duration, rate, seed, have_diagnose):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", help="comma-separated case names (default: all)")
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seeds", default="1,2,3", help="comma-separated seeds (default 1,2,3)")
     ap.add_argument("--duration", type=float, default=120.0)
     ap.add_argument("--rate", type=float, default=200.0)
     ap.add_argument("--out", default=str(REPO / "out" / "bench"))
@@ -325,17 +430,22 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=1, help="parallel case generation (the machine is shared)")
     ap.add_argument("--rescore", action="store_true",
                     help="score the diagnoses already in the case directories, without running qcar")
+    ap.add_argument("--readme", action="store_true", help="write the per-case table into README.md")
     args = ap.parse_args(argv)
 
     names = args.cases.split(",") if args.cases else [c.name for c in truth.CASES]
     unknown = [n for n in names if n not in truth.CASE_BY_NAME]
     if unknown:
         ap.error(f"unknown case(s) {', '.join(unknown)}; see scripts/truth.py --list")
+    try:
+        seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+    except ValueError:
+        ap.error(f"--seeds {args.seeds!r}: comma-separated integers expected")
     out = Path(args.out)
     root = out / "cases"
     root.mkdir(parents=True, exist_ok=True)
 
-    jobs = [(n, str(root), args.seed, args.duration, args.rate, args.regenerate) for n in names]
+    jobs = [(n, str(root), s, args.duration, args.rate, args.regenerate) for n in names for s in seeds]
     t0 = time.perf_counter()
     if args.jobs > 1:
         with ProcessPoolExecutor(args.jobs) as pool:
@@ -344,8 +454,8 @@ def main(argv=None):
         generated = []
         for job in jobs:
             generated.append(_generate_one(job))
-            name, _, fresh, sec = generated[-1]
-            print(f"  {name}: {'generated' if fresh else 'cached'} ({sec:.1f} s)", flush=True)
+            name, seed, _, fresh, sec = generated[-1]
+            print(f"  {name} seed {seed}: {'generated' if fresh else 'cached'} ({sec:.1f} s)", flush=True)
     print(f"cases ready in {time.perf_counter() - t0:.1f} s under {root}")
 
     qcar = Path(args.qcar)
@@ -353,27 +463,34 @@ def main(argv=None):
     if not have:
         print(f"`{qcar} diagnose` is not available: scoring the generated cases only")
     rows = []
-    for name, d, _, _ in generated:
+    for name, seed, d, _, _ in generated:
         d = Path(d)
         tr = json.loads((d / "truth.json").read_text())
         if args.rescore:
             diag, improved, seconds, error = read_diagnosis(d)
         elif have:
             diag, improved, seconds, error = run_diagnose(qcar, d)
-            print(f"  {name}: diagnosed in {seconds:.1f} s" + (f" ({error})" if error else ""), flush=True)
+            print(f"  {name} seed {seed}: diagnosed in {seconds:.1f} s" + (f" ({error})" if error else ""), flush=True)
         else:
             diag, improved, seconds, error = None, None, 0.0, "qcar diagnose not available"
         rows.append(score(tr, diag, improved, seconds, error, d))
 
-    table = markdown(rows, args.duration, args.rate, args.seed, have)
-    missed = missed_targets(rows, args.duration, args.rate)
+    table = markdown(rows, have)
+    missed = missed_targets(rows)
     summary = "Missed targets:\n" + "\n".join(f"- {m}" for m in missed) if missed else "All targets met."
-    text = table + "\n\n" + summary + "\n"
+    text = (f"Diagnosis benchmark: {len(rows)} recordings from `scripts/truth.py` (seeds {args.seeds}), "
+            f"{args.duration:g} s at {args.rate:g} Hz unless the case has its own (the rigs: 30 s at 500 Hz).\n\n"
+            + table + "\n\n" + summary + "\n")
     print()
     print(text)
     (out / "diagnosis.md").write_text(text)
     (out / "diagnosis.json").write_text(json.dumps(rows, indent=2) + "\n")
-    print(f"written: {out / 'diagnosis.md'}, {out / 'diagnosis.json'}")
+    per_case = readme_table(rows)
+    (out / "readme_table.md").write_text(per_case + "\n\n" + summary + "\n")
+    print(f"written: {out / 'diagnosis.md'}, {out / 'diagnosis.json'}, {out / 'readme_table.md'}")
+    if args.readme:
+        write_readme(per_case, summary)
+        print("README.md: table replaced")
     return 0
 
 

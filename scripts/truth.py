@@ -57,7 +57,7 @@ import json
 import math
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -97,6 +97,8 @@ EFFECT_DEFAULTS = {
     "tire.lift_off": 0,
     "tire.damping": 0.0,
     "payload.mass": 0.0,
+    "actuator.gain": 1.0,
+    "actuator.lag": 0.0,
 }
 DEFAULTS = {**PLAUSIBLE, **EFFECT_DEFAULTS}
 
@@ -118,11 +120,14 @@ EFFECT_OFF = {
     "payload_mass": {"payload.mass": 0.0},
 }
 
+# Every channel the DAQ can record, and what the recordings hold by default (a car).
+ALL_CHANNELS = ("road_height", "body_accel", "wheel_accel", "susp_travel", "body_pos", "wheel_pos")
 CHANNELS = ("road_height", "body_accel", "wheel_accel", "susp_travel")
 VALIDATION_FRACTION = 0.3  # diagnosis.md's default split, for the diagnostics in truth.json
 PRE_ROLL_S = 3.0           # simulated before the recording starts (mid-drive start, filters settled)
 FADE_S = 1.0               # road faded in over the first second of the pre-roll
 MIN_INTERNAL_RATE = 4000.0  # Hz: the road grid (Hermite interpolation error negligible)
+MAX_DELAY_S = 0.05          # the longest channel delay a sensor may have
 
 
 class ModelError(ValueError):
@@ -130,10 +135,14 @@ class ModelError(ValueError):
 
 
 class Model:
-    """model.md's quarter car with its optional effects and the out-of-library top mount.
+    """model.md's quarter car with its optional effects, the actuator, and the out-of-library top
+    mount.
 
     All parameters are plain float attributes so that the right-hand side stays cheap in pure Python.
     `top_mount` is the mount stiffness km [N/m]; 0 means no mount (damper fixed to the body).
+    The states are (z1, v1, z2, v2, u, fa): wheel and body position and velocity, the mount's
+    compression u and the actuator's applied force fa (model.md: lag * fa' = gain * command - fa;
+    with lag 0 the force is gain * command at once and fa is unused).
     """
 
     def __init__(self, params: dict | None = None, top_mount: float = 0.0):
@@ -158,10 +167,11 @@ class Model:
         self.gap, self.kb = float(p["bump_stop.gap"]), float(p["bump_stop.stiffness"])
         self.lift_off = bool(int(p["tire.lift_off"]))
         self.ct = float(p["tire.damping"])
+        self.ka, self.tau = float(p["actuator.gain"]), float(p["actuator.lag"])
         self.km = float(top_mount)
-        values = [self.m1, self.M2, self.g, self.c1, self.c3, self.k1, self.k2, self.k3]
-        if not all(math.isfinite(v) for v in values) or self.m1 <= 0 or self.M2 <= 0:
-            raise ModelError("masses must be positive and every parameter finite")
+        values = [self.m1, self.M2, self.g, self.c1, self.c3, self.k1, self.k2, self.k3, self.ka, self.tau]
+        if not all(math.isfinite(v) for v in values) or self.m1 <= 0 or self.M2 <= 0 or self.tau < 0:
+            raise ModelError("masses must be positive, the actuator lag >= 0 and every parameter finite")
         if self.km < 0 or (self.km > 0 and (self.x2 <= 0 or self.x3 <= 0)):
             raise ModelError("a top mount needs km >= 0 and a damper with positive slopes x2, x3")
         self.s0, self.D0 = self._equilibrium()
@@ -205,12 +215,17 @@ class Model:
             raise ModelError("no static equilibrium (spring or tire cannot carry the weight within 1 m)")
         return s0, D0
 
+    def applied(self, fa, cmd):
+        """The actuator force acting: the lag's state, or gain * command without lag."""
+        return fa if self.tau > 0 else self.ka * cmd
+
     # -- the whole force balance
-    def evaluate(self, z1, v1, z2, v2, u, q, qd, tanh=math.tanh, sqrt=math.sqrt):
+    def evaluate(self, z1, v1, z2, v2, u, fa, q, qd, cmd=0.0, tanh=math.tanh, sqrt=math.sqrt):
         """Accelerations and forces at one state (floats) or along a trajectory (arrays).
 
-        Returns (wheel_accel, body_accel, udot, Fs, Fd, Ff, Fb, Ftire). Pass np.tanh / np.sqrt for arrays.
-        `u` is the top-mount compression (ignored without a mount)."""
+        Returns (wheel_accel, body_accel, udot, fadot, Fs, Fd, Ff, Fb, Ftire, Fa). Pass np.tanh /
+        np.sqrt for arrays. `u` is the top-mount compression (ignored without a mount), `fa` the
+        actuator's lag state, `cmd` the actuator command."""
         d = z1 - z2
         sdot = v1 - v2
         Fs = self.spring(self.s0 + d)
@@ -226,15 +241,17 @@ class Model:
         Ft = self.tire_poly(self.D0 + q - z1) + self.ct * (qd - v1)
         if self.lift_off:
             Ft = 0.5 * (Ft + abs(Ft))
-        Fsusp = Fs + Fd + Ff + Fb
+        Fa = self.applied(fa, cmd) + 0.0 * sdot
+        fadot = (self.ka * cmd - fa) / self.tau if self.tau > 0 else 0.0 * sdot
+        Fsusp = Fs + Fd + Ff + Fb + Fa
         a2 = Fsusp / self.M2 - self.g
         a1 = (Ft - Fsusp) / self.m1 - self.g
-        return a1, a2, udot, Fs, Fd, Ff, Fb, Ft
+        return a1, a2, udot, fadot, Fs, Fd, Ff, Fb, Ft, Fa
 
-    def initial_state(self, q0):
+    def initial_state(self, q0, cmd0=0.0):
         """Static equilibrium for the road height q0: z1 = z2 = q0, at rest, mount at its static
-        deflection."""
-        return np.array([q0, 0.0, q0, 0.0, self.u0])
+        deflection, the actuator's force at gain * command (model.md: Fa(t0) = gain * u(t0))."""
+        return np.array([q0, 0.0, q0, 0.0, self.u0, self.ka * cmd0])
 
 
 def _first_rising_root(f, hi=1.0, n=20001):
@@ -323,6 +340,65 @@ def iso8608_road(t0, t1, dt, speed, class_index, seed, band=(0.025, 3.0), bumps=
     return GridRoad(t0, dt, q, qd, qdd)
 
 
+def _smoothstep(t, start, fade_s):
+    """The C2 fade-in w = 10 s^3 - 15 s^4 + 6 s^5 from `start` over `fade_s`, and its two
+    derivatives (0 before `start`)."""
+    s = np.clip((t - start) / fade_s, 0.0, 1.0)
+    inside = (s > 0) & (s < 1)
+    w = s**3 * (10 - 15 * s + 6 * s**2)
+    w1 = np.where(inside, 30 * s**2 * (1 - s) ** 2 / fade_s, 0.0)
+    w2 = np.where(inside, 60 * s * (1 - s) * (1 - 2 * s) / fade_s**2, 0.0)
+    return w, w1, w2
+
+
+def sweep_signal(t0, t1, dt, start, f0, f1, amplitude, duration, fade_s=0.5):
+    """An exponential swept sine on the grid dt over [t0, t1]: A sin(phi(t)) from `start`, the
+    frequency rising (or falling) from f0 to f1 over `duration` (phi' = 2 pi f0 e^(k (t - start))),
+    faded in over `fade_s` and zero before `start`; height, velocity, acceleration exactly."""
+    t = t0 + dt * np.arange(int(round((t1 - t0) / dt)) + 1)
+    k = math.log(f1 / f0) / duration
+    tau = np.maximum(t - start, 0.0)
+    e = np.exp(k * tau)
+    phi = 2 * np.pi * f0 * (e - 1.0) / k
+    phi1 = 2 * np.pi * f0 * e
+    phi2 = 2 * np.pi * f0 * k * e
+    x = amplitude * np.sin(phi)
+    x1 = amplitude * np.cos(phi) * phi1
+    x2 = -amplitude * np.sin(phi) * phi1**2 + amplitude * np.cos(phi) * phi2
+    w, w1, w2 = _smoothstep(t, start, fade_s)
+    return GridRoad(t0, dt, w * x, w * x1 + w1 * x, w * x2 + 2 * w1 * x1 + w2 * x)
+
+
+def multisine_signal(t0, t1, dt, band, rms_value, seed, start, fade_s=0.5, slope=0.0):
+    """A random-phase multisine on the grid dt over [t0, t1] with lines every 1 / (t1 - t0) in
+    `band` [Hz], amplitude ~ f^slope, rms `rms_value`, faded in from `start`; exact derivatives by
+    inverse FFT."""
+    n = int(round((t1 - t0) / dt)) + 1
+    m = n - 1
+    T = m * dt
+    k = np.arange(m // 2 + 1)
+    f = k / T
+    lines = (f >= band[0]) & (f <= band[1]) & (k < m / 2)
+    amp = np.zeros(k.size)
+    amp[lines] = f[lines] ** slope
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 3]))
+    phase = rng.uniform(0.0, 2.0 * np.pi, k.size)
+    spec = 0.5 * m * amp * np.exp(1j * phase)
+    jw = 2j * np.pi * f
+
+    def periodic(x):
+        return np.append(x, x[0])
+
+    h0 = periodic(np.fft.irfft(spec, m))
+    scale = rms_value / float(np.sqrt(np.mean(h0[:-1] ** 2)))
+    h0 = h0 * scale
+    h1 = periodic(np.fft.irfft(spec * jw, m)) * scale
+    h2 = periodic(np.fft.irfft(spec * jw * jw, m)) * scale
+    t = t0 + dt * np.arange(n)
+    w, w1, w2 = _smoothstep(t, start, fade_s)
+    return GridRoad(t0, dt, w * h0, w * h1 + w1 * h0, w * h2 + 2 * w1 * h1 + w2 * h0)
+
+
 # ------------------------------------------------------------------------------- integration
 
 RTOL, ATOL, MAX_STEP = 1e-10, 1e-12, 1e-3
@@ -331,7 +407,8 @@ RTOL, ATOL, MAX_STEP = 1e-10, 1e-12, 1e-3
 def _accelerations(m: Model):
     """model.md's force balance for one state as a closure over plain floats: the same equations as
     Model.evaluate (a test holds the two together), written out because a 120 s case costs over a
-    million calls and every attribute lookup counts."""
+    million calls and every attribute lookup counts. Returns acc(z1, v1, z2, v2, u, fa, q, qd, cmd)
+    -> (a1, a2, udot, fadot)."""
     tanh, sqrt = math.tanh, math.sqrt
     s0, D0, u0 = m.s0, m.D0, m.u0
     k1c1, k1c2 = m.k1 * m.c1, m.k1 * m.c2
@@ -339,9 +416,11 @@ def _accelerations(m: Model):
     k2, x1, x2, x3, x4, x5, x6, ps = m.k2, m.x1, m.x2, m.x3, m.x4, m.x5, m.x6, m.pos_scale
     Fc, inv_veps = m.Fc, 1.0 / m.v_eps
     kb, gap, ct, lift, km = m.kb, m.gap, m.ct, m.lift_off, m.km
+    ka, tau = m.ka, m.tau
+    inv_tau = 1.0 / tau if tau > 0 else 0.0
     inv_m1, inv_M2, grav = 1.0 / m.m1, 1.0 / m.M2, m.g
 
-    def acc(z1, v1, z2, v2, u, q, qd):
+    def acc(z1, v1, z2, v2, u, fa, q, qd, cmd):
         d = z1 - z2
         sdot = v1 - v2
         s = s0 + d
@@ -369,11 +448,17 @@ def _accelerations(m: Model):
             F += Fc * tanh(sdot * inv_veps)
         if kb and d > gap:
             F += kb * (d - gap)
+        if tau > 0:
+            F += fa
+            fadot = (ka * cmd - fa) * inv_tau
+        else:
+            F += ka * cmd
+            fadot = 0.0
         D = D0 + q - z1
         Ft = k3c3 * D + k3c4 * D * D + k3c5 * D * D * D + ct * (qd - v1)
         if lift and Ft < 0.0:
             Ft = 0.0
-        return (Ft - F) * inv_m1 - grav, F * inv_M2 - grav, udot
+        return (Ft - F) * inv_m1 - grav, F * inv_M2 - grav, udot, fadot
 
     return acc
 
@@ -409,6 +494,13 @@ def _road_function(road: GridRoad):
     return road_at
 
 
+def _zero_function():
+    def zero(_t):
+        return 0.0, 0.0
+
+    return zero
+
+
 def butterworth_sections(order: int, cutoff_hz: float):
     """An analog Butterworth low-pass as a cascade of unit-DC-gain sections: (w^2, 2 zeta w) for each
     pole pair (zeta = sin((2k - 1) pi / 2N)), plus (w, None) for the real pole of an odd order."""
@@ -419,34 +511,44 @@ def butterworth_sections(order: int, cutoff_hz: float):
     return sections
 
 
-# The channels the DAQ records, in the order of their filter states in the ODE.
-FILTERED = CHANNELS
+def group_delay_s(aa):
+    """The low-frequency group delay [s] of an anti-alias filter (order, cutoff) or None: the sum of
+    2 zeta / w per second-order section and 1 / w for a real pole. A sensor's filter is, at the
+    frequencies a car moves, a delay of this much (what a delay estimate against the road sees)."""
+    if not aa:
+        return 0.0
+    return sum(c / w2 if c is not None else 1.0 / w2 for w2, c in butterworth_sections(*aa))
 
 
-def _rhs(model: Model, road_at, sections=()):
-    """The ODE right-hand side: the 5 model states (z1, v1, z2, v2, u), then, if `sections` is given,
-    the states of the DAQ's analog anti-alias filter for each recorded channel (road height, body and
-    wheel acceleration, suspension travel), driven by the clean signals. A real DAQ filters the
+# The signal each recordable channel measures, as an expression of the right-hand side's locals.
+SIGNAL = {"road_height": "q", "body_accel": "a2", "wheel_accel": "a1", "susp_travel": "(z2 - z1)",
+          "body_pos": "z2", "wheel_pos": "z1"}
+N_PLANT = 6  # z1, v1, z2, v2, u, fa
+
+
+def _filters(aa, channels):
+    """Per channel, its filter sections: `aa` is one (order, cutoff) for every channel, a dict of
+    channel -> (order, cutoff) or None (an encoder: no filter), or None for no filters at all."""
+    if aa is None:
+        return {c: [] for c in channels}
+    if isinstance(aa, dict):
+        return {c: butterworth_sections(*aa[c]) if aa.get(c) else [] for c in channels}
+    return {c: butterworth_sections(*aa) for c in channels}
+
+
+def _rhs(model: Model, road_at, command_at, filters):
+    """The ODE right-hand side: the plant states (z1, v1, z2, v2, u, fa), then the states of each
+    recorded channel's analog anti-alias filter, driven by the clean signals. A real DAQ filters the
     analog signal before the ADC: integrating the filter with the plant is that, exactly, and lets
-    the recording be sampled at its own rate (no oversampled intermediate signal).
+    the recording be sampled at its own times (no oversampled intermediate signal).
 
     Filter states are stored divided by a scale (see FILTER_TOL), so that the solver's absolute
     tolerance, not its relative one, sets their accuracy."""
     acc = _accelerations(model)
-    if not sections:
-        def rhs(t, y):
-            z1, v1, z2, v2, u = y.tolist()
-            q, qd = road_at(t)
-            a1, a2, udot = acc(z1, v1, z2, v2, u, q, qd)
-            return [v1, a1, v2, a2, udot]
-
-        return rhs
-    # The filter part is generated as straight-line code with the constants inlined: a loop over
-    # channels and sections cost more than the mechanics; this is a third of it.
-    lines, names, j = [], [], 5
-    for channel, signal in zip(FILTERED, ("q", "a2", "a1", "(z2 - z1)")):
+    lines, names, j = [], [], N_PLANT
+    for channel, sections in filters.items():
         sp = _filter_scale(channel)
-        x = signal
+        x = SIGNAL[channel]
         for w2, c in sections:
             if c is None:  # first-order section: w2 holds w
                 lines.append(f"p = y{j} * {sp!r}")
@@ -461,16 +563,17 @@ def _rhs(model: Model, road_at, sections=()):
                 j += 2
             lines.append(f"x{j} = p")
             x = f"x{j}"
-    states = ", ".join(f"y{i}" for i in range(5, j))
+    states = "".join(f", y{i}" for i in range(N_PLANT, j))
     code = "\n".join([
         "def rhs(t, y):",
-        f"    z1, v1, z2, v2, u, {states} = y.tolist()",
+        f"    z1, v1, z2, v2, u, fa{states} = y.tolist()",
         "    q, qd = road_at(t)",
-        "    a1, a2, udot = acc(z1, v1, z2, v2, u, q, qd)",
+        "    cmd = command_at(t)[0]",
+        "    a1, a2, udot, fadot = acc(z1, v1, z2, v2, u, fa, q, qd, cmd)",
         *("    " + line for line in lines),
-        f"    return [v1, a1, v2, a2, udot, {', '.join(names)}]",
+        f"    return [v1, a1, v2, a2, udot, fadot{''.join(', ' + n for n in names)}]",
     ])
-    scope = {"road_at": road_at, "acc": acc}
+    scope = {"road_at": road_at, "command_at": command_at, "acc": acc}
     exec(code, scope)  # noqa: S102 - generated from the filter constants above only
     return scope["rhs"]
 
@@ -486,7 +589,8 @@ def _filter_state_size(sections):
 # solver takes scalar tolerances only, so the filter states are scaled instead: stored as p / S
 # with S = FILTER_TOL * scale / ATOL, the absolute tolerance ATOL on them is FILTER_TOL * scale on p.
 FILTER_TOL = 1e-5
-CHANNEL_SCALE = {"road_height": 0.01, "body_accel": 1.0, "wheel_accel": 1.0, "susp_travel": 0.01}
+CHANNEL_SCALE = {"road_height": 0.01, "body_accel": 1.0, "wheel_accel": 1.0, "susp_travel": 0.01,
+                 "body_pos": 0.01, "wheel_pos": 0.01}
 
 
 def _filter_scale(name):
@@ -503,21 +607,27 @@ def _dop853(rhs, y0, t0, rtol=RTOL, atol=ATOL):
     return solver
 
 
-def simulate(model: Model, road: GridRoad, t_out, aa=None):
-    """Integrates `model` from the static equilibrium at road.t0 and returns the states at the
-    (increasing) times t_out as an (n, 5) array; with aa = (order, cutoff_hz) also the DAQ's
-    anti-alias-filtered channels at t_out, as a dict. t_out should lie on the road grid, so that the
-    road there is exact when outputs are computed from the states."""
+def simulate(model: Model, road: GridRoad, t_out, aa=None, command: GridRoad | None = None,
+             channels=CHANNELS):
+    """Integrates `model` from the static equilibrium at road.t0 and returns the plant states at the
+    (increasing) times t_out as an (n, 6) array; with `aa` (one (order, cutoff) for every channel, or
+    a dict channel -> (order, cutoff) or None) also each of `channels` through its anti-alias filter
+    at t_out, as a dict. `command` is the actuator command signal (none: 0). t_out should lie on the
+    road grid where outputs are computed from the states, so that the road there is exact."""
     t_out = np.asarray(t_out, float)
-    sections = butterworth_sections(*aa) if aa else []
+    filters = _filters(aa, channels) if aa is not None else {}
     q0 = float(road.q[0])
-    y0 = list(model.initial_state(q0))
-    at_rest = {"road_height": q0, "body_accel": 0.0, "wheel_accel": 0.0, "susp_travel": 0.0}
-    for name in FILTERED:  # filters at rest on the signals at the equilibrium
+    cmd0 = float(command.q[0]) if command is not None else 0.0
+    y0 = list(model.initial_state(q0, cmd0))
+    a1_0, a2_0, _, _ = _accelerations(model)(*y0, q0, 0.0, cmd0)
+    at_rest = {"road_height": q0, "body_accel": a2_0, "wheel_accel": a1_0, "susp_travel": 0.0,
+               "body_pos": q0, "wheel_pos": q0}
+    for name, sections in filters.items():  # filters at rest on the signals at the start
         scale = _filter_scale(name)
         for _, c in sections:
             y0 += [at_rest[name] / scale] if c is None else [at_rest[name] / scale, 0.0]
-    solver = _dop853(_rhs(model, _road_function(road), sections), y0, road.t0)
+    command_at = _road_function(command) if command is not None else _zero_function()
+    solver = _dop853(_rhs(model, _road_function(road), command_at, filters), y0, road.t0)
     Y = np.empty((t_out.size, len(y0)))
     for k, tk in enumerate(t_out):
         Y[k] = y0 if tk == road.t0 else solver.integrate(tk)
@@ -525,25 +635,32 @@ def simulate(model: Model, road: GridRoad, t_out, aa=None):
             raise RuntimeError(f"integration failed at t = {tk:.6f} s")
     if not np.all(np.isfinite(Y)):
         raise RuntimeError("integration produced non-finite states")
-    states = Y[:, :5]
-    if not aa:
+    states = Y[:, :N_PLANT]
+    if aa is None:
         return states
-    # the output of each channel's last section (a position-like state) is the filtered signal
-    per = _filter_state_size(sections)
-    last = per - (1 if sections[-1][1] is None else 2)
-    filtered = {name: Y[:, 5 + i * per + last] * _filter_scale(name) for i, name in enumerate(FILTERED)}
+    # the output of each channel's last section (a position-like state) is the filtered signal;
+    # an unfiltered channel (an encoder) is the clean signal itself, computed by the caller
+    filtered, at = {}, N_PLANT
+    for name, sections in filters.items():
+        size = _filter_state_size(sections)
+        if size:
+            last = size - (1 if sections[-1][1] is None else 2)
+            filtered[name] = Y[:, at + last] * _filter_scale(name)
+        at += size
     return states, filtered
 
 
-def outputs(model: Model, states, q, qd):
-    """Output signals along a trajectory (model.md names), from the states and the road there."""
-    z1, v1, z2, v2, u = np.asarray(states).T
-    a1, a2, udot, Fs, Fd, Ff, Fb, Ft = model.evaluate(z1, v1, z2, v2, u, q, qd, np.tanh, np.sqrt)
+def outputs(model: Model, states, q, qd, cmd=None):
+    """Output signals along a trajectory (model.md names), from the states and the inputs there."""
+    z1, v1, z2, v2, u, fa = np.asarray(states).T
+    cmd = np.zeros_like(z1) if cmd is None else np.asarray(cmd, float)
+    a1, a2, udot, fadot, Fs, Fd, Ff, Fb, Ft, Fa = model.evaluate(z1, v1, z2, v2, u, fa, q, qd, cmd,
+                                                                 np.tanh, np.sqrt)
     return {
         "body_accel": a2, "wheel_accel": a1, "body_pos": z2, "wheel_pos": z1, "body_vel": v2,
         "wheel_vel": v1, "susp_travel": z2 - z1, "tire_compression": model.D0 + q - z1,
         "spring_force": Fs, "damper_force": Fd, "friction_force": Ff, "bump_force": Fb,
-        "tire_force": Ft, "susp_force": Fs + Fd + Ff + Fb, "mount_rate": udot,
+        "tire_force": Ft, "susp_force": Fs + Fd + Ff + Fb + Fa, "actuator_force": Fa, "mount_rate": udot,
     }
 
 
@@ -558,8 +675,8 @@ def simulate_held(model: Model, t, q):
     def road_at(_t):
         return held[0], 0.0
 
-    solver = _dop853(_rhs(model, road_at), model.initial_state(held[0]), float(t[0]))
-    rows = np.empty((len(t) - 1, 5))
+    solver = _dop853(_rhs(model, road_at, _zero_function(), {}), model.initial_state(held[0]), float(t[0]))
+    rows = np.empty((len(t) - 1, N_PLANT))
     for k in range(len(t) - 1):
         held[0] = float(q[k])
         rows[k] = solver.integrate(float(t[k + 1]))
@@ -572,11 +689,13 @@ def simulate_held(model: Model, t, q):
 
 @dataclass(frozen=True)
 class Sensor:
-    """A data-acquisition chain: per channel a gain error and (accelerations) a constant bias of the
-    transducer, the DAQ's analog Butterworth anti-alias filter (causal: it is analog), sampling, and
-    white noise of a fraction of the channel's rms (transducer and ADC noise in the recorded band).
-    Gain and bias act before the filter in a real chain; they are applied after it here, which is
-    the same for a linear filter of unit DC gain."""
+    """A data-acquisition chain: per channel a gain error, a pure delay (transducer electronics,
+    channel skew), a constant offset (an accelerometer's bias, an encoder's zero), the DAQ's analog
+    Butterworth anti-alias filter (`aa_order`, `aa_cutoff_hz` for every channel, or per channel in
+    `aa`, None for an encoder without one), sampling, and white noise of a fraction of the
+    channel's rms (transducer and ADC noise in the recorded band). Gain and offset act before the
+    filter in a real chain; they are applied after it here, which is the same for a linear filter
+    of unit DC gain."""
 
     noise: dict = field(default_factory=lambda: {"road_height": 0.01, "body_accel": 0.03,
                                                  "wheel_accel": 0.03, "susp_travel": 0.02})
@@ -585,18 +704,35 @@ class Sensor:
                                                 "wheel_accel": 0.985, "susp_travel": 1.01})
     aa_order: int = 4
     aa_cutoff_hz: float = 100.0
+    delay: dict = field(default_factory=dict)   # s, per channel (default 0)
+    aa: dict | None = None                      # per channel (order, cutoff) or None
+
+    def filter_of(self, channel):
+        """The anti-alias filter (order, cutoff) of `channel`, or None."""
+        if self.aa is not None and channel in self.aa:
+            return self.aa[channel]
+        return (self.aa_order, self.aa_cutoff_hz)
+
+    def relative_delay(self, channel):
+        """The delay a delay estimate against the road sees for `channel` [s]: its pure delay and its
+        filter's low-frequency group delay, less the road channel's."""
+        own = self.delay.get(channel, 0.0) + group_delay_s(self.filter_of(channel))
+        road = self.delay.get("road_height", 0.0) + group_delay_s(self.filter_of("road_height"))
+        return own - road
 
 
-def measure(sensor: Sensor, filtered: dict, clean: dict, seed: int):
-    """Recorded channels from the anti-alias-filtered ones (at the recording's samples): gain, bias,
-    noise with sigma = fraction * rms(clean channel)."""
+def measure(sensor: Sensor, filtered: dict, clean: dict, seed: int, channels):
+    """Recorded channels from the anti-alias-filtered ones (at the recording's samples, each already
+    read at its own delay): gain, offset, noise with sigma = fraction * rms(clean channel). Returns
+    (recorded, noise_free)."""
     rng = np.random.default_rng(np.random.SeedSequence([seed, 2]))
-    out = {}
-    for name in CHANNELS:
+    out, noise_free = {}, {}
+    for name in channels:
         y = sensor.gain.get(name, 1.0) * filtered[name] + sensor.bias.get(name, 0.0)
         sigma = sensor.noise.get(name, 0.0) * float(np.sqrt(np.mean(clean[name] ** 2)))
+        noise_free[name] = y
         out[name] = y + sigma * rng.standard_normal(y.size)
-    return out
+    return out, noise_free
 
 
 # --------------------------------------------------------------------------------------- cases
@@ -605,15 +741,43 @@ def measure(sensor: Sensor, filtered: dict, clean: dict, seed: int):
 class Case:
     name: str
     description: str
-    truth: dict                      # FMI-name parameters of the true car beyond `plausible`
+    truth: dict                      # FMI-name parameters of the true car beyond `system`
     expected: tuple = ()             # library effects the diagnosis should name
-    baseline: dict = field(default_factory=dict)  # what the engineer believes beyond `plausible`
+    baseline: dict = field(default_factory=dict)  # what the engineer believes beyond `system`
     top_mount: float = 0.0           # km [N/m] of the out-of-library top mount, 0 = none
     road_class: int = 1              # ISO 8608 class index: 0 A, 1 B, 2 C, 3 D
     speed: float = 20.0              # m/s
     bumps: tuple = ()                # (fraction of the duration, length [m], height [m])
     sensor: Sensor = field(default_factory=Sensor)
     out_of_library: str = ""         # name of the out-of-library effect, if any
+    # the car or rig both truth and baseline start from, beyond `plausible` (a rig's own values)
+    system: dict = field(default_factory=dict)
+    # the recorded channels besides road_height
+    channels: tuple = ("body_accel", "wheel_accel", "susp_travel")
+    excitation: str = "iso8608"      # the road: an ISO 8608 road, or a rig's "sweep"
+    # the actuator command: None, or {"kind": "multisine", "rms": ..., "band": (lo, hi)} or
+    # {"kind": "sweep", "amplitude": ..., "band": (from, to)}
+    actuator: dict | None = None
+    rate: float | None = None        # the case's own sampling rate and duration (a rig's)
+    duration: float | None = None
+    second_recording: bool = False   # a second recording of the same car or rig, to validate with
+    calibrate: tuple = ()            # what the engineer asks `qcar diagnose --calibrate` for
+    scored: tuple = ()               # calibration estimates scored against the truth
+    draw: object = None              # seed -> {"truth": ..., "baseline": ..., "sensor": ...}
+
+
+def resolve(case: Case, seed: int) -> Case:
+    """The case for one seed: `draw` (if any) sets the truth, baseline and sensors of this seed,
+    from ranges, so several seeds are several cars."""
+    if case.draw is None:
+        return case
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 17]))
+    changes = case.draw(rng)
+    return Case(**{**asdict_shallow(case), **changes, "draw": None})
+
+
+def asdict_shallow(case: Case) -> dict:
+    return {f: getattr(case, f) for f in case.__dataclass_fields__}
 
 
 GROUP2 = {"degradation.k1": 0.95, "degradation.k2": 0.83, "degradation.k3": 0.70}
@@ -638,13 +802,119 @@ DAQ_C = Sensor(noise={"road_height": 0.01, "body_accel": 0.04, "wheel_accel": 0.
 HUMPS = ((0.22, 1.2, 0.045), (0.51, 1.2, 0.050), (0.86, 1.2, 0.045))
 LAUNCHERS = ((0.18, 0.8, -0.06), (0.47, 0.8, 0.05), (0.81, 0.8, 0.05), (0.93, 0.8, -0.06))
 
+# A laboratory quarter-car rig: masses of a few kilograms on linear springs and a linear damper,
+# driven by a shaker under the tire spring and an actuator between the masses, position encoders
+# on body and wheel (no anti-alias filter), the shaker's own position sensor as the road.
+RIG = {
+    "m1": 1.2, "m2": 2.6, "spring.c1": 1100.0, "spring.c2": 0.0, "tire.c3": 6000.0, "tire.c4": 0.0,
+    "tire.c5": 0.0, "damper.x1": 0.0, "damper.x2": 12.0, "damper.x3": 12.0, "damper.x4": 0.0,
+    "damper.x5": 1.0, "damper.x6": 0.0,
+}
+RIG_SENSOR = Sensor(noise={"road_height": 0.005, "body_pos": 0.01, "wheel_pos": 0.01},
+                    bias={"body_pos": 4e-4, "wheel_pos": -3e-4},
+                    gain={"road_height": 1.0, "body_pos": 1.0, "wheel_pos": 1.0},
+                    aa={"road_height": None, "body_pos": None, "wheel_pos": None})
+RIG_CALIBRATE = ("m1", "spring.c1", "tire.c3", "damper.x2", "damper.x3")
+
+
+def _uniform(rng, lo, hi):
+    return float(rng.uniform(lo, hi))
+
+
+def _signed(rng, lo, hi):
+    """A magnitude in [lo, hi] of either sign."""
+    return float(rng.choice([-1.0, 1.0]) * rng.uniform(lo, hi))
+
+
+def _log_uniform(rng, lo, hi):
+    return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+
+def _draw_gains(rng):
+    gains = {"road_height": 1.0, **{c: _uniform(rng, 0.92, 1.08) for c in ("body_accel", "wheel_accel", "susp_travel")}}
+    return {"sensor": replace(DAQ_A, gain=gains)}
+
+
+def _draw_delays(rng):
+    delays = {c: _uniform(rng, 0.0, 0.005) for c in ("body_accel", "wheel_accel", "susp_travel")}
+    return {"sensor": replace(DAQ_C, delay=delays)}
+
+
+def _draw_payload(sign):
+    def draw(rng):
+        return {"truth": {"payload.mass": sign * _uniform(rng, 20.0, 60.0)}}
+    return draw
+
+
+def _off(rng):
+    """A factor 20 to 50 % off 1, either way."""
+    return 1.0 + _signed(rng, 0.2, 0.5)
+
+
+def _draw_stiffness(rng):
+    f1, f3 = _off(rng), _off(rng)
+    p = {**PLAUSIBLE}
+    return {"truth": {"spring.c1": f1 * p["spring.c1"], "spring.c2": f1 * p["spring.c2"],
+                      "tire.c3": f3 * p["tire.c3"], "tire.c4": f3 * p["tire.c4"]},
+            "scored": (("degradation.k1", f1), ("degradation.k3", f3))}
+
+
+def _draw_stiffness_named(rng):
+    f1, f3 = _off(rng), _off(rng)
+    return {"truth": {"spring.c1": f1 * PLAUSIBLE["spring.c1"], "tire.c3": f3 * PLAUSIBLE["tire.c3"]}}
+
+
+def _draw_active(rng):
+    gain = _signed(rng, 0.3, 5.0)
+    lag = _uniform(rng, 0.005, 0.040)
+    return {"truth": {"actuator.gain": gain, "actuator.lag": lag},
+            "actuator": {"kind": "multisine", "rms": 300.0 / abs(gain), "band": (0.5, 20.0)}}
+
+
+def _draw_rig(extra=None):
+    """A rig of this seed: masses 1 to 3 kg, its springs and damper around RIG's, an actuator of
+    either sign and gain 0.3 to 5 behind a 5 to 40 ms lag; the manual's values off by up to 3 times
+    (the body mass, weighed, right)."""
+    def draw(rng):
+        m1, m2 = _uniform(rng, 1.0, 2.0), _uniform(rng, 2.0, 3.0)
+        c1 = _uniform(rng, 800.0, 1500.0)
+        c3 = _uniform(rng, 4000.0, 8000.0)
+        x = _uniform(rng, 8.0, 16.0)
+        gain = _signed(rng, 0.3, 5.0)
+        truth = {"m1": m1, "m2": m2, "spring.c1": c1, "tire.c3": c3, "damper.x2": x, "damper.x3": x,
+                 "actuator.gain": gain, "actuator.lag": _uniform(rng, 0.005, 0.040)}
+        manual = {"m1": m1 * _log_uniform(rng, 1 / 3, 3), "m2": m2,
+                  "spring.c1": c1 * _log_uniform(rng, 1 / 3, 3), "tire.c3": c3 * _log_uniform(rng, 1 / 3, 3)}
+        manual["damper.x2"] = manual["damper.x3"] = x * _log_uniform(rng, 1 / 3, 3)
+        weight = (m2 + m1) * 9.81
+        if extra:
+            truth.update(extra(rng, truth))
+        return {"truth": truth, "baseline": manual,
+                "actuator": {"kind": "sweep", "amplitude": 0.15 * weight / abs(gain), "band": (20.0, 0.5)}}
+    return draw
+
+
+def _rig_friction(rng, truth):
+    return {"friction.force": _uniform(rng, 0.02, 0.05) * truth["m2"] * 9.81}
+
+
+def _rig_tire_damping(rng, truth):
+    critical = 2.0 * math.sqrt(truth["tire.c3"] * truth["m1"])
+    return {"tire.damping": _uniform(rng, 0.08, 0.15) * critical}
+
+
+RIG_CASE = dict(system=RIG, channels=("body_pos", "wheel_pos"), excitation="sweep", rate=500.0,
+                duration=30.0, second_recording=True, calibrate=RIG_CALIBRATE, sensor=RIG_SENSOR,
+                scored=("m1", "spring.c1", "tire.c3", "damper.x2", "damper.x3", "actuator.gain",
+                        "actuator.lag"))
+
 CASES = [
     # controls: nothing missing, only wear (which is not missing physics)
     Case("control_new", "new car, baseline new: nothing to find", {**NEW}, sensor=DAQ_A),
     Case("control_worn", "group 2 wear (k = 0.95/0.83/0.70), baseline new: wear only", {**GROUP2},
-         sensor=DAQ_B),
+         sensor=DAQ_B, scored=("degradation.k1", "degradation.k2", "degradation.k3")),
     Case("control_half_worn", "wear after 100 000 km, baseline new, rougher road", {**HALF_LIFE},
-         road_class=2, speed=15.0, sensor=DAQ_C),
+         road_class=2, speed=15.0, sensor=DAQ_C, scored=("degradation.k1", "degradation.k2", "degradation.k3")),
     # each library effect, concealed
     Case("friction", "strut friction 40 N, new car", {"friction.force": 40.0},
          expected=("strut_friction",), sensor=DAQ_B),
@@ -656,14 +926,15 @@ CASES = [
          sensor=DAQ_A),
     Case("tire_damping", "tire damping 150 N s/m, new car", {"tire.damping": 150.0},
          expected=("tire_damping",), sensor=DAQ_C),
+    # a payload is calibration (the body's mass), not missing physics
     Case("payload", "payload 60 kg (driver and luggage), new car", {"payload.mass": 60.0},
-         expected=("payload_mass",), sensor=DAQ_A),
+         sensor=DAQ_A, scored=("payload.mass",)),
     # effects mixed with wear
     Case("friction_worn", "strut friction 30 N with a worn damper (k2 = 0.85)",
          {"friction.force": 30.0, "degradation.k2": 0.85}, expected=("strut_friction",), sensor=DAQ_C),
     Case("payload_worn", "payload 80 kg on a worn car (k = 0.95/0.85/0.80)",
          {"payload.mass": 80.0, "degradation.k1": 0.95, "degradation.k2": 0.85, "degradation.k3": 0.80},
-         expected=("payload_mass",), sensor=DAQ_B),
+         sensor=DAQ_B, scored=("payload.mass", "degradation.k2")),
     Case("bump_stop_worn", "bump stop (gap 30 mm, 100 kN/m) with a worn damper (k2 = 0.85), three humps",
          {"bump_stop.gap": 0.030, "bump_stop.stiffness": 100000.0, "degradation.k2": 0.85},
          expected=("bump_stop",), bumps=HUMPS, sensor=DAQ_A),
@@ -678,13 +949,35 @@ CASES = [
          {}, top_mount=4.0e5, out_of_library="top_mount", sensor=DAQ_C),
     Case("top_mount_worn", "damper top mount 400 kN/m with a worn damper (k2 = 0.85)",
          {"degradation.k2": 0.85}, top_mount=4.0e5, out_of_library="top_mount", sensor=DAQ_B),
+    # what real measurements bring, nothing missing (issue 9): one car per seed from the ranges
+    Case("sensor_gains", "channel gains 0.92 to 1.08 (against the road's), nothing else", {},
+         draw=_draw_gains, scored=("body_accel.gain", "wheel_accel.gain", "susp_travel.gain")),
+    Case("sensor_delays", "channel delays 0 to 5 ms against the road, nothing else", {},
+         draw=_draw_delays, scored=("body_accel.delay_s", "wheel_accel.delay_s", "susp_travel.delay_s")),
+    Case("light_body", "a body 20 to 60 kg lighter than the baseline's", {}, draw=_draw_payload(-1.0),
+         sensor=DAQ_B, scored=("payload.mass",)),
+    Case("heavy_body", "a body 20 to 60 kg heavier than the baseline's", {}, draw=_draw_payload(1.0),
+         sensor=DAQ_C, scored=("payload.mass",)),
+    Case("stiffness_off", "spring and tire laws 20 to 50 % off the baseline's (no --calibrate)", {},
+         draw=_draw_stiffness, sensor=DAQ_A, scored=("degradation.k1", "degradation.k3")),
+    Case("stiffness_named", "spring.c1 and tire.c3 20 to 50 % off, with --calibrate spring.c1,tire.c3", {},
+         draw=_draw_stiffness_named, sensor=DAQ_B, calibrate=("spring.c1", "tire.c3"),
+         scored=("spring.c1", "tire.c3")),
+    Case("active", "an active car: actuator gain of either sign 0.3 to 5, lag 5 to 40 ms, its command recorded",
+         {}, draw=_draw_active, sensor=DAQ_C, scored=("actuator.gain", "actuator.lag")),
+    Case("rig", "a laboratory rig (1 to 3 kg, linear springs, encoders, 500 Hz, 30 s swept sines), "
+         "the manual off by up to 3 times, a second recording to validate", {}, draw=_draw_rig(), **RIG_CASE),
+    Case("rig_friction", "the rig with dry friction in its linear bearings", {}, expected=("strut_friction",),
+         draw=_draw_rig(_rig_friction), **RIG_CASE),
+    Case("rig_tire_damping", "the rig with a damped tire spring", {}, expected=("tire_damping",),
+         draw=_draw_rig(_rig_tire_damping), **RIG_CASE),
 ]
 CASE_BY_NAME = {c.name: c for c in CASES}
 
 
 def main_parameters(case: Case) -> dict:
     """The contract's main parameter of each expected effect, with its true value."""
-    truth = {**DEFAULTS, **case.truth}
+    truth = {**DEFAULTS, **case.system, **case.truth}
     out = {}
     for effect in case.expected:
         name = MAIN_PARAMETER[effect]
@@ -694,6 +987,32 @@ def main_parameters(case: Case) -> dict:
             out["bump_stop.stiffness"] = truth["bump_stop.stiffness"]
         if effect == "tire_lift_off":
             out["tire.lift_off"] = 1
+    return out
+
+
+def scored_truth(case: Case) -> dict:
+    """The true value of each calibration estimate the case scores: a model parameter (the
+    payload against the baseline's; a wear factor as the truth's over the baseline's), a
+    channel's gain against the road's, a channel's delay against the road's (its pure delay and
+    its filter's group delay)."""
+    truth = {**DEFAULTS, **case.system, **case.truth}
+    base = {**DEFAULTS, **case.system, **NEW, **case.baseline}
+    out = {}
+    for item in case.scored:
+        name, value = item if isinstance(item, tuple) else (item, None)
+        if value is not None:
+            out[name] = value
+        elif name.endswith(".gain") and not name.startswith("actuator"):
+            channel = name[:-5]
+            out[name] = case.sensor.gain.get(channel, 1.0) / case.sensor.gain.get("road_height", 1.0)
+        elif name.endswith(".delay_s"):
+            out[name] = case.sensor.relative_delay(name[:-8])
+        elif name == "payload.mass":
+            out[name] = truth[name] - base[name]
+        elif name.startswith("degradation."):
+            out[name] = truth[name] / base[name]
+        else:
+            out[name] = truth[name]
     return out
 
 
@@ -710,21 +1029,34 @@ def _nrmse(measured, simulated):
     return float(np.sqrt(np.mean((measured - simulated) ** 2)) / np.sqrt(np.mean(measured**2)))
 
 
-def generate(case: Case | str, out_dir, seed: int = 1, duration: float = 120.0, rate: float = 200.0,
-             reference: bool = True) -> dict:
-    """Generates one case into out_dir (recording.csv, truth.json, baseline.json); returns the truth.
+def _excitation(case: Case, t0, t1, dt, duration, seed, validation=False):
+    """The road and the actuator command of one recording (the second recording of a rig gets a
+    random multisine where the first has sweeps: another excitation of the same rig)."""
+    bumps = tuple((frac * duration, length, height) for frac, length, height in case.bumps)
+    if case.excitation == "sweep":
+        if validation:
+            road = multisine_signal(t0, t1, dt, (0.5, 25.0), 0.0012, seed + 101, start=0.0)
+        else:
+            road = sweep_signal(t0, t1, dt, 0.0, 0.5, 25.0, 0.002, duration)
+    else:
+        road = iso8608_road(t0, t1, dt, case.speed, case.road_class, seed + (101 if validation else 0),
+                            bumps=() if validation else bumps)
+    command = None
+    a = case.actuator
+    if a:
+        if a["kind"] == "sweep" and not validation:
+            command = sweep_signal(t0, t1, dt, 0.0, a["band"][0], a["band"][1], a["amplitude"], duration)
+        else:
+            rms_value = a.get("rms", 0.5 * a.get("amplitude", 1.0))
+            band = tuple(sorted(a["band"]))
+            command = multisine_signal(t0, t1, dt, band, rms_value, seed + (202 if validation else 2),
+                                       start=t0 + FADE_S if case.excitation != "sweep" else 0.0)
+    return road, command
 
-    `reference`: also simulate the same car without its effect(s) (wear kept), for the effect-size
-    diagnostic in truth.json."""
-    case = CASE_BY_NAME[case] if isinstance(case, str) else case
-    if duration <= 0 or rate <= 0:
-        raise ValueError("duration and rate must be positive")
-    if duration < 20 or rate < 50:  # shorter files are fine for testing the generator itself
-        print(f"truth.py: warning: diagnosis.md asks for 20 s or more at 50 Hz or more "
-              f"({duration:g} s at {rate:g} Hz)", file=sys.stderr)
-    started = time.perf_counter()
-    # Road grid: a multiple of the recording rate of at least 4 kHz, so every recording sample is a
-    # grid point (the road there is exact) and the Hermite interpolation error is negligible.
+
+def _record(case: Case, model: Model, seed, duration, rate, validation=False):
+    """Simulates one recording of `case`: returns (time, recorded, noise_free, clean, filtered,
+    inputs, signals) at the recording's samples."""
     factor = int(math.ceil(MIN_INTERNAL_RATE / rate))
     dt = 1.0 / (rate * factor)
     n_pre = int(round(PRE_ROLL_S * rate))        # recording-rate samples before t = 0
@@ -732,70 +1064,150 @@ def generate(case: Case | str, out_dir, seed: int = 1, duration: float = 120.0, 
     t_out = (np.arange(-n_pre, n_rec)) / rate    # sampled over the pre-roll too (filters settle)
     t0 = float(t_out[0])
     n_grid = (n_pre + n_rec - 1) * factor + 1
-    bumps = tuple((frac * duration, length, height) for frac, length, height in case.bumps)
-    road = iso8608_road(t0, t0 + (n_grid - 1) * dt, dt, case.speed, case.road_class, seed, bumps=bumps)
-    on_grid = np.arange(n_pre + n_rec) * factor
-    q, qd = road.q[on_grid], road.qd[on_grid]
-
-    model = Model(case.truth, top_mount=case.top_mount)
-    states, filtered = simulate(model, road, t_out, aa=(case.sensor.aa_order, case.sensor.aa_cutoff_hz))
-    sig = outputs(model, states, q, qd)
-    sig["road_height"] = q
+    # the road starts a fixed margin earlier, so a channel read late still has its road, and a
+    # case's road does not depend on its sensors' delays
+    if max([0.0, *case.sensor.delay.values()]) > MAX_DELAY_S:
+        raise ValueError(f"a channel delay beyond {MAX_DELAY_S} s")
+    t_start = t0 - math.ceil(MAX_DELAY_S * rate) / rate
+    n_grid += int(round((t0 - t_start) / dt))
+    road, command = _excitation(case, t_start, t_start + (n_grid - 1) * dt, dt, duration, seed, validation)
+    channels = ("road_height", *case.channels)
+    aa = {c: case.sensor.filter_of(c) for c in channels}
+    # each channel read at its own delay: integrate to the union of the sampling times
+    times = {c: t_out - case.sensor.delay.get(c, 0.0) for c in channels}
+    union = np.unique(np.concatenate([times[c] for c in channels]))
+    states, filtered_all = simulate(model, road, union, aa=aa, command=command, channels=channels)
+    road_at = _road_function(road)
+    command_at = _road_function(command) if command is not None else _zero_function()
+    index = {c: np.searchsorted(union, times[c]) for c in channels}
     rec_span = slice(n_pre, None)
-    clean = {name: sig[name][rec_span] for name in CHANNELS}
-    rec = measure(case.sensor, {name: filtered[name][rec_span] for name in CHANNELS}, clean, seed)
-    t_rec = t_out[rec_span]
+    clean, filtered = {}, {}
+    for c in channels:
+        idx = index[c]
+        qv = np.array([road_at(t) for t in times[c]])
+        cmd = np.array([command_at(t)[0] for t in times[c]])
+        sig = outputs(model, states[idx], qv[:, 0], qv[:, 1], cmd)
+        sig["road_height"] = qv[:, 0]
+        clean[c] = sig[c][rec_span]
+        filtered[c] = (filtered_all[c][idx] if c in filtered_all else sig[c])[rec_span]
+    rec, noise_free = measure(case.sensor, filtered, clean, seed + (303 if validation else 0), channels)
+    # inputs and signals at the recording's own times (no delay), for the diagnostics
+    qv = np.array([road_at(t) for t in t_out])
+    cmd = np.array([command_at(t)[0] for t in t_out])
+    at = np.searchsorted(union, t_out)
+    signals = outputs(model, states[at], qv[:, 0], qv[:, 1], cmd)
+    signals = {k: v[rec_span] for k, v in signals.items()}
+    command_rec = cmd[rec_span] if command is not None else None
+    return t_out[rec_span], rec, noise_free, clean, filtered, command_rec, signals, (road, command, union, t_out)
+
+
+def generate(case: Case | str, out_dir, seed: int = 1, duration: float = 120.0, rate: float = 200.0,
+             reference: bool = True) -> dict:
+    """Generates one case into out_dir (recording.csv, truth.json, baseline.json, true_signals.npz,
+    and validation.csv for a case with a second recording); returns the truth.
+
+    `reference`: also simulate the same car without its effect(s) (wear kept), for the effect-size
+    diagnostic in truth.json. A case's own rate and duration (a rig's) override the arguments."""
+    case = CASE_BY_NAME[case] if isinstance(case, str) else case
+    case = resolve(case, seed)
+    duration = case.duration or duration
+    rate = case.rate or rate
+    if duration <= 0 or rate <= 0:
+        raise ValueError("duration and rate must be positive")
+    if duration < 20 or rate < 50:  # shorter files are fine for testing the generator itself
+        print(f"truth.py: warning: diagnosis.md asks for 20 s or more at 50 Hz or more "
+              f"({duration:g} s at {rate:g} Hz)", file=sys.stderr)
+    started = time.perf_counter()
+    params = {**case.system, **case.truth}
+    model = Model(params, top_mount=case.top_mount)
+    t_rec, rec, noise_free, clean, filtered, command, sig, (road, cmd_signal, union, t_out) = _record(
+        case, model, seed, duration, rate)
+    channels = ("road_height", *case.channels)
+    n_rec = t_rec.size
 
     # diagnostics: how concealed the effect is, how often it is touched (recording span only)
     val = slice(int(round((1 - VALIDATION_FRACTION) * n_rec)), None)
-    # sensor error alone: the recording (bias removed) against the same channel anti-alias-filtered
-    # but otherwise perfect, i.e. noise and gain error
-    diag = {"sensor_nrmse_validation": {
-        name: _nrmse(rec[name][val] - case.sensor.bias.get(name, 0.0), filtered[name][rec_span][val])
-        for name in ("body_accel", "wheel_accel")}}
-    d = -clean["susp_travel"]
+    body = "body_accel" if "body_accel" in case.channels else case.channels[0]
+    # the noise alone: the least any model can show against the recording (sensor gains and
+    # delays are calibrated), and the former sensor floor with the gain error left in
+    diag = {"noise_nrmse_validation": {c: _nrmse(rec[c][val] - case.sensor.bias.get(c, 0.0),
+                                                 noise_free[c][val] - case.sensor.bias.get(c, 0.0))
+                                       for c in case.channels},
+            "sensor_nrmse_validation": {c: _nrmse(rec[c][val] - case.sensor.bias.get(c, 0.0), filtered[c][val])
+                                        for c in case.channels}}
+    d = -sig["susp_travel"]
     if model.kb > 0:
         n, seconds = _episodes(d > model.gap, 1.0 / rate)
         diag["bump_stop_contacts"] = {"episodes": n, "seconds": seconds,
                                       "max_compression_beyond_gap_m": float(max(0.0, d.max() - model.gap)),
                                       "in_validation": _episodes((d > model.gap)[val], 1.0 / rate)[0]}
     if model.lift_off:
-        airborne = sig["tire_force"][rec_span] <= 0.0
+        airborne = sig["tire_force"] <= 0.0
         n, seconds = _episodes(airborne, 1.0 / rate)
         diag["lift_off"] = {"episodes": n, "seconds": seconds, "in_validation": _episodes(airborne[val], 1.0 / rate)[0]}
     if reference and (case.expected or case.top_mount):
-        off = dict(case.truth)
+        off = dict(params)
         for effect in case.expected:
             off.update(EFFECT_OFF[effect])
         ref_model = Model(off, top_mount=0.0)
-        ref = outputs(ref_model, simulate(ref_model, road, t_out), q, qd)
+        n_pre = t_out.size - n_rec
+        at = np.searchsorted(union, t_out)
+        road_at = _road_function(road)
+        qv = np.array([road_at(t) for t in t_out])
+        if cmd_signal is not None:
+            command_at = _road_function(cmd_signal)
+            cmd_all = np.array([command_at(t)[0] for t in t_out])
+        else:
+            cmd_all = np.zeros(t_out.size)
+        ref_states = simulate(ref_model, road, union, command=cmd_signal)[at]
+        ref = outputs(ref_model, ref_states, qv[:, 0], qv[:, 1], cmd_all)
         diag["effect_nrmse_validation"] = {
-            name: _nrmse(clean[name][val], ref[name][rec_span][val]) for name in ("body_accel", "wheel_accel")}
-
+            c: _nrmse(sig[c][val], ref[c][n_pre:][val]) for c in ("body_accel", "wheel_accel", "body_pos")
+            if c in sig}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    _write_recording(out_dir / "recording.csv", case, t_rec, rec, seed, rate)
+    _write_recording(out_dir / "recording.csv", case, t_rec, rec, command, rate)
     # The true motion at the recording's samples, for scoring a model against the truth rather
-    # than against the noisy recording: clean, and through the DAQ filter (a perfect sensor).
+    # than against the noisy recording: clean, through the DAQ filter, and the whole sensor chain
+    # without its noise.
     np.savez_compressed(out_dir / "true_signals.npz", time=t_rec,
-                        **{name: clean[name] for name in CHANNELS},
-                        **{f"{name}_filtered": filtered[name][rec_span] for name in CHANNELS})
-    baseline = {**PLAUSIBLE, **NEW, **case.baseline}
+                        **{name: clean[name] for name in channels},
+                        **{f"{name}_filtered": filtered[name] for name in channels},
+                        **{f"{name}_noise_free": noise_free[name] for name in channels})
+    files = {"recording": "recording.csv"}
+    if case.second_recording:
+        t2, rec2, nf2, _, _, command2, _, _ = _record(case, model, seed, duration, rate, validation=True)
+        _write_recording(out_dir / "validation.csv", case, t2, rec2, command2, rate)
+        np.savez_compressed(out_dir / "true_validation.npz", time=t2,
+                            **{f"{name}_noise_free": nf2[name] for name in channels})
+        files["validation"] = "validation.csv"
+        diag["noise_nrmse_validation_file"] = {
+            c: _nrmse(rec2[c] - case.sensor.bias.get(c, 0.0), nf2[c] - case.sensor.bias.get(c, 0.0))
+            for c in case.channels}
+    baseline = {**PLAUSIBLE, **case.system, **NEW, **case.baseline}
     (out_dir / "baseline.json").write_text(json.dumps(baseline, indent=2) + "\n")
+    options = []
+    if case.calibrate:
+        options += ["--calibrate", ",".join(case.calibrate)]
+    if case.second_recording:
+        options += ["--validate-with", "validation.csv"]
     truth = {
         "case": case.name,
         "description": case.description,
         "seed": seed, "duration_s": duration, "rate_hz": rate,
-        "params": {**DEFAULTS, **case.truth},
+        "params": {**DEFAULTS, **params},
         "out_of_library": ({"effect": case.out_of_library, "top_mount.stiffness": case.top_mount}
                            if case.out_of_library else None),
         "expected": {"effects": list(case.expected), "main": main_parameters(case),
-                     "unexplained": bool(case.out_of_library)},
+                     "unexplained": bool(case.out_of_library), "calibration": scored_truth(case)},
         "baseline": baseline,
+        "files": files,
+        "diagnose_options": options,
         "static": {"s0": model.s0, "D0": model.D0},
-        "road": {"iso8608_class": "ABCDEFGH"[case.road_class], "speed_mps": case.speed,
-                 "band_cycles_per_m": [0.025, 3.0], "pre_roll_s": PRE_ROLL_S, "grid_hz": rate * factor,
-                 "bumps": [{"time_s": t, "length_m": length, "height_m": h} for t, length, h in bumps]},
+        "road": {"excitation": case.excitation, "iso8608_class": "ABCDEFGH"[case.road_class],
+                 "speed_mps": case.speed, "band_cycles_per_m": [0.025, 3.0], "pre_roll_s": PRE_ROLL_S,
+                 "bumps": [{"time_s": f * duration, "length_m": length, "height_m": h} for f, length, h in case.bumps],
+                 "actuator": case.actuator},
         "sensor": asdict(case.sensor),
         "diagnostics": diag,
         "generator": {"integrator": f"scipy DOP853 (scipy.integrate.ode) rtol {RTOL} atol {ATOL} max_step {MAX_STEP}",
@@ -806,38 +1218,39 @@ def generate(case: Case | str, out_dir, seed: int = 1, duration: float = 120.0, 
     return truth
 
 
-def _write_recording(path, case, t, rec, seed, rate):
-    """diagnosis.md's CSV: metadata comments (no truth parameters), header, SI columns."""
-    columns = ["time", *CHANNELS]
-    data = np.column_stack([t, *(rec[c] for c in CHANNELS)])
+def _write_recording(path, case, t, rec, command, rate):
+    """diagnosis.md's CSV: metadata comments (nothing that names the case or its truth), header,
+    SI columns; the actuator command as `actuator_force` when the case has one."""
+    columns = ["time", "road_height", *case.channels]
+    data = [t, *(rec[c] for c in ("road_height", *case.channels))]
+    if command is not None:
+        columns.insert(2, "actuator_force")
+        data.insert(2, command)
     with open(path, "w", newline="") as f:
-        f.write(f"# speed_mps: {case.speed:g}\n")
-        f.write(f"# case: {case.name}\n")
+        if case.excitation == "iso8608":
+            f.write(f"# speed_mps: {case.speed:g}\n")
         f.write(f"# rate_hz: {rate:g}\n")
-        f.write(f"# seed: {seed}\n")
-        f.write("# generator: scripts/truth.py (synthetic recording; truth in truth.json)\n")
         f.write(",".join(columns) + "\n")
-        np.savetxt(f, data, delimiter=",", fmt="%.10g")
+        np.savetxt(f, np.column_stack(data), delimiter=",", fmt="%.10g")
 
 
 def case_table_markdown() -> str:
-    rows = ["| case | effect | truth | road | DAQ (noise body/wheel/road, bias, gain, anti-alias) |",
-            "|---|---|---|---|---|"]
+    rows = ["| case | effect | truth | excitation | DAQ |", "|---|---|---|---|---|"]
     for c in CASES:
-        outside = f"{c.out_of_library} (outside library)" if c.out_of_library else "none (control)"
+        outside = f"{c.out_of_library} (outside library)" if c.out_of_library else "none"
         effect = ", ".join(c.expected) or outside
-        truth = ", ".join(f"{k}={v:g}" for k, v in c.truth.items())
+        truth = ", ".join(f"{k}={v:g}" for k, v in c.truth.items()) or ("drawn per seed" if c.draw else "new car")
         if c.top_mount:
-            truth += (", " if truth else "") + f"top_mount.stiffness={c.top_mount:g}"
+            truth += f", top_mount.stiffness={c.top_mount:g}"
         if c.baseline:
             truth += "; baseline " + ", ".join(f"{k}={v:g}" for k, v in c.baseline.items())
-        road = f"{'ABCD'[c.road_class]} {c.speed:g} m/s" + (f", {len(c.bumps)} bumps" if c.bumps else "")
+        if c.excitation == "sweep":
+            road = "swept sines (road, actuator)"
+        else:
+            road = f"{'ABCD'[c.road_class]} {c.speed:g} m/s" + (f", {len(c.bumps)} bumps" if c.bumps else "")
         s = c.sensor
-        daq = (f"{s.noise['body_accel']:.0%}/{s.noise['wheel_accel']:.0%}/{s.noise['road_height']:.0%}, "
-               f"{s.bias['body_accel']:+g}/{s.bias['wheel_accel']:+g} m/s2, "
-               f"x{s.gain['body_accel']:g}/x{s.gain['wheel_accel']:g}, "
-               f"Butterworth {s.aa_order} {s.aa_cutoff_hz:g} Hz")
-        rows.append(f"| {c.name} | {effect} | {truth or 'new car'} | {road} | {daq} |")
+        daq = ", ".join(f"{ch} {s.noise.get(ch, 0):.0%}" for ch in c.channels)
+        rows.append(f"| {c.name} | {effect} | {truth} | {road} | {daq} |")
     return "\n".join(rows)
 
 

@@ -318,9 +318,11 @@ pub fn restarted(specs: &[Spec], x: &[f64]) -> Vec<Spec> {
 }
 
 fn hold_rank(name: &str) -> usize {
-    HOLD_FIRST.iter().position(|n| *n == name).unwrap_or(
-        HOLD_FIRST.len() + usize::from(name.contains(".gain") || name.contains(".delay_s")),
-    )
+    // Model parameters in the order above, then the rest, then the sensors (not variables).
+    HOLD_FIRST
+        .iter()
+        .position(|n| *n == name)
+        .unwrap_or(HOLD_FIRST.len() + usize::from(by_name(name).is_none()))
 }
 
 /// Calibrates `base` on the fit samples `part` of `data` (see the module documentation).
@@ -405,7 +407,7 @@ pub fn calibrate(
         specs.remove(j);
         let start = restarted(&specs, &x);
         let sensors_start = match held.last() {
-            Some(h) if h.name.ends_with(".gain") || h.name.ends_with(".delay_s") => {
+            Some(h) if by_name(&h.name).is_none() => {
                 let mut s = sensors.clone();
                 if let Some(i) = rec
                     .channels

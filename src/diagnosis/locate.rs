@@ -4,17 +4,16 @@
 //! recording's own noise level per channel and the test for a remaining, structured mismatch
 //! (`unexplained`).
 
-use super::compare::{frf, rms, welch_settings, Comparison, Data, Frf};
+use super::compare::{frf, rms, Comparison, Data, Frf};
 use super::rank::autocorrelation_time;
 use super::recording::{Channel, Recording};
 use super::split::Split;
 use crate::spectral::welch::Complex64;
-use crate::spectral::Welch;
 
-/// Relative FRF magnitude difference always tolerated (sensor gain errors).
-pub const FRF_TOLERANCE: f64 = 0.1;
-/// FRF phase difference always tolerated [rad] (the magnitude tolerance's counterpart, 6 degrees).
-pub const FRF_PHASE_TOLERANCE: f64 = 0.1;
+/// Relative FRF magnitude difference always tolerated (what a calibrated gain leaves).
+pub const FRF_TOLERANCE: f64 = 0.05;
+/// FRF phase difference always tolerated [rad] (the magnitude tolerance's counterpart, 3 degrees).
+pub const FRF_PHASE_TOLERANCE: f64 = 0.05;
 /// Standard errors an FRF difference must exceed.
 pub const FRF_SIGMAS: f64 = 3.0;
 /// Lowest measured coherence at which an FRF bin is compared.
@@ -370,143 +369,66 @@ pub fn measured_travel(rec: &Recording, cmp: &Comparison) -> Option<Vec<f64>> {
     })
 }
 
-/// The share of the measured body_accel variance not coherent with the road (noise, road
-/// measurement noise and nonlinear distortion), the floor the NRMSE^2 cannot go below.
-pub fn noise_floor_fraction(measured: &Frf) -> f64 {
-    let total: f64 = measured.gyy.iter().sum();
-    if total <= 0.0 {
-        return 0.0;
-    }
-    measured.noise_floor.iter().sum::<f64>() / total
-}
+/// A remaining validation residual above this many times the recording's own noise level (on
+/// any channel) is a significant mismatch.
+pub const RESIDUAL_OVER_NOISE_LIMIT: f64 = 1.5;
 
-/// Share of the measured body_accel variance in the residual spectrum's excess over the noise
-/// floor: the sum over the bins where the residual PSD exceeds twice the floor (3 dB, beyond the
-/// estimates' scatter) of `G_rr - floor`, over the sum of `G_yy`.
-pub fn excess_over_floor(measured: &Frf, residual_psd: &[f64]) -> f64 {
-    let total: f64 = measured.gyy.iter().sum();
-    if total <= 0.0 {
-        return 0.0;
-    }
-    residual_psd
+/// A significant, structured mismatch remains: some channel's validation residual exceeds
+/// [`RESIDUAL_OVER_NOISE_LIMIT`] times its noise level (sensor and road-measurement noise,
+/// [`super::noise`]: what the noise explains is by definition unstructured, so what exceeds it is
+/// structure). Where it sits is the final model's remaining mismatch and the bands where the
+/// residual's spectrum exceeds the noise's ([`super::noise::NoiseLevels::excess_bands_hz`]).
+pub fn unexplained(noise: &super::noise::NoiseLevels) -> bool {
+    noise
+        .residual_over_noise
         .iter()
-        .zip(&measured.noise_floor)
-        .filter(|(r, f)| **r > 2.0 * **f)
-        .map(|(r, f)| r - f)
-        .sum::<f64>()
-        .max(0.0)
-        / total
+        .any(|(_, r)| *r > RESIDUAL_OVER_NOISE_LIMIT)
 }
 
-/// Smallest excess of the residual over the noise floor (share of the measured variance) that
-/// counts as an unexplained mismatch.
-pub const MIN_EXCESS: f64 = 0.01;
-
-/// A significant structured mismatch remains: the body_accel residual spectrum exceeds the noise
-/// floor (the part of the measured output not coherent with the measured road: sensor and road
-/// measurement noise, and distortion) by more than [`MIN_EXCESS`] of the measured variance, and
-/// the mismatch is located somewhere (a frequency band or a state region). Returns the flag, the
-/// floor's share and the excess share.
-pub fn unexplained(data: &Data, cmp: &Comparison, mismatch: &Mismatch) -> (bool, f64, f64) {
-    let (rec, split) = (data.rec, &data.split);
-    let Some((measured, _)) = frfs(rec, cmp, split) else {
-        return (false, 0.0, 0.0);
-    };
-    let floor = noise_floor_fraction(&measured);
-    let r = cmp.residual(rec, cmp.body);
-    let excess = super::compare::psd(&r[located_range(rec, cmp, split)], rec.rate_hz)
-        .map(|(_, g)| excess_over_floor(&measured, &g))
-        .unwrap_or(0.0);
-    let structured = !mismatch.frequency_bands_hz.is_empty() || !mismatch.state_regions.is_empty();
-    (excess > MIN_EXCESS && structured, floor, excess)
-}
-
-/// The noise level of a channel over `range`, estimated from the recording itself: the rms of the
-/// part of the model's residual `residual` that is not linearly coherent with the recorded
-/// inputs (the road, and the actuator command when recorded), `sum Grr (1 - gamma^2) df` with the
-/// multiple coherence, corrected for the estimate's bias `(n_d - q) / n_d` (n_d averages, q
-/// inputs). The residual rather than the channel: the car's own response, coherent with the road
-/// but hard to estimate without leakage bias, is then already removed. Sensor and
-/// road-measurement noise count; so does any output the inputs cannot explain linearly.
-pub fn noise_level(
-    rec: &Recording,
-    residual: &[f64],
-    range: std::ops::Range<usize>,
-) -> Option<f64> {
-    let n = range.len();
-    let settings = welch_settings(n, rec.rate_hz);
-    let mut welch = Welch::new(settings, rec.rate_hz).ok()?;
-    let y = &residual[range.clone()];
-    let q = &rec.road_height[range.clone()];
-    let sq = welch.cross(q, y).ok()?;
-    let df = if sq.frequency_hz.len() > 1 {
-        sq.frequency_hz[1] - sq.frequency_hz[0]
-    } else {
-        return None;
-    };
-    let nd = sq.averages as f64;
-    let mut incoherent = 0.0;
-    if rec.has_actuator {
-        let u = &rec.actuator_force[range.clone()];
-        let su = welch.cross(u, y).ok()?;
-        let squ = welch.cross(q, u).ok()?;
-        for k in 1..sq.gyy.len() {
-            // Inputs x = (q, u): G = [[Gqq, Gqu], [Guq, Guu]], g = (Gqy, Guy).
-            let (gqq, guu) = (sq.gxx[k], su.gxx[k]);
-            let gqu = squ.gxy[k];
-            let (gqy, guy) = (sq.gxy[k], su.gxy[k]);
-            let det = gqq * guu - gqu.norm_sqr();
-            let gyy = sq.gyy[k];
-            let explained = if det > 1e-12 * gqq * guu && gyy > 0.0 {
-                // g^H G^-1 g with G^-1 = [[Guu, -Gqu], [-Guq, Gqq]] / det
-                let a = gqy.conj() * (gqy * guu - gqu * guy);
-                let b = guy.conj() * (guy * gqq - gqu.conj() * gqy);
-                ((a + b).re / det).clamp(0.0, gyy)
-            } else if gqq > 0.0 {
-                (gqy.norm_sqr() / gqq).min(gyy)
-            } else {
-                0.0
-            };
-            incoherent += (gyy - explained) * df;
+/// Two band lists merged (overlapping or touching bands joined), ascending.
+pub fn merge_bands(a: &[[f64; 2]], b: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut all: Vec<[f64; 2]> = a.iter().chain(b).copied().collect();
+    all.sort_by(|x, y| x[0].total_cmp(&y[0]));
+    let mut out: Vec<[f64; 2]> = Vec::new();
+    for band in all {
+        match out.last_mut() {
+            Some(last) if band[0] <= last[1] + 1e-9 => last[1] = last[1].max(band[1]),
+            _ => out.push(band),
         }
-        incoherent *= nd / (nd - 2.0).max(1.0);
-    } else {
-        for k in 1..sq.gyy.len() {
-            let explained = if sq.gxx[k] > 0.0 {
-                (sq.gxy[k].norm_sqr() / sq.gxx[k]).min(sq.gyy[k])
-            } else {
-                0.0
-            };
-            incoherent += (sq.gyy[k] - explained) * df;
-        }
-        incoherent *= nd / (nd - 1.0).max(1.0);
     }
-    (incoherent.is_finite() && incoherent > 0.0).then(|| incoherent.sqrt())
+    out
 }
 
-/// Per channel, the rms of the model's validation residual over the validation data's own noise
-/// level ([`noise_level`]).
-pub fn residual_over_noise(data: &Data, cmp: &Comparison) -> Vec<(Channel, f64)> {
-    let rec = data.validation_rec();
-    let range = data.split.validation();
-    let val = cmp.validation();
-    // The noise is a property of the sensors: estimated over the whole validation recording
-    // after its warm-up (for a validation segment, the whole recording after the fit's warm-up).
-    let noise_range = if data.split.separate() {
-        data.split.validation_start..rec.len()
-    } else {
-        data.split.fit_start..rec.len()
-    };
-    (0..rec.channels.len())
-        .map(|i| {
-            let r = val.residual(rec, i);
-            let end = range.end.min(r.len());
-            let level = rms(&r[range.start.min(end)..end]);
-            let noise_end = noise_range.end.min(r.len());
-            let noise = noise_level(rec, &r, noise_range.start..noise_end).unwrap_or(f64::NAN);
-            (rec.channels[i].0, level / noise)
-        })
-        .collect()
+/// The mismatch the report and diagnosis.json give: the calibrated model's, and when a mismatch
+/// remains unexplained, also where the final model's residual still sits.
+pub fn reported(
+    calibrated: &Mismatch,
+    remaining: &Mismatch,
+    excess_bands: &[[f64; 2]],
+    unexplained: bool,
+) -> Mismatch {
+    if !unexplained {
+        return calibrated.clone();
+    }
+    let mut m = calibrated.clone();
+    m.frequency_bands_hz = merge_bands(
+        &merge_bands(
+            &calibrated.frequency_bands_hz,
+            &remaining.frequency_bands_hz,
+        ),
+        excess_bands,
+    );
+    for r in &remaining.state_regions {
+        if !m
+            .state_regions
+            .iter()
+            .any(|x| x.signal == r.signal && x.from == r.from && x.to == r.to)
+        {
+            m.state_regions.push(r.clone());
+        }
+    }
+    m.time_windows_s = merge_bands(&calibrated.time_windows_s, &remaining.time_windows_s);
+    m
 }
 
 #[cfg(test)]
@@ -603,52 +525,5 @@ mod tests {
         let mut incoherent = measured.clone();
         incoherent.coherence = vec![0.1; incoherent.coherence.len()];
         assert!(frequency_bands(&incoherent, &simulated, 30.0, delay).is_empty());
-    }
-}
-
-#[cfg(test)]
-mod noise_tests {
-    use super::*;
-    use crate::diagnosis::synthetic::{Multisine, Rng};
-
-    #[test]
-    fn the_noise_level_is_the_incoherent_part_of_the_channel() {
-        let rate = 100.0;
-        let n = 6000;
-        let road = Multisine::new(0.01, 3);
-        let time: Vec<f64> = (0..n).map(|k| k as f64 / rate).collect();
-        let q: Vec<f64> = time.iter().map(|&t| road.at(t).0).collect();
-        // A linear, dynamic response of the road (a 2 Hz resonance) plus white noise of 0.05.
-        let mut y = vec![0.0; n];
-        let mut clean = vec![0.0; n];
-        let (w, z, h) = (2.0 * std::f64::consts::PI * 2.0, 0.2, 1.0 / rate);
-        let (mut x, mut v) = (0.0, 0.0);
-        let mut rng = Rng::new(9);
-        for k in 0..n {
-            for _ in 0..10 {
-                let a = w * w * (q[k] - x) - 2.0 * z * w * v;
-                v += a * h / 10.0;
-                x += v * h / 10.0;
-            }
-            clean[k] = 100.0 * x;
-            y[k] = clean[k] + 0.05 * rng.normal();
-        }
-        // The residual of a model whose gain is 5 % off: its coherent part is structure, not noise.
-        let residual: Vec<f64> = y.iter().zip(&clean).map(|(y, c)| y - 0.95 * c).collect();
-        let rec = Recording {
-            file: "n.csv".into(),
-            metadata: vec![],
-            road_height: q,
-            actuator_force: vec![0.0; n],
-            has_actuator: false,
-            channels: vec![(Channel::BodyAccel, y)],
-            time,
-            rate_hz: rate,
-        };
-        let level = noise_level(&rec, &residual, 200..n).unwrap();
-        assert!((level - 0.05).abs() < 0.005, "{level}");
-        // The residual's rms is well above it (the gain error is structure, not noise).
-        let r = rms(&residual[200..]);
-        assert!(r > 1.4 * level, "{r} {level}");
     }
 }

@@ -23,6 +23,7 @@ pub mod confirm;
 pub mod fit;
 pub mod library;
 pub mod locate;
+pub mod noise;
 pub mod plot;
 pub mod rank;
 pub mod recording;
@@ -95,12 +96,8 @@ pub struct Diagnosis {
     /// Where the final model still disagrees.
     pub remaining: Mismatch,
     pub unexplained: bool,
-    /// Share of the body-channel variance not coherent with the road.
-    pub noise_floor: f64,
-    /// Share of the body-channel variance in the final residual's excess over the noise floor.
-    pub excess: f64,
-    /// Per channel, the final model's validation residual over the recording's noise level.
-    pub residual_over_noise: Vec<(Channel, f64)>,
+    /// The validation recording's noise levels and the final model's residual over them.
+    pub noise: noise::NoiseLevels,
     /// Accelerations the analysis derived from position channels: (acceleration, from).
     pub derived: Vec<(Channel, Channel)>,
 }
@@ -287,8 +284,9 @@ pub fn diagnose(
     };
     outcome.findings = final_findings(&outcome, &improved.params, &ctx);
     let remaining = locate::locate(&data, &improved);
-    let (unexplained, noise_floor, excess) = locate::unexplained(&data, &improved, &remaining);
-    let residual_over_noise = locate::residual_over_noise(&data, &improved);
+    let noise = noise::noise_levels(&data, &improved);
+    let unexplained = locate::unexplained(&noise);
+    let mismatch = locate::reported(&mismatch, &remaining, &noise.excess_bands_hz, unexplained);
     let ranking = ranked
         .into_iter()
         .map(|r| (lib[r.effect].name(), r))
@@ -312,9 +310,7 @@ pub fn diagnose(
         mismatch,
         remaining,
         unexplained,
-        noise_floor,
-        excess,
-        residual_over_noise,
+        noise,
         derived,
     })
 }
@@ -439,7 +435,7 @@ mod tests {
         assert!((d.improved.params.k2 - 0.85).abs() < 0.03, "{s}");
         assert!((d.improved.sensors.delay_s[0] - 0.003).abs() < 0.001, "{s}");
         // The noise level is the recording's own: the final residual is of its order.
-        for (c, r) in &d.residual_over_noise {
+        for (c, r) in &d.noise.residual_over_noise {
             assert!((0.7..1.6).contains(r), "{}: {r} {s}", c.name());
         }
     }

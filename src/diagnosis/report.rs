@@ -60,8 +60,9 @@ fn bound_name(b: Option<Bound>) -> Value {
     }
 }
 
+/// A channel's gain or delay (named `CHANNEL.gain`, `CHANNEL.delay_s`), not a model parameter.
 fn is_sensor(e: &Estimate) -> bool {
-    e.name.ends_with(".gain") || e.name.ends_with(".delay_s")
+    crate::variables::by_name(&e.name).is_none()
 }
 
 /// The final estimates of the calibration (model parameters, not the findings' effects).
@@ -190,7 +191,7 @@ pub fn diagnosis_json(rec: &Recording, d: &Diagnosis) -> Value {
         "improved": {
             "degradation": {"k1": number(fin.k1), "k2": number(fin.k2), "k3": number(fin.k3)},
             "validation_nrmse": nrmse_object(&d.improved.validation_nrmse),
-            "residual_over_noise": nrmse_object(&d.residual_over_noise),
+            "residual_over_noise": nrmse_object(&d.noise.residual_over_noise),
         },
         "unexplained": d.unexplained,
     })
@@ -400,16 +401,34 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
     }
     let _ = writeln!(
         s,
-        "\nUnexplained structured mismatch: **{}** (share of the body-channel variance: not coherent with the road {:.4}, the noise floor; final residual spectrum in excess of twice the floor {:.4}, limit {}). Final validation residual over the recording's own noise level: {}.\n",
+        "\nUnexplained structured mismatch: **{}**. The final model's validation residual over the recording's own noise level (a mismatch beyond {} on any channel, located somewhere, is unexplained): {}.\n",
         if d.unexplained { "yes" } else { "no" },
-        d.noise_floor,
-        d.excess,
-        super::locate::MIN_EXCESS,
-        d.residual_over_noise
+        super::locate::RESIDUAL_OVER_NOISE_LIMIT,
+        d.noise
+            .residual_over_noise
             .iter()
             .map(|(c, r)| format!("{} {:.2}", c.name(), r))
             .collect::<Vec<_>>()
             .join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "| channel | noise level (sensor) | road noise through the model | validation residual rms |\n|---|---|---|---|"
+    );
+    for (i, (c, ratio)) in d.noise.residual_over_noise.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "| `{}` | {} {u} | {} {u} | {} {u} |",
+            c.name(),
+            round6(d.noise.sensor[i]),
+            round6(d.noise.from_road[i]),
+            round6(ratio * d.noise.total[i]),
+            u = c.unit()
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n(Noise from the recording itself: the smaller of the residual's part incoherent with the inputs and its white level from fourth differences; the road sensor's white noise propagated through the model.)\n"
     );
     let _ = writeln!(s, "## Calibration\n");
     let _ = writeln!(
@@ -479,7 +498,15 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
         }
         let _ = writeln!(s);
     }
-    let _ = writeln!(s, "## Where the calibrated model disagrees\n");
+    let _ = writeln!(
+        s,
+        "## Where the calibrated model disagrees{}\n",
+        if d.unexplained {
+            " (and, unexplained, where the final model still does)"
+        } else {
+            ""
+        }
+    );
     let m = &d.mismatch;
     let bands = |b: &[[f64; 2]]| {
         if b.is_empty() {

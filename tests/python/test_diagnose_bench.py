@@ -1,9 +1,10 @@
-"""`qcar diagnose` on short recordings of the truth generator (scripts/truth.py): a control stays
-clean, a concealed strut friction and a payload are found, and the model's own error against the
-true motion (the benchmark's score) falls at each stage (halved for the payload). The full benchmark (120 s cases, every
-effect, scores and runtime) is scripts/bench_diagnosis.py; this is its smoke test.
-
-Skipped while `qcar diagnose` does not exist yet (the command is built separately).
+"""`qcar diagnose` on short recordings of the truth generator (scripts/truth.py), scored as the
+benchmark scores them (scripts/bench_diagnosis.py): a car behind imperfect sensors with a lighter
+body stays clean with its sensors and body calibrated, a concealed strut friction is found, the
+laboratory rig (the manual off by up to 3 times, an actuator of unknown gain and lag, position
+encoders only) is calibrated to its truth and validated on its second recording, and the model's
+own error against the true motion falls. The full benchmark (every case, three seeds, 120 s) is
+scripts/bench_diagnosis.py; this is its smoke test in the test command.
 """
 
 from __future__ import annotations
@@ -23,54 +24,52 @@ import truth  # noqa: E402
 DURATION, RATE = 40.0, 100.0
 
 
-def _diagnose_available():
-    if not QCAR_BIN.exists():
-        return False
-    return subprocess.run([str(QCAR_BIN), "diagnose", "--help"], capture_output=True).returncode == 0
+@pytest.fixture(scope="module")
+def qcar():
+    # the test command builds it first: a missing binary is a failure, not a skip
+    assert QCAR_BIN.exists(), f"{QCAR_BIN} is missing: build it (cargo build --release)"
+    return QCAR_BIN
 
 
-pytestmark = [
-    pytest.mark.slow,
-    pytest.mark.skipif(not _diagnose_available(), reason="`qcar diagnose` is not available (yet)"),
-]
-
-
-def diagnose(case, tmp_path):
-    truth.generate(case, tmp_path, seed=5, duration=DURATION, rate=RATE, reference=False)
+def diagnose(case, tmp_path, qcar, seed=5):
+    tr = truth.generate(case, tmp_path, seed=seed, duration=DURATION, rate=RATE, reference=False)
     out = tmp_path / "diagnosis"
-    cmd = [str(QCAR_BIN), "diagnose", str(tmp_path / "recording.csv"), "--baseline",
-           str(tmp_path / "baseline.json"), "--out", str(out)]
+    options = [str(tmp_path / o) if o.endswith(".csv") else o for o in tr["diagnose_options"]]
+    cmd = [str(qcar), "diagnose", str(tmp_path / "recording.csv"), "--baseline",
+           str(tmp_path / "baseline.json"), *options, "--out", str(out)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, f"{' '.join(cmd)}: {proc.stderr}"
-    return json.loads((out / "diagnosis.json").read_text())
+    diag = json.loads((out / "diagnosis.json").read_text())
+    improved = json.loads((out / "improved.json").read_text())
+    return tr, diag, bench_diagnosis.score(tr, diag, improved, 0.0, "", tmp_path)
 
 
-def effects(diag):
-    return {f["effect"] for f in diag["findings"]}
+def test_a_lighter_body_behind_imperfect_sensors_is_calibration_not_physics(tmp_path, qcar):
+    tr, diag, row = diagnose("light_body", tmp_path, qcar)
+    assert row["verdict"] == "clean", diag["findings"]
+    assert diag["unexplained"] is False
+    for e in row["estimates"]:
+        assert e["ok"], e
+    payload = diag["calibration"]["parameters"]["payload.mass"]
+    assert payload["value"] < 0 and not payload["at_bound"]
 
 
-def test_control_is_clean(tmp_path):
-    diag = diagnose("control_new", tmp_path)
-    assert effects(diag) == set(), diag["findings"]
-
-
-@pytest.mark.parametrize("case, effect, parameter", [
-    ("friction", "strut_friction", "friction.force"),
-    ("payload", "payload_mass", "payload.mass"),
-])
-def test_concealed_effect_is_found(tmp_path, case, effect, parameter):
-    diag = diagnose(case, tmp_path)
-    assert effect in effects(diag), diag["findings"]
-    found = next(f for f in diag["findings"] if f["effect"] == effect)
-    true = truth.main_parameters(truth.CASE_BY_NAME[case])[parameter]
+def test_a_concealed_friction_is_found_and_the_model_error_falls(tmp_path, qcar):
+    tr, diag, row = diagnose("friction", tmp_path, qcar)
+    assert row["named"], row["verdict"]
+    p = row["params"][0]
     # a 40 s recording is a third of the benchmark's: a looser bound than its 20 %
-    assert found["parameters"][parameter] == pytest.approx(true, rel=0.35)
-    # Scored as the benchmark does, against the generator's noise-free signals: the model's own
-    # validation error is at least halved, and below its error against the noisy recording.
-    # (On this short record the friction model's error falls to 0.56 of the baseline only, so the halving
-    # is asserted for the payload; the benchmark's 120 s friction cases halve it.)
-    errors = bench_diagnosis.model_error(tmp_path)
-    assert errors["model_error_improved"] < errors["model_error_wear"] < errors["model_error_baseline"], errors
-    if effect == "payload_mass":
-        assert errors["model_error_ratio"] <= 0.5, errors
-    assert errors["model_error_improved"] < diag["improved"]["validation_nrmse"]["body_accel"], errors
+    assert p["rel_error"] < 0.35, p
+    assert row["model_error_improved"] < row["model_error_calibrated"] < row["model_error_baseline"], row
+
+
+def test_the_rig_is_calibrated_to_its_truth_and_validated_on_its_second_recording(tmp_path, qcar):
+    tr, diag, row = diagnose("rig", tmp_path, qcar, seed=2)
+    assert row["verdict"] == "clean", diag["findings"]
+    for e in row["estimates"]:
+        assert e["ok"], e
+    # the scale the recording cannot fix is named, the body mass held
+    assert "payload.mass" in diag["calibration"]["held"]
+    assert any(n.startswith("payload.mass with") for n in diag["calibration"]["not_identifiable"])
+    assert diag["split"]["validation_file"].endswith("validation.csv")
+    assert row["second_file_ratio"] <= bench_diagnosis.SECOND_FILE_TARGET, row

@@ -68,25 +68,29 @@ def test_static_equilibrium_has_zero_residual(params, top_mount):
     acc = truth._accelerations(m)
     for q0 in (0.0, 0.03):
         y = m.initial_state(q0)
-        a1, a2, udot = acc(*y, q0, 0.0)
-        assert max(abs(a1), abs(a2), abs(udot)) < 1e-11, (a1, a2, udot)
+        a1, a2, udot, fadot = acc(*y, q0, 0.0, 0.0)
+        assert max(abs(a1), abs(a2), abs(udot), abs(fadot)) < 1e-11, (a1, a2, udot, fadot)
 
 
 def test_fast_rhs_agrees_with_vectorized_model():
     """The ODE's closure and the vectorized outputs are two writings of the same force balance."""
     rng = np.random.default_rng(4)
     n = 2000
-    for params, km in (({}, 0.0), ({**ALL_EFFECTS, **WORN, "damper.x1": 15.0}, 0.0), ({**WORN}, 4e5)):
+    actuator = {"actuator.gain": -2.5, "actuator.lag": 0.02}
+    for params, km in (({}, 0.0), ({**ALL_EFFECTS, **WORN, "damper.x1": 15.0}, 0.0), ({**WORN}, 4e5),
+                       ({**actuator, "payload.mass": -40.0}, 0.0), ({"actuator.gain": 3.0}, 0.0)):
         m = truth.Model(params, top_mount=km)
         y = np.column_stack([rng.normal(0, 0.02, n), rng.normal(0, 0.3, n), rng.normal(0, 0.02, n),
-                             rng.normal(0, 0.3, n), m.u0 + rng.normal(0, 1e-3 if km else 0.0, n)])
-        q, qd = rng.normal(0, 0.02, n), rng.normal(0, 0.5, n)
+                             rng.normal(0, 0.3, n), m.u0 + rng.normal(0, 1e-3 if km else 0.0, n),
+                             rng.normal(0, 100.0, n)])
+        q, qd, cmd = rng.normal(0, 0.02, n), rng.normal(0, 0.5, n), rng.normal(0, 50.0, n)
         acc = truth._accelerations(m)
-        fast = np.array([acc(*row, qi, qdi) for row, qi, qdi in zip(y, q, qd)])
-        a1, a2, udot = m.evaluate(*y.T, q, qd, np.tanh, np.sqrt)[:3]
+        fast = np.array([acc(*row, qi, qdi, ci) for row, qi, qdi, ci in zip(y, q, qd, cmd)])
+        a1, a2, udot, fadot = m.evaluate(*y.T, q, qd, cmd, np.tanh, np.sqrt)[:4]
         np.testing.assert_allclose(fast[:, 0], a1, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(fast[:, 1], a2, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(fast[:, 2], udot, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(fast[:, 3], fadot, rtol=1e-12, atol=1e-12)
 
 
 def modes(model):
@@ -97,7 +101,7 @@ def modes(model):
     y0 = model.initial_state(0.0)[:4]
 
     def f(y):
-        a1, a2, _ = acc(y[0], y[1], y[2], y[3], model.u0, 0.0, 0.0)
+        a1, a2, _, _ = acc(y[0], y[1], y[2], y[3], model.u0, 0.0, 0.0, 0.0, 0.0)
         return np.array([y[1], a1, y[3], a2])
 
     h = 1e-7
@@ -280,10 +284,10 @@ def test_recording_format_and_files(tmp_path):
     comments = [line for line in lines if line.startswith("#")]
     assert all(":" in line for line in comments)
     meta = dict((k.strip(), v.strip()) for k, v in (line[1:].split(":", 1) for line in comments))
-    assert float(meta["speed_mps"]) == 20.0 and meta["case"] == "friction"
-    # no truth parameter in the recording
+    assert float(meta["speed_mps"]) == 20.0
+    # nothing in the recording names the case or its truth
     text = "\n".join(comments).lower()
-    for word in ("friction.force", "40", "degradation", "payload", "bump_stop", "tire.damping"):
+    for word in ("case", "friction", "40", "degradation", "payload", "bump_stop", "tire.damping", "truth"):
         assert word not in text
     rows = list(csv.reader(lines[len(comments):]))
     assert rows[0] == ["time", "road_height", "body_accel", "wheel_accel", "susp_travel"]
@@ -297,7 +301,8 @@ def test_recording_format_and_files(tmp_path):
     assert np.mean(data[:, 2]) == pytest.approx(sensor.bias["body_accel"], abs=0.05)
     assert np.mean(data[:, 3]) == pytest.approx(sensor.bias["wheel_accel"], abs=0.1)
     # truth and baseline beside it; the baseline is a valid parameter file of the FMU
-    assert tr["expected"] == {"effects": ["strut_friction"], "main": {"friction.force": 40.0}, "unexplained": False}
+    assert tr["expected"] == {"effects": ["strut_friction"], "main": {"friction.force": 40.0}, "unexplained": False,
+                              "calibration": {}}
     assert json.loads((tmp_path / "truth.json").read_text())["params"]["friction.force"] == 40.0
     baseline = json.loads((tmp_path / "baseline.json").read_text())
     with zipfile.ZipFile(FMU_PATHS["fmi3"]) as z:
@@ -311,10 +316,90 @@ def test_cases_are_well_formed():
     assert len(names) == len(set(names))
     assert sum(1 for c in truth.CASES if not c.expected and not c.out_of_library) >= 2  # controls
     assert sum(1 for c in truth.CASES if c.out_of_library) >= 1
-    assert {e for c in truth.CASES for e in c.expected} == set(truth.LIBRARY)
+    # every library effect is concealed somewhere (the payload is calibration now)
+    assert {e for c in truth.CASES for e in c.expected} == set(truth.LIBRARY) - {"payload_mass"}
     mixed = [c for c in truth.CASES if c.expected and any(k.startswith("degradation") for k in c.truth)]
     assert len(mixed) >= 2
     for c in truth.CASES:
-        truth.Model(c.truth, top_mount=c.top_mount)  # every truth is a valid parameter set
-        assert 100.0 <= c.sensor.aa_cutoff_hz <= 500.0 and c.sensor.aa_order in (2, 4)
-        assert set(c.baseline) <= set(truth.DEFAULTS)
+        for seed in (1, 2):
+            r = truth.resolve(c, seed)
+            truth.Model({**r.system, **r.truth}, top_mount=r.top_mount)  # a valid parameter set
+            assert set(r.baseline) <= set(truth.DEFAULTS)
+            for channel in ("road_height", *r.channels):
+                aa = r.sensor.filter_of(channel)
+                assert aa is None or (100.0 <= aa[1] <= 500.0 and aa[0] in (2, 4))
+            assert set(truth.scored_truth(r)) == {s[0] if isinstance(s, tuple) else s for s in r.scored}
+    # drawn cases are other cars for other seeds, within their ranges
+    a, b = (truth.resolve(truth.CASE_BY_NAME["active"], s) for s in (1, 2))
+    assert a.truth != b.truth
+    for seed in range(1, 8):
+        t = truth.resolve(truth.CASE_BY_NAME["active"], seed).truth
+        assert 0.3 <= abs(t["actuator.gain"]) <= 5.0 and 0.005 <= t["actuator.lag"] <= 0.04
+        rig = truth.resolve(truth.CASE_BY_NAME["rig"], seed)
+        assert 1.0 <= rig.truth["m1"] <= 3.0 and 1.0 <= rig.truth["m2"] <= 3.0
+        for name in ("m1", "spring.c1", "tire.c3", "damper.x2"):
+            assert 1 / 3 - 1e-9 <= rig.baseline[name] / rig.truth[name] <= 3 + 1e-9
+        payload = truth.resolve(truth.CASE_BY_NAME["light_body"], seed).truth["payload.mass"]
+        assert -60.0 <= payload <= -20.0
+
+
+def test_actuator_lag_follows_its_first_order_law():
+    """A step of the command: the applied force is gain * u * (1 - exp(-t / lag)) (model.md)."""
+    m = truth.Model({"actuator.gain": -2.5, "actuator.lag": 0.02})
+    dt = 2.5e-4
+    t = np.arange(0.0, 0.3 + dt / 2, dt)
+    road = truth.GridRoad(0.0, dt, np.zeros_like(t), np.zeros_like(t))
+    w, w1, w2 = truth._smoothstep(t, 0.05, 1e-3)  # the command switched on quickly at 50 ms
+    command = truth.GridRoad(0.0, dt, 100.0 * w, 100.0 * w1, 100.0 * w2)
+    states = truth.simulate(m, road, t, command=command)
+    after = t > 0.06
+    tau = t[after] - (0.05 + 0.5e-3)  # the switch's centre
+    expected = -250.0 * (1.0 - np.exp(-tau / 0.02))
+    # (a 1 ms switch is a step at its centre to (1 ms / lag)^2 / 12 of the force, 0.05 N)
+    assert np.max(np.abs(states[after, 5] - expected)) < 0.5
+    # without lag the force is gain * command at once
+    m0 = truth.Model({"actuator.gain": -2.5})
+    out = truth.outputs(m0, truth.simulate(m0, road, t, command=command), np.zeros_like(t), np.zeros_like(t),
+                        100.0 * w)
+    np.testing.assert_allclose(out["actuator_force"], -250.0 * w, rtol=1e-12, atol=1e-12)
+
+
+def test_a_channel_delay_reads_the_channel_late(tmp_path):
+    """The noise-free body channel with a 4 ms delay is the undelayed one 4 ms later, and the
+    road's anti-alias filter makes the delay a delay estimate sees relative to the road."""
+    base = truth.CASE_BY_NAME["sensor_delays"]
+    sensor = truth.replace(truth.DAQ_C, delay={"body_accel": 0.004})
+    runs = {}
+    for name, s in (("late", sensor), ("on_time", truth.replace(truth.DAQ_C, delay={}))):
+        case = truth.replace(base, draw=None, sensor=s, name=name)
+        truth.generate(case, tmp_path / name, seed=2, duration=4.0, rate=1000.0, reference=False)
+        runs[name] = np.load(tmp_path / name / "true_signals.npz")
+    t = runs["late"]["time"]
+    late = runs["late"]["body_accel_noise_free"]
+    on_time = np.interp(t - 0.004, t, runs["on_time"]["body_accel_noise_free"])
+    keep = t > 0.05
+    assert np.max(np.abs(late[keep] - on_time[keep])) < 2e-3 * rms(late)
+    case = truth.replace(base, draw=None, sensor=sensor, scored=("body_accel.delay_s", "wheel_accel.delay_s"))
+    assert truth.scored_truth(case)["body_accel.delay_s"] == pytest.approx(0.004)
+    assert truth.scored_truth(case)["wheel_accel.delay_s"] == pytest.approx(0.0)
+    # a channel filtered when the road is not: the filter's group delay (4th order, 500 Hz)
+    mixed = truth.replace(sensor, aa={"road_height": None})
+    w = 2 * np.pi * 500.0
+    group = sum(c / w2 for w2, c in truth.butterworth_sections(4, 500.0))
+    assert mixed.relative_delay("wheel_accel") == pytest.approx(group)
+    assert group == pytest.approx(2.613 / w, rel=1e-3)  # sum of 2 zeta / w for Butterworth 4
+
+
+def test_a_rig_records_encoders_and_its_actuator_command(tmp_path):
+    tr = truth.generate("rig", tmp_path, seed=1, reference=False)
+    header = [line for line in (tmp_path / "recording.csv").read_text().splitlines() if not line.startswith("#")][0]
+    assert header == "time,road_height,actuator_force,body_pos,wheel_pos"
+    assert (tmp_path / "validation.csv").exists()
+    assert tr["rate_hz"] == 500.0 and tr["duration_s"] == 30.0
+    assert tr["diagnose_options"] == ["--calibrate", "m1,spring.c1,tire.c3,damper.x2,damper.x3",
+                                      "--validate-with", "validation.csv"]
+    rec = np.genfromtxt(tmp_path / "recording.csv", delimiter=",", names=True, skip_header=1)
+    val = np.genfromtxt(tmp_path / "validation.csv", delimiter=",", names=True, skip_header=1)
+    assert not np.allclose(rec["road_height"], val["road_height"])  # another excitation
+    # the manual's values are the engineer's, not the truth
+    assert tr["baseline"]["m2"] == tr["params"]["m2"] and tr["baseline"]["m1"] != tr["params"]["m1"]
