@@ -155,7 +155,7 @@ pub fn road_noise_effect(data: &Data, cmp: &Comparison) -> Vec<Vec<f64>> {
     for (q, e) in noisy
         .road_height
         .iter_mut()
-        .zip(normal_sequence(rec.len(), 0x5eed_0adu64))
+        .zip(normal_sequence(rec.len(), 0x05ee_d0ad_u64))
     {
         *q += sigma * e;
     }
@@ -266,7 +266,7 @@ pub fn noise_levels(data: &Data, cmp: &Comparison) -> NoiseLevels {
     let mut total = Vec::new();
     let mut ratios = Vec::new();
     let mut residuals = Vec::new();
-    for i in 0..rec.channels.len() {
+    for (i, from_road_i) in from_road.iter().enumerate() {
         let r = val.residual(rec, i);
         let end = noise_range.end.min(r.len());
         let span = noise_range.start.min(end)..end;
@@ -277,7 +277,7 @@ pub fn noise_levels(data: &Data, cmp: &Comparison) -> NoiseLevels {
         } else {
             f64::INFINITY
         });
-        let all = (level * level + from_road[i] * from_road[i]).sqrt();
+        let all = (level * level + from_road_i * from_road_i).sqrt();
         let end = range.end.min(r.len());
         let validation = &r[range.start.min(end)..end];
         let residual = rms(validation);
