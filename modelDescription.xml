@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="3.0"
   modelName="QuarterCar"
-  instantiationToken="{6f0b7d2e-1c4a-4a8e-9a51-7a3c2d9e0b12}"
+  instantiationToken="{6f0b7d2e-1c4a-4a8e-9a51-7a3c2d9e0b13}"
   description="Nonlinear quarter car (wheel and body masses, cubic spring, asymmetric damper, polynomial tire) with service-life degradation factors k1..k3 and optional strut friction, bump stop, tire lift-off, tire damping and payload"
   author="the qcar developers"
   generationTool="qcar 0.1.0"
@@ -62,6 +62,12 @@
     <Unit name="N/s">
       <BaseUnit kg="1" m="1" s="-3"/>
     </Unit>
+    <Unit name="N.s3/m3">
+      <BaseUnit kg="1" m="-2" s="1"/>
+    </Unit>
+    <Unit name="N.s/m2">
+      <BaseUnit kg="1" m="-1" s="-1"/>
+    </Unit>
     <Unit name="N.s/m">
       <BaseUnit kg="1" s="-1"/>
     </Unit>
@@ -92,6 +98,7 @@
     <Float64 name="tire_force" valueReference="11" description="Total tire force Ftire (eq. 6 with k3, tire damping, lift-off clamp)" causality="output" variability="continuous" initial="calculated" unit="N"/>
     <Float64 name="susp_force" valueReference="12" description="Total suspension force Fs + Fd + Ff + Fb + Fa, pushing body and wheel apart" causality="output" variability="continuous" initial="calculated" unit="N"/>
     <Float64 name="actuator_applied_force" valueReference="13" description="Applied actuator force Fa (state of the actuator lag: lag*Fa' = gain*actuator_force - Fa; equal to gain*actuator_force and unused while actuator.lag = 0)" causality="local" variability="continuous" initial="calculated" unit="N"/>
+    <Float64 name="top_mount_deflection" valueReference="14" description="Compression of the damper's top mount (state; unused while top_mount.stiffness = 0, a rigid mount)" causality="local" variability="continuous" initial="calculated" unit="m"/>
     <Float64 name="road_height" valueReference="20" description="Road height q under the tire, up positive" causality="input" variability="continuous" unit="m" start="0"/>
     <Float64 name="road_velocity" valueReference="21" description="Road vertical velocity dq/dt (feeds tire damping only)" causality="input" variability="continuous" unit="m/s" start="0"/>
     <Float64 name="actuator_force" valueReference="22" description="Active-suspension force between body and wheel, positive pushing them apart" causality="input" variability="continuous" unit="N" start="0"/>
@@ -100,6 +107,7 @@
     <Float64 name="der(body_pos)" valueReference="32" description="Derivative of body_pos" causality="local" variability="continuous" initial="calculated" unit="m/s" derivative="3"/>
     <Float64 name="der(body_vel)" valueReference="33" description="Derivative of body_vel" causality="local" variability="continuous" initial="calculated" unit="m/s2" derivative="5"/>
     <Float64 name="der(actuator_applied_force)" valueReference="34" description="Derivative of actuator_applied_force (0 while actuator.lag = 0)" causality="local" variability="continuous" initial="calculated" unit="N/s" derivative="13"/>
+    <Float64 name="der(top_mount_deflection)" valueReference="35" description="Derivative of top_mount_deflection (0 while top_mount.stiffness = 0)" causality="local" variability="continuous" initial="calculated" unit="m/s" derivative="14"/>
     <Float64 name="m1" valueReference="100" description="Unsprung mass (wheel, quarter car)" causality="parameter" variability="fixed" unit="kg" min="0.000000001" start="27.5"/>
     <Float64 name="m2" valueReference="101" description="Sprung mass (body, quarter car), without payload" causality="parameter" variability="fixed" unit="kg" min="0.000000001" start="250"/>
     <Float64 name="spring.c1" valueReference="102" description="Spring linear stiffness (eq. 4)" causality="parameter" variability="tunable" unit="N/m" start="50000"/>
@@ -129,6 +137,15 @@
     <Float64 name="payload.mass" valueReference="126" description="Payload (passengers, luggage) added to the sprung mass; negative for a body lighter than m2, down to -0.5*m2" causality="parameter" variability="tunable" unit="kg" start="0"/>
     <Float64 name="actuator.gain" valueReference="127" description="Actuator gain: the applied force follows actuator.gain * actuator_force (either sign)" causality="parameter" variability="tunable" start="1"/>
     <Float64 name="actuator.lag" valueReference="128" description="Actuator first-order lag time constant (0: the force is applied at once)" causality="parameter" variability="tunable" unit="s" min="0" start="0"/>
+    <Float64 name="top_mount.stiffness" valueReference="129" description="Compliant damper top mount: series stiffness between damper and body (0: rigid)" causality="parameter" variability="tunable" unit="N/m" min="0" start="0"/>
+    <Float64 name="top_mount.damping" valueReference="130" description="Compliant damper top mount: series damping between damper and body (with top_mount.stiffness &gt; 0)" causality="parameter" variability="tunable" unit="N.s/m" min="0" start="0"/>
+    <Float64 name="correction.susp_d2" valueReference="131" description="Generic suspension-force correction: coefficient of d^2 (d = z1 - z2)" causality="parameter" variability="tunable" unit="N/m2" start="0"/>
+    <Float64 name="correction.susp_d3" valueReference="132" description="Generic suspension-force correction: coefficient of d^3" causality="parameter" variability="tunable" unit="N/m3" start="0"/>
+    <Float64 name="correction.susp_v2" valueReference="133" description="Generic suspension-force correction: coefficient of sdot*|sdot|" causality="parameter" variability="tunable" unit="N.s2/m2" start="0"/>
+    <Float64 name="correction.susp_v3" valueReference="134" description="Generic suspension-force correction: coefficient of sdot^3" causality="parameter" variability="tunable" unit="N.s3/m3" start="0"/>
+    <Float64 name="correction.susp_dv" valueReference="135" description="Generic suspension-force correction: coefficient of d*sdot" causality="parameter" variability="tunable" unit="N.s/m2" start="0"/>
+    <Float64 name="correction.tire_d2" valueReference="136" description="Generic tire-force correction: coefficient of (q - z1)^2" causality="parameter" variability="tunable" unit="N/m2" start="0"/>
+    <Float64 name="correction.tire_d3" valueReference="137" description="Generic tire-force correction: coefficient of (q - z1)^3" causality="parameter" variability="tunable" unit="N/m3" start="0"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="1"/>
@@ -148,6 +165,7 @@
     <ContinuousStateDerivative valueReference="32"/>
     <ContinuousStateDerivative valueReference="33"/>
     <ContinuousStateDerivative valueReference="34"/>
+    <ContinuousStateDerivative valueReference="35"/>
     <InitialUnknown valueReference="1"/>
     <InitialUnknown valueReference="2"/>
     <InitialUnknown valueReference="3"/>
@@ -161,10 +179,12 @@
     <InitialUnknown valueReference="11"/>
     <InitialUnknown valueReference="12"/>
     <InitialUnknown valueReference="13"/>
+    <InitialUnknown valueReference="14"/>
     <InitialUnknown valueReference="30"/>
     <InitialUnknown valueReference="31"/>
     <InitialUnknown valueReference="32"/>
     <InitialUnknown valueReference="33"/>
     <InitialUnknown valueReference="34"/>
+    <InitialUnknown valueReference="35"/>
   </ModelStructure>
 </fmiModelDescription>

@@ -20,7 +20,7 @@ fn road(n: usize) -> Vec<f64> {
 fn bench_step(c: &mut Criterion) {
     let p = Params::plausible();
     let eq = static_equilibrium(&p).unwrap();
-    let x = [0.001, 0.02, -0.003, 0.01, 0.0];
+    let x = [0.001, 0.02, -0.003, 0.01, 0.0, 0.0];
     let held = Inputs::road(0.004);
     let mut group = c.benchmark_group("rk4_step");
     group.bench_function("rust_core", |b| {

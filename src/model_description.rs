@@ -493,13 +493,13 @@ mod tests {
     #[test]
     fn derivatives_point_at_the_model_states_in_state_order() {
         let mut model = Model::initialize(Params::plausible(), 0.0, Inputs::road(0.0)).unwrap();
-        let state = [0.011, 0.022, 0.033, 0.044, 55.0];
+        let state = [0.011, 0.022, 0.033, 0.044, 55.0, 0.0066];
         model.set_state(state).unwrap();
         let outputs = model.outputs().values();
         let derivatives = state_derivatives();
         assert_eq!(
             derivatives.iter().map(|v| v.vr).collect::<Vec<_>>(),
-            [30, 31, 32, 33, 34]
+            [30, 31, 32, 33, 34, 35]
         );
         for (i, derivative) in derivatives.iter().enumerate() {
             assert_eq!(derivative.slot, Slot::Derivative(i));

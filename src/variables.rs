@@ -8,7 +8,7 @@ use crate::model::{Params, TanhMode};
 pub const MODEL_IDENTIFIER: &str = "QuarterCar";
 /// FMI 2 `guid` and FMI 3 `instantiationToken`. Change it whenever the variable table changes
 /// incompatibly (value references, types), so an FMU never runs a foreign description.
-pub const INSTANTIATION_TOKEN: &str = "{6f0b7d2e-1c4a-4a8e-9a51-7a3c2d9e0b12}";
+pub const INSTANTIATION_TOKEN: &str = "{6f0b7d2e-1c4a-4a8e-9a51-7a3c2d9e0b13}";
 /// Model version written into both descriptions.
 pub const MODEL_VERSION: &str = env!("CARGO_PKG_VERSION");
 
@@ -90,6 +90,15 @@ pub enum Param {
     PayloadMass,
     ActuatorGain,
     ActuatorLag,
+    TopMountStiffness,
+    TopMountDamping,
+    CorrectionSuspD2,
+    CorrectionSuspD3,
+    CorrectionSuspV2,
+    CorrectionSuspV3,
+    CorrectionSuspDv,
+    CorrectionTireD2,
+    CorrectionTireD3,
 }
 
 impl Param {
@@ -125,6 +134,15 @@ impl Param {
             Param::PayloadMass => p.payload_mass,
             Param::ActuatorGain => p.actuator_gain,
             Param::ActuatorLag => p.actuator_lag,
+            Param::TopMountStiffness => p.top_mount_stiffness,
+            Param::TopMountDamping => p.top_mount_damping,
+            Param::CorrectionSuspD2 => p.correction.susp_d2,
+            Param::CorrectionSuspD3 => p.correction.susp_d3,
+            Param::CorrectionSuspV2 => p.correction.susp_v2,
+            Param::CorrectionSuspV3 => p.correction.susp_v3,
+            Param::CorrectionSuspDv => p.correction.susp_dv,
+            Param::CorrectionTireD2 => p.correction.tire_d2,
+            Param::CorrectionTireD3 => p.correction.tire_d3,
         }
     }
 
@@ -175,6 +193,15 @@ impl Param {
             Param::PayloadMass => &mut p.payload_mass,
             Param::ActuatorGain => &mut p.actuator_gain,
             Param::ActuatorLag => &mut p.actuator_lag,
+            Param::TopMountStiffness => &mut p.top_mount_stiffness,
+            Param::TopMountDamping => &mut p.top_mount_damping,
+            Param::CorrectionSuspD2 => &mut p.correction.susp_d2,
+            Param::CorrectionSuspD3 => &mut p.correction.susp_d3,
+            Param::CorrectionSuspV2 => &mut p.correction.susp_v2,
+            Param::CorrectionSuspV3 => &mut p.correction.susp_v3,
+            Param::CorrectionSuspDv => &mut p.correction.susp_dv,
+            Param::CorrectionTireD2 => &mut p.correction.tire_d2,
+            Param::CorrectionTireD3 => &mut p.correction.tire_d3,
         };
         *slot = v;
         Ok(())
@@ -283,6 +310,20 @@ pub const UNITS: &[Unit] = &[
         kg: 1,
         m: 1,
         s: -3,
+        display: &[],
+    },
+    Unit {
+        name: "N.s3/m3",
+        kg: 1,
+        m: -2,
+        s: 1,
+        display: &[],
+    },
+    Unit {
+        name: "N.s/m2",
+        kg: 1,
+        m: -1,
+        s: -1,
         display: &[],
     },
     Unit {
@@ -396,6 +437,7 @@ pub const VARIABLES: &[Variable] = &[
     output("tire_force", 11, 10, "N", "Total tire force Ftire (eq. 6 with k3, tire damping, lift-off clamp)"),
     output("susp_force", 12, 11, "N", "Total suspension force Fs + Fd + Ff + Fb + Fa, pushing body and wheel apart"),
     var("actuator_applied_force", 13, Causality::Local, Variability::Continuous, Slot::State(4), Some("N"), "Applied actuator force Fa (state of the actuator lag: lag*Fa' = gain*actuator_force - Fa; equal to gain*actuator_force and unused while actuator.lag = 0)"),
+    var("top_mount_deflection", 14, Causality::Local, Variability::Continuous, Slot::State(5), Some("m"), "Compression of the damper's top mount (state; unused while top_mount.stiffness = 0, a rigid mount)"),
     Variable {
         ty: VarType::Real,
         ..var("road_height", 20, Causality::Input, Variability::Continuous, Slot::Input(Input::RoadHeight), Some("m"), "Road height q under the tire, up positive")
@@ -407,6 +449,7 @@ pub const VARIABLES: &[Variable] = &[
     var("der(body_pos)", 32, Causality::Local, Variability::Continuous, Slot::Derivative(2), Some("m/s"), "Derivative of body_pos"),
     var("der(body_vel)", 33, Causality::Local, Variability::Continuous, Slot::Derivative(3), Some("m/s2"), "Derivative of body_vel"),
     var("der(actuator_applied_force)", 34, Causality::Local, Variability::Continuous, Slot::Derivative(4), Some("N/s"), "Derivative of actuator_applied_force (0 while actuator.lag = 0)"),
+    var("der(top_mount_deflection)", 35, Causality::Local, Variability::Continuous, Slot::Derivative(5), Some("m/s"), "Derivative of top_mount_deflection (0 while top_mount.stiffness = 0)"),
     param("m1", 100, Param::M1, Fixed, Some("kg"), POS, "Unsprung mass (wheel, quarter car)"),
     param("m2", 101, Param::M2, Fixed, Some("kg"), POS, "Sprung mass (body, quarter car), without payload"),
     param("spring.c1", 102, Param::C1, Tunable, Some("N/m"), None, "Spring linear stiffness (eq. 4)"),
@@ -444,6 +487,15 @@ pub const VARIABLES: &[Variable] = &[
     param("payload.mass", 126, Param::PayloadMass, Tunable, Some("kg"), None, "Payload (passengers, luggage) added to the sprung mass; negative for a body lighter than m2, down to -0.5*m2"),
     param("actuator.gain", 127, Param::ActuatorGain, Tunable, None, None, "Actuator gain: the applied force follows actuator.gain * actuator_force (either sign)"),
     param("actuator.lag", 128, Param::ActuatorLag, Tunable, Some("s"), NONNEG, "Actuator first-order lag time constant (0: the force is applied at once)"),
+    param("top_mount.stiffness", 129, Param::TopMountStiffness, Tunable, Some("N/m"), NONNEG, "Compliant damper top mount: series stiffness between damper and body (0: rigid)"),
+    param("top_mount.damping", 130, Param::TopMountDamping, Tunable, Some("N.s/m"), NONNEG, "Compliant damper top mount: series damping between damper and body (with top_mount.stiffness > 0)"),
+    param("correction.susp_d2", 131, Param::CorrectionSuspD2, Tunable, Some("N/m2"), None, "Generic suspension-force correction: coefficient of d^2 (d = z1 - z2)"),
+    param("correction.susp_d3", 132, Param::CorrectionSuspD3, Tunable, Some("N/m3"), None, "Generic suspension-force correction: coefficient of d^3"),
+    param("correction.susp_v2", 133, Param::CorrectionSuspV2, Tunable, Some("N.s2/m2"), None, "Generic suspension-force correction: coefficient of sdot*|sdot|"),
+    param("correction.susp_v3", 134, Param::CorrectionSuspV3, Tunable, Some("N.s3/m3"), None, "Generic suspension-force correction: coefficient of sdot^3"),
+    param("correction.susp_dv", 135, Param::CorrectionSuspDv, Tunable, Some("N.s/m2"), None, "Generic suspension-force correction: coefficient of d*sdot"),
+    param("correction.tire_d2", 136, Param::CorrectionTireD2, Tunable, Some("N/m2"), None, "Generic tire-force correction: coefficient of (q - z1)^2"),
+    param("correction.tire_d3", 137, Param::CorrectionTireD3, Tunable, Some("N/m3"), None, "Generic tire-force correction: coefficient of (q - z1)^3"),
 ];
 
 /// The variable with value reference `vr`.
@@ -526,6 +578,6 @@ mod tests {
             assert_eq!(param.get(&p), value, "{}", v.name);
         }
         assert_eq!(p, Params::paper_table1());
-        assert_eq!(parameters().count(), 29);
+        assert_eq!(parameters().count(), 38);
     }
 }

@@ -22,7 +22,7 @@ fn c_reference_step_equals_the_core_step() {
     ] {
         let eq = static_equilibrium(&p).unwrap();
         let cp = c_params(&p, &eq);
-        let mut x = [0.0; 5];
+        let mut x = [0.0; 6];
         let mut y = [0.0; 4];
         for k in 0..2000 {
             let q = 0.02 * (k as f64 * 0.011).sin();

@@ -97,6 +97,7 @@ const TANH_MODE: u32 = 114;
 const LIFT_OFF: u32 = 124;
 const ACTUATOR_GAIN: u32 = 127;
 const ACTUATOR_LAG: u32 = 128;
+const TOP_MOUNT_STIFFNESS: u32 = 129;
 
 fn road(t: f64) -> f64 {
     0.02 * (2.0 * std::f64::consts::PI * 1.5 * t).sin()
@@ -425,7 +426,7 @@ fn illegal_call_sequences_are_errors_with_messages() {
         assert_eq!(fmi3EnterContinuousTimeMode(g.c), ERR3);
         let mut n = 7;
         assert_eq!(fmi3GetNumberOfContinuousStates(g.c, &mut n), OK3);
-        assert_eq!(n, 5);
+        assert_eq!(n, 6);
         // DoStep beyond the stop time 10.24 s.
         let (mut a, mut b, mut c, mut d) = (false, false, false, 0.0);
         assert_eq!(
@@ -674,9 +675,11 @@ fn model_exchange_derivatives_and_directional_derivatives() {
             OK3
         );
         assert_eq!(f.set(ACTUATOR, 30.0), OK3);
-        // An actuator with gain and lag: its applied force is the fifth state.
+        // An actuator with gain and lag: its applied force is the fifth state; a compliant top
+        // mount: its compression the sixth.
         assert_eq!(f.set(ACTUATOR_GAIN, -2.0), OK3);
         assert_eq!(f.set(ACTUATOR_LAG, 0.02), OK3);
+        assert_eq!(f.set(TOP_MOUNT_STIFFNESS, 3.0e5), OK3);
         assert_eq!(fmi3ExitInitializationMode(f.c), OK3);
         let mut flags = [true; 5];
         let mut next = 1.0;
@@ -685,20 +688,20 @@ fn model_exchange_derivatives_and_directional_derivatives() {
         assert_eq!(flags, [false; 5]);
         assert_eq!(fmi3EnterContinuousTimeMode(f.c), OK3);
         assert_eq!(fmi3SetTime(f.c, 0.1), OK3);
-        let x = [0.004, 0.15, -0.002, -0.05, -40.0];
-        assert_eq!(fmi3SetContinuousStates(f.c, x.as_ptr(), 5), OK3);
+        let x = [0.004, 0.15, -0.002, -0.05, -40.0, 0.0004];
+        assert_eq!(fmi3SetContinuousStates(f.c, x.as_ptr(), 6), OK3);
         assert_eq!(fmi3GetEventIndicators(f.c, ptr::null_mut(), 0), OK3);
-        let mut nominals = [0.0; 5];
+        let mut nominals = [0.0; 6];
         assert_eq!(
-            fmi3GetNominalsOfContinuousStates(f.c, nominals.as_mut_ptr(), 5),
+            fmi3GetNominalsOfContinuousStates(f.c, nominals.as_mut_ptr(), 6),
             OK3
         );
-        assert_eq!(nominals, [1.0; 5]);
-        let der = |x: &[f64; 5]| {
-            let mut dx = [0.0; 5];
-            assert_eq!(fmi3SetContinuousStates(f.c, x.as_ptr(), 5), OK3);
+        assert_eq!(nominals, [1.0; 6]);
+        let der = |x: &[f64; 6]| {
+            let mut dx = [0.0; 6];
+            assert_eq!(fmi3SetContinuousStates(f.c, x.as_ptr(), 6), OK3);
             assert_eq!(
-                fmi3GetContinuousStateDerivatives(f.c, dx.as_mut_ptr(), 5),
+                fmi3GetContinuousStateDerivatives(f.c, dx.as_mut_ptr(), 6),
                 OK3
             );
             dx
@@ -708,29 +711,34 @@ fn model_exchange_derivatives_and_directional_derivatives() {
         // lag Fa' = gain u - Fa: (-2 * 30 + 40) / 0.02.
         assert!((d0[4] - (-60.0 + 40.0) / 0.02).abs() < 1e-9, "{d0:?}");
         // Jacobian column for each state (knowns wheel_pos 4, wheel_vel 6, body_pos 3, body_vel 5,
-        // actuator_applied_force 13) against central differences of GetContinuousStateDerivatives.
-        let unknowns = [30u32, 31, 32, 33, 34];
-        for (i, known) in [4u32, 6, 3, 5, 13].into_iter().enumerate() {
+        // actuator_applied_force 13, top_mount_deflection 14) against central differences of
+        // GetContinuousStateDerivatives.
+        let unknowns = [30u32, 31, 32, 33, 34, 35];
+        for (i, known) in [4u32, 6, 3, 5, 13, 14].into_iter().enumerate() {
             der(&x);
-            let mut col = [0.0; 5];
+            let mut col = [0.0; 6];
             let status = fmi3GetDirectionalDerivative(
                 f.c,
                 unknowns.as_ptr(),
-                5,
+                6,
                 &known,
                 1,
                 &1.0,
                 1,
                 col.as_mut_ptr(),
-                5,
+                6,
             );
             assert_eq!(status, OK3, "{}", f.last());
-            let h = if i == 4 { 1e-3 } else { 1e-7 };
+            let h = match i {
+                4 => 1e-3, // a force [N]
+                5 => 1e-8, // the mount's compression: its node is stiff
+                _ => 1e-7,
+            };
             let (mut xp, mut xm) = (x, x);
             xp[i] += h;
             xm[i] -= h;
             let (dp, dm) = (der(&xp), der(&xm));
-            for j in 0..5 {
+            for j in 0..6 {
                 let fd = (dp[j] - dm[j]) / (2.0 * h);
                 assert!(
                     (col[j] - fd).abs() <= 1e-6 * (1.0 + fd.abs()),
@@ -788,15 +796,16 @@ fn model_exchange_derivatives_and_directional_derivatives() {
         assert_eq!(fmi2NewDiscreteStates(g.c, &mut info), OK2);
         assert_eq!(info.newDiscreteStatesNeeded, 0);
         assert_eq!(fmi2EnterContinuousTimeMode(g.c), OK2);
-        let x = [0.004, 0.15, -0.002, -0.05, 30.0];
-        assert_eq!(fmi2SetContinuousStates(g.c, x.as_ptr(), 5), OK2);
-        let mut dx = [0.0; 5];
-        assert_eq!(fmi2GetDerivatives(g.c, dx.as_mut_ptr(), 5), OK2);
+        let x = [0.004, 0.15, -0.002, -0.05, 30.0, 0.0];
+        assert_eq!(fmi2SetContinuousStates(g.c, x.as_ptr(), 6), OK2);
+        let mut dx = [0.0; 6];
+        assert_eq!(fmi2GetDerivatives(g.c, dx.as_mut_ptr(), 6), OK2);
         assert_eq!(dx[4], 0.0, "no lag: the actuator state is unused");
-        let mut col = [0.0; 5];
-        let unknowns = [30u32, 31, 32, 33, 34];
+        assert_eq!(dx[5], 0.0, "a rigid mount: its state is unused");
+        let mut col = [0.0; 6];
+        let unknowns = [30u32, 31, 32, 33, 34, 35];
         assert_eq!(
-            fmi2GetDirectionalDerivative(g.c, unknowns.as_ptr(), 5, &4, 1, &1.0, col.as_mut_ptr()),
+            fmi2GetDirectionalDerivative(g.c, unknowns.as_ptr(), 6, &4, 1, &1.0, col.as_mut_ptr()),
             OK2
         );
         assert!(col[1] < 0.0, "a raised wheel is pushed down: {col:?}");
@@ -807,7 +816,7 @@ fn model_exchange_derivatives_and_directional_derivatives() {
         );
         assert_eq!((enter, terminate), (0, 0));
         assert_eq!(
-            fmi2SetContinuousStates(g.c, [3.0, 0.0, 0.0, 0.0, 0.0].as_ptr(), 5),
+            fmi2SetContinuousStates(g.c, [3.0, 0.0, 0.0, 0.0, 0.0, 0.0].as_ptr(), 6),
             OK2
         );
         assert_eq!(
@@ -815,7 +824,7 @@ fn model_exchange_derivatives_and_directional_derivatives() {
             ERR2
         );
         assert!(g.last().contains("diverged"), "{}", g.last());
-        assert_eq!(fmi2GetDerivatives(g.c, dx.as_mut_ptr(), 5), OK2);
+        assert_eq!(fmi2GetDerivatives(g.c, dx.as_mut_ptr(), 6), OK2);
     }
 }
 

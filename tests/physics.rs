@@ -253,7 +253,7 @@ fn smooth_params() -> Params {
     }
 }
 
-fn final_state(p: &Params, step: f64, duration: f64) -> [f64; 5] {
+fn final_state(p: &Params, step: f64, duration: f64) -> [f64; 6] {
     let p = Params {
         solver_step: step,
         ..p.clone()
@@ -322,7 +322,7 @@ fn energy_balance_holds_to_integrator_accuracy() {
     .unwrap();
 
     let energy = |m: &Model| {
-        let [z1, v1, z2, v2, _] = *m.state();
+        let [z1, v1, z2, v2, _, _] = *m.state();
         let q = m.inputs().road_height;
         let s = eq.s0 + z1 - z2;
         let d = eq.d0 + q - z1;
@@ -519,4 +519,144 @@ fn switching_the_lag_on_mid_run_starts_from_the_force_applied_so_far() {
     // No jump in the applied force: 2 * 50 N before and after.
     assert_eq!(model.evaluation().actuator, 100.0);
     assert_eq!(model.derivatives()[4], 0.0);
+}
+
+/// Road to body acceleration of the linear quarter car whose damper (`cs`) acts through a
+/// Kelvin-Voigt top mount (`km`, `cm`) in series: the damping path's dynamic stiffness is
+/// `1 / (1 / (jw cs) + 1 / (km + jw cm))`, in parallel with the spring.
+fn body_accel_with_mount(l: &Linear, km: f64, cm: f64, f: f64) -> Complex<f64> {
+    let w = 2.0 * PI * f;
+    let jw = Complex::new(0.0, w);
+    let damper = jw * l.cs;
+    let mount = Complex::new(km, 0.0) + jw * cm;
+    let path =
+        Complex::new(1.0, 0.0) / (Complex::new(1.0, 0.0) / damper + Complex::new(1.0, 0.0) / mount);
+    let s = Complex::new(l.ks, 0.0) + path;
+    let kt = Complex::new(l.kt, 0.0);
+    let a = Matrix2::new(-w * w * l.m1 + s + kt, -s, -s, -w * w * l.m2 + s);
+    let z = a
+        .lu()
+        .solve(&nalgebra::Vector2::new(kt, Complex::new(0.0, 0.0)))
+        .unwrap();
+    -w * w * z[1]
+}
+
+#[test]
+fn a_compliant_top_mount_follows_the_series_impedance() {
+    // A linear damper (no quadratic or position term) so the analytic series element applies.
+    let p = Params {
+        x4: 0.0,
+        x6: 0.0,
+        top_mount_stiffness: 3.0e5,
+        top_mount_damping: 300.0,
+        ..symmetric(Params::plausible())
+    };
+    let linear = Linear::of(&Params {
+        top_mount_stiffness: 0.0,
+        ..p.clone()
+    });
+    let mut differs = 0.0f64;
+    for f in [1.0, 5.0, 14.0, 25.0, 40.0] {
+        let amplitude = 1e-5;
+        let road = |t: f64| Inputs {
+            road_height: amplitude * (2.0 * PI * f * t).sin(),
+            road_velocity: amplitude * 2.0 * PI * f * (2.0 * PI * f * t).cos(),
+            actuator_force: 0.0,
+        };
+        let mut model = Model::initialize(p.clone(), 0.0, road(0.0)).unwrap();
+        let h: f64 = 1e-4;
+        let n_settle = (8.0 / h).round() as usize;
+        let n_total = n_settle + ((4.0 * f).ceil() / f / h).round() as usize;
+        let (mut t, mut y) = (Vec::new(), Vec::new());
+        for k in 0..n_total {
+            model.advance_with(h, &road).unwrap();
+            if k + 1 > n_settle {
+                t.push((k + 1) as f64 * h);
+                y.push(model.outputs().body_accel);
+            }
+        }
+        let measured = phasor(&t, &y, f) / amplitude;
+        let expected = body_accel_with_mount(&linear, 3.0e5, 300.0, f) * Complex::new(0.0, -1.0);
+        let rel = (measured - expected).norm() / expected.norm();
+        assert!(
+            rel < 2e-3,
+            "f = {f} Hz: measured {measured}, analytic {expected}, rel {rel}"
+        );
+        let rigid = linear.body_accel_per_road(f) * Complex::new(0.0, -1.0);
+        differs = differs.max((expected - rigid).norm() / rigid.norm());
+    }
+    // The mount matters (the comparison would not notice a rigid one).
+    assert!(differs > 0.05, "{differs}");
+}
+
+#[test]
+fn the_top_mount_carries_the_static_damper_force_and_a_too_stiff_one_is_refused() {
+    let p = Params {
+        x1: 40.0,
+        top_mount_stiffness: 2.0e5,
+        ..Params::plausible()
+    };
+    let model = Model::initialize(p.clone(), 0.0, Inputs::road(0.0)).unwrap();
+    let e = model.evaluation();
+    // At rest the accelerations vanish, with the mount compressed by the static damper force.
+    assert!(
+        e.body_accel.abs() < 1e-9 && e.wheel_accel.abs() < 1e-9,
+        "{e:?}"
+    );
+    let u = model.state()[5];
+    assert!(
+        (2.0e5 * u - e.damper).abs() < 1e-9 * e.damper.abs(),
+        "{u} {}",
+        e.damper
+    );
+    assert!(e.damper > 0.0 && model.derivatives()[5].abs() < 1e-12);
+    let stiff = Params {
+        top_mount_stiffness: 1.0e8,
+        ..Params::plausible()
+    };
+    let msg = Model::initialize(stiff, 0.0, Inputs::road(0.0))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("top_mount.stiffness") && msg.contains("solver.step"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn the_generic_correction_adds_its_polynomial_and_keeps_the_equilibrium() {
+    let c = qcar::model::Correction {
+        susp_d2: 2.0e5,
+        susp_d3: -3.0e6,
+        susp_v2: 400.0,
+        susp_v3: -90.0,
+        susp_dv: 1500.0,
+        tire_d2: 4.0e5,
+        tire_d3: -2.0e7,
+    };
+    let p = Params {
+        correction: c,
+        ..Params::plausible()
+    };
+    // The same equilibrium: every term vanishes at rest.
+    let base = Model::initialize(Params::plausible(), 0.0, Inputs::road(0.0)).unwrap();
+    let mut model = Model::initialize(p, 0.0, Inputs::road(0.0)).unwrap();
+    assert_eq!(model.equilibrium(), base.equilibrium());
+    let x = [0.012, 0.31, -0.004, -0.07, 0.0, 0.0];
+    let u = Inputs::road(0.02);
+    model.set_state(x).unwrap();
+    model.set_inputs(u).unwrap();
+    let mut plain = base.clone();
+    plain.set_state(x).unwrap();
+    plain.set_inputs(u).unwrap();
+    let (e, e0) = (model.evaluation(), plain.evaluation());
+    let (d, v, dq) = (x[0] - x[2], x[1] - x[3], 0.02 - x[0]);
+    let susp = c.susp_d2 * d * d
+        + c.susp_d3 * d.powi(3)
+        + c.susp_v2 * v * v.abs()
+        + c.susp_v3 * v.powi(3)
+        + c.susp_dv * d * v;
+    let tire = c.tire_d2 * dq * dq + c.tire_d3 * dq.powi(3);
+    assert!((e.suspension - e0.suspension - susp).abs() < 1e-9 * susp.abs().max(1.0));
+    assert!((e.tire - e0.tire - tire).abs() < 1e-9 * tire.abs().max(1.0));
 }

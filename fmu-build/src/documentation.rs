@@ -194,7 +194,8 @@ road height under the tire. All three are measured from the static equilibrium f
 <li>Continuous states, in the order Model Exchange exchanges them: <code>wheel_pos</code> z1,
 <code>wheel_vel</code> v1, <code>body_pos</code> z2, <code>body_vel</code> v2, and
 <code>actuator_applied_force</code> Fa (the state of the actuator's first-order lag; unused, with derivative 0,
-while <code>actuator.lag</code> = 0).
+while <code>actuator.lag</code> = 0) and <code>top_mount_deflection</code> u (the compression of the damper's
+top mount; unused while <code>top_mount.stiffness</code> = 0, a rigid mount).
 The initial state is the static equilibrium for the road height at initialization:
 <code>z1 = z2 = road_height(t0)</code>, velocities 0, <code>Fa = actuator.gain * actuator_force(t0)</code>, so a
 road that does not start at 0 causes no jolt.</li>
@@ -248,6 +249,8 @@ an error status and a log message; the instance then accepts only getters, reset
 <tr><td>tire lift-off</td><td><code>tire.lift_off</code> [Boolean] = {lo}</td><td>total tire force clamped to &gt;= 0: the wheel can leave the road</td></tr>
 <tr><td>tire damping</td><td><code>tire.damping</code> ct [N s/m] = {td}</td><td><code>ct * Ddot</code> added to the tire force (before the clamp)</td></tr>
 <tr><td>payload (passengers, luggage)</td><td><code>payload.mass</code> [kg] = {pm}, from -0.5*m2 (a body lighter than m2) up</td><td>added to the sprung mass: <code>M2 = m2 + payload.mass</code></td></tr>
+<tr><td>compliant damper top mount</td><td><code>top_mount.stiffness</code> km [N/m] = 0 (rigid), <code>top_mount.damping</code> cm [N s/m] = 0</td><td>the damper's force reaches the body through the mount: <code>km u + cm u' = Fd(sdot - u', d)</code> (a massless node; the damper force must rise with velocity, and <code>km * solver.step</code> stay below 2.5 times the path's damping)</td></tr>
+<tr><td>generic correction</td><td><code>correction.susp_d2</code>, <code>.susp_d3</code>, <code>.susp_v2</code>, <code>.susp_v3</code>, <code>.susp_dv</code>, <code>.tire_d2</code>, <code>.tire_d3</code> = 0</td><td>added to the suspension force: <code>c_d2 d^2 + c_d3 d^3 + c_v2 sdot |sdot| + c_v3 sdot^3 + c_dv d sdot</code>; to the tire force: <code>c_t2 (q - z1)^2 + c_t3 (q - z1)^3</code> (zero at rest: the equilibrium is unchanged). What the diagnosis fits when no named effect explains a mismatch</td></tr>
 <tr><td>actuator (active suspension, rig shaker)</td><td><code>actuator.gain</code> [1] = 1, <code>actuator.lag</code> [s] = 0</td><td>the applied force follows <code>gain * actuator_force</code> through a first-order lag; when the lag is switched on mid-run its state starts at the force applied so far</td></tr>
 </table>
 
@@ -255,8 +258,9 @@ an error status and a log message; the instance then accepts only getters, reset
 <p>Outputs are in SI units; the display units (mm for displacements, g = 9.80665 m/s2 for accelerations)
 are what an importer shows by default. In Model Exchange the derivatives <code>der(wheel_pos)</code>
 (VR 30), <code>der(wheel_vel)</code> (31), <code>der(body_pos)</code> (32), <code>der(body_vel)</code> (33) and
-<code>der(actuator_applied_force)</code> (34) are also exposed, with the local state
-<code>actuator_applied_force</code> (VR 13). <code>time</code> has VR 0.</p>
+<code>der(actuator_applied_force)</code> (34) and <code>der(top_mount_deflection)</code> (35) are also exposed, with
+the local states <code>actuator_applied_force</code> (VR 13) and <code>top_mount_deflection</code> (VR 14).
+<code>time</code> has VR 0.</p>
 "##,
         id = MODEL_IDENTIFIER,
         description = escape(MODEL_DESCRIPTION),

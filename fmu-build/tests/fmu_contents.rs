@@ -47,12 +47,13 @@ fn attr<'a>(node: Node<'a, '_>, name: &str) -> &'a str {
 
 /// The model's state vector order, `[wheel_pos, wheel_vel, body_pos, body_vel]`: the states the
 /// derivative attributes must name, in `ModelStructure` order.
-const STATES: [&str; 5] = [
+const STATES: [&str; 6] = [
     "wheel_pos",
     "wheel_vel",
     "body_pos",
     "body_vel",
     "actuator_applied_force",
+    "top_mount_deflection",
 ];
 
 #[test]
@@ -84,7 +85,7 @@ fn fmi3_lists_every_value_reference_once_and_points_derivatives_at_states() {
         .iter()
         .map(|n| attr(*n, "valueReference").parse().unwrap())
         .collect();
-    assert_eq!(derivative_vrs, [30, 31, 32, 33, 34]);
+    assert_eq!(derivative_vrs, [30, 31, 32, 33, 34, 35]);
     for (vr, state) in derivative_vrs.iter().zip(STATES) {
         let target: u32 = attr(by_vr[vr], "derivative").parse().unwrap();
         assert_eq!(attr(by_vr[&target], "name"), state);
@@ -103,10 +104,11 @@ fn fmi3_lists_every_value_reference_once_and_points_derivatives_at_states() {
         .iter()
         .map(|n| attr(*n, "valueReference").parse().unwrap())
         .collect();
-    // Outputs, the state that is not an output (the actuator lag), then the derivatives.
+    // Outputs, the states that are not outputs (the actuator lag, the top mount), then the
+    // derivatives.
     let expected: Vec<u32> = expected
         .into_iter()
-        .chain([13])
+        .chain([13, 14])
         .chain(derivative_vrs)
         .collect();
     assert_eq!(unknowns, expected);
@@ -156,7 +158,8 @@ fn fmi2_indices_point_at_the_right_variables() {
             "der(wheel_vel)",
             "der(body_pos)",
             "der(body_vel)",
-            "der(actuator_applied_force)"
+            "der(actuator_applied_force)",
+            "der(top_mount_deflection)"
         ]
     );
     let outputs: Vec<&str> = indices("Outputs").iter().map(|i| name_at(i)).collect();
@@ -174,8 +177,8 @@ fn fmi2_indices_point_at_the_right_variables() {
         initial.windows(2).all(|w| w[0] < w[1]),
         "InitialUnknowns must ascend: {initial:?}"
     );
-    // Outputs, the actuator lag state (a local) and the derivatives.
-    assert_eq!(initial.len(), outputs.len() + 1 + derivatives.len());
+    // Outputs, the actuator lag and top mount states (locals) and the derivatives.
+    assert_eq!(initial.len(), outputs.len() + 2 + derivatives.len());
 }
 
 #[test]

@@ -42,6 +42,8 @@ pub struct SimRun {
     pub tire_rate: Vec<f64>,
     /// Total tire force [N].
     pub tire_force: Vec<f64>,
+    /// The damper's force [N] (through the top mount when there is one).
+    pub damper_force: Vec<f64>,
 }
 
 impl SimRun {
@@ -84,6 +86,7 @@ impl SimRun {
             tire_compression: vec![],
             tire_rate: vec![],
             tire_force: vec![],
+            damper_force: vec![],
         }
     }
 
@@ -99,6 +102,7 @@ impl SimRun {
         self.tire_compression.push(o.tire_compression);
         self.tire_rate.push(m.inputs().road_velocity - x[1]);
         self.tire_force.push(o.tire_force);
+        self.damper_force.push(o.damper_force);
     }
 }
 

@@ -79,9 +79,73 @@ pub struct Outcome {
     pub last: State,
 }
 
-/// Upper 0.1 % point of chi-square with `p` degrees of freedom (p = 1..=4).
+/// Upper 0.1 % point of chi-square with `p` degrees of freedom (p = 1..=8).
 fn chi2_999(p: usize) -> f64 {
-    [10.83, 13.82, 16.27, 18.47][p.clamp(1, 4) - 1]
+    [10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12][p.clamp(1, 8) - 1]
+}
+
+/// The significance rule (module documentation) for `candidate` against `current`, with `free`
+/// extra parameters: the trial's figures and verdict (accepted or the reasons not).
+pub fn judge(
+    data: &Data,
+    round: usize,
+    effect: &'static str,
+    parameters: Vec<(&'static str, f64)>,
+    current: &Comparison,
+    candidate: &Comparison,
+    free: usize,
+) -> Trial {
+    let rec = data.rec;
+    let estimation = data.split.indices(Part::Estimation);
+    let selection = data.split.indices(Part::Selection);
+    let j0 = current.cost_over(rec, &estimation);
+    let v0 = current.cost_over(rec, &selection);
+    let b0 = current.body_nrmse_over(rec, &selection);
+    let j1 = candidate.cost_over(rec, &estimation);
+    let v1 = candidate.cost_over(rec, &selection);
+    let b1 = candidate.body_nrmse_over(rec, &selection);
+    let n_fit = effective(data, candidate, &estimation);
+    let n_sel = effective(data, candidate, &selection);
+    let delta_bic = n_fit * (j1 / j0).ln() + free as f64 * n_fit.ln();
+    let lr = n_sel * (v0 / v1).ln();
+    let mut reasons = Vec::new();
+    if delta_bic >= -BIC_MARGIN {
+        reasons.push(format!(
+            "estimation-block BIC change {delta_bic:.1} > -{BIC_MARGIN}"
+        ));
+    }
+    if lr <= chi2_999(free) {
+        reasons.push(format!(
+            "selection-block likelihood ratio {lr:.1} <= {:.2}",
+            chi2_999(free)
+        ));
+    }
+    if v1 > (1.0 - MIN_SELECTION_REDUCTION) * v0 {
+        reasons.push(format!(
+            "selection-block cost reduced by {:.1} % < {:.0} %",
+            100.0 * (1.0 - v1 / v0),
+            100.0 * MIN_SELECTION_REDUCTION
+        ));
+    }
+    if b1 >= b0 {
+        reasons.push("body-channel NRMSE on the selection blocks not reduced".into());
+    }
+    Trial {
+        round,
+        effect,
+        parameters,
+        fit_cost: [j0, j1],
+        delta_bic,
+        selection_cost: [v0, v1],
+        body_nrmse: [b0, b1],
+        likelihood_ratio: lr,
+        accepted: reasons.is_empty(),
+        verdict: if reasons.is_empty() {
+            "passes".into()
+        } else {
+            reasons.join("; ")
+        },
+    }
 }
 
 struct Refit {
@@ -190,53 +254,25 @@ pub fn confirm(
                 });
                 continue;
             };
-            let c = &r.state.comparison;
-            let j1 = c.cost_over(rec, &estimation);
-            let v1 = c.cost_over(rec, &selection);
-            let b1 = c.body_nrmse_over(rec, &selection);
-            let n_fit = effective(data, c, &estimation);
-            let n_sel = effective(data, c, &selection);
-            let delta_bic = n_fit * (j1 / j0).ln() + r.free as f64 * n_fit.ln();
-            let lr = n_sel * (v0 / v1).ln();
-            let mut reasons = Vec::new();
-            if delta_bic >= -BIC_MARGIN {
-                reasons.push(format!(
-                    "estimation-block BIC change {delta_bic:.1} > -{BIC_MARGIN}"
-                ));
-            }
-            if lr <= chi2_999(r.free) {
-                reasons.push(format!(
-                    "selection-block likelihood ratio {lr:.1} <= {:.2}",
-                    chi2_999(r.free)
-                ));
-            }
-            if v1 > (1.0 - MIN_SELECTION_REDUCTION) * v0 {
-                reasons.push(format!(
-                    "selection-block cost reduced by {:.1} % < {:.0} %",
-                    100.0 * (1.0 - v1 / v0),
-                    100.0 * MIN_SELECTION_REDUCTION
-                ));
-            }
-            if b1 >= b0 {
-                reasons.push("body-channel NRMSE on the selection blocks not reduced".into());
-            }
-            let accepted = reasons.is_empty();
-            trials.push(Trial {
+            let mut trial = judge(
+                data,
                 round,
                 effect,
-                parameters: r.values.clone(),
-                fit_cost: [j0, j1],
-                delta_bic,
-                selection_cost: [v0, v1],
-                body_nrmse: [b0, b1],
-                likelihood_ratio: lr,
-                accepted: false,
-                verdict: if accepted {
-                    "passes".into()
-                } else {
-                    reasons.join("; ")
-                },
-            });
+                r.values.clone(),
+                cur,
+                &r.state.comparison,
+                r.free,
+            );
+            if trial.accepted {
+                let effect = library[remaining[i].effect].as_ref();
+                if let Some(why) = effect.implausible(&r.values, ctx) {
+                    trial.accepted = false;
+                    trial.verdict = why;
+                }
+            }
+            let (accepted, v1) = (trial.accepted, trial.selection_cost[1]);
+            trial.accepted = false;
+            trials.push(trial);
             if accepted && best.as_ref().is_none_or(|(v, _)| v1 < *v) {
                 best = Some((v1, r));
             }

@@ -34,6 +34,8 @@ pub struct Context<'a> {
     /// Total tire force estimated from the measured accelerations over the whole recording
     /// (`m1 (a1 + g) + M2 (a2 + g)`, biases removed), if wheel_accel is recorded.
     pub tire_force_estimate: Option<Vec<f64>>,
+    /// Sampling interval [s].
+    pub dt: f64,
 }
 
 impl Context<'_> {
@@ -52,7 +54,7 @@ impl Context<'_> {
 }
 
 /// One regressor: the force per unit coefficient added to the suspension and tire residuals.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Term {
     /// The variant (e.g. the bump stop's gap), for the report.
     pub label: String,
@@ -81,7 +83,15 @@ pub trait Effect: Sync {
     fn main_parameter(&self) -> Option<&'static str>;
     /// One sentence a vehicle engineer can check, for the fitted parameter values.
     fn evidence(&self, values: &[(&'static str, f64)], ctx: &Context) -> String;
+    /// Whether fitted values still describe this effect physically (a bump stop the strut
+    /// rests on is a progressive spring, a mount at its stiffest is rigid); the reason if not.
+    fn implausible(&self, _values: &[(&'static str, f64)], _ctx: &Context) -> Option<String> {
+        None
+    }
 }
+
+/// Most of the fit samples a bump stop may act on: beyond, it is part of the spring's law.
+pub const BUMP_STOP_MAX_SHARE: f64 = 0.1;
 
 fn value(values: &[(&'static str, f64)], name: &str) -> f64 {
     values
@@ -185,6 +195,24 @@ impl Effect for BumpStop {
     fn main_parameter(&self) -> Option<&'static str> {
         Some("bump_stop.gap")
     }
+    fn implausible(&self, values: &[(&'static str, f64)], ctx: &Context) -> Option<String> {
+        let gap = value(values, "bump_stop.gap");
+        let n = ctx.range.len().max(1);
+        let touched = ctx
+            .range
+            .clone()
+            .filter(|&k| ctx.compression(k) > gap)
+            .count();
+        let share = touched as f64 / n as f64;
+        (share > BUMP_STOP_MAX_SHARE).then(|| {
+            format!(
+                "a bump stop at {:.1} mm acts on {:.0} % of the samples (more than {:.0} %): a progressive spring, not a bump stop",
+                1e3 * gap,
+                100.0 * share,
+                100.0 * BUMP_STOP_MAX_SHARE
+            )
+        })
+    }
     fn evidence(&self, values: &[(&'static str, f64)], _ctx: &Context) -> String {
         format!(
             "the residual suspension force grows only beyond {:.1} mm of compression, a bump stop of {:.0} kN/m (check: the free travel to the bump stop from the loaded ride height)",
@@ -281,6 +309,88 @@ impl Effect for TireDamping {
     }
 }
 
+/// A compliant damper top mount (`top_mount.stiffness`, the damping `top_mount.damping` at 0).
+pub struct TopMount;
+
+impl TopMount {
+    /// The damper's local slope `dFd / dsdot` of the model (eq. 5's derivative with its position
+    /// factor), at sample k.
+    fn slope(ctx: &Context, k: usize) -> f64 {
+        let p = ctx.params;
+        let v = ctx.sim.compression_rate[k];
+        let d = ctx.compression(k);
+        let shape = p.x5 + p.x6 * (d / (3.0 * p.sigma_dz)).tanh();
+        let linear = if v >= 0.0 { p.x2 } else { p.x3 };
+        p.k2 * shape * (linear + 2.0 * p.x4 * v.abs())
+    }
+}
+
+impl Effect for TopMount {
+    fn name(&self) -> &'static str {
+        "top_mount"
+    }
+    fn signature(&self) -> &'static str {
+        "the damper's force lags its velocity, as through a compliant mount: a less damped wheel hop and a stiffer wheel-to-body path above km / (2 pi c)"
+    }
+    fn terms(&self, ctx: &Context) -> Vec<Term> {
+        let p = ctx.params;
+        if !(p.x2 > 0.0 && p.x3 > 0.0 && p.x5 > p.x6.abs() && p.k2 > 0.0) {
+            return vec![];
+        }
+        // Through a mount of stiffness km the damper's force is, to first order in 1/km,
+        // Fd - (dFd/dsdot) (dFd/dt) / km: the term per unit 1/km.
+        let f = &ctx.sim.damper_force;
+        let n = f.len();
+        let rate = |k: usize| {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+            (f[b] - f[a]) / ((b - a).max(1) as f64 * ctx.dt)
+        };
+        vec![Term {
+            label: "-(dFd/dsdot) dFd/dt".into(),
+            susp: ctx.over(|k| -Self::slope(ctx, k) * rate(k)),
+            tire: ctx.zeros(),
+            variant: None,
+        }]
+    }
+    fn parameters(&self, _term: &Term, coefficient: f64, p: &Params) -> Vec<Spec> {
+        // From a suspension ten times softer to RK4's limit for the mount at this solver step.
+        let damping = p.k2 * (p.x5 - p.x6.abs()) * p.x2.min(p.x3);
+        let stiffest = 0.95 * crate::model::params::MOUNT_STABILITY * damping / p.solver_step;
+        let softest = (0.1 * p.k1 * p.c1).min(0.1 * stiffest);
+        let start = if coefficient > 0.0 {
+            (1.0 / coefficient).clamp(2.0 * softest, 0.5 * stiffest)
+        } else {
+            0.2 * stiffest
+        };
+        vec![Spec::param(
+            "top_mount.stiffness",
+            start,
+            softest,
+            stiffest,
+            Transform::Log,
+        )]
+    }
+    fn main_parameter(&self) -> Option<&'static str> {
+        Some("top_mount.stiffness")
+    }
+    fn implausible(&self, values: &[(&'static str, f64)], ctx: &Context) -> Option<String> {
+        let km = value(values, "top_mount.stiffness");
+        let stiffest = self.parameters(&Term::default(), 0.0, ctx.params)[0].upper;
+        (km >= 0.99 * stiffest).then(|| {
+            format!(
+                "the mount's stiffness ends at its stiffest ({:.0} kN/m): a rigid mount",
+                1e-3 * km
+            )
+        })
+    }
+    fn evidence(&self, values: &[(&'static str, f64)], _ctx: &Context) -> String {
+        format!(
+            "the damper's force lags the suspension velocity as through a top mount of {:.0} kN/m in series with the damper: the wheel hop is damped less than the damper alone explains (check: the damper's upper mount rubber)",
+            1e-3 * value(values, "top_mount.stiffness")
+        )
+    }
+}
+
 /// Every candidate effect, in library order.
 pub fn library() -> Vec<Box<dyn Effect>> {
     vec![
@@ -288,5 +398,6 @@ pub fn library() -> Vec<Box<dyn Effect>> {
         Box::new(BumpStop),
         Box::new(TireLiftOff),
         Box::new(TireDamping),
+        Box::new(TopMount),
     ]
 }

@@ -20,6 +20,7 @@ pub mod calibrate;
 pub mod cli;
 pub mod compare;
 pub mod confirm;
+pub mod correct;
 pub mod fit;
 pub mod library;
 pub mod locate;
@@ -132,6 +133,7 @@ pub fn context<'a>(rec: &Recording, cmp: &'a Comparison, split: &Split) -> Conte
         susp_residual: susp,
         tire_residual: tire,
         tire_force_estimate,
+        dt: rec.dt(),
     }
 }
 
@@ -165,6 +167,13 @@ fn check_other(rec: &Recording, other: &Recording) -> Result<(), DiagnosisError>
     Ok(())
 }
 
+fn parameter_value(p: &Params, name: &str) -> Option<f64> {
+    match crate::variables::by_name(name)?.slot {
+        crate::variables::Slot::Param(param) => Some(param.get(p)),
+        _ => None,
+    }
+}
+
 /// The findings' parameters and evidence with the final model's values.
 fn final_findings(outcome: &Outcome, improved: &Params, ctx: &Context) -> Vec<Finding> {
     let lib = library();
@@ -175,16 +184,14 @@ fn final_findings(outcome: &Outcome, improved: &Params, ctx: &Context) -> Vec<Fi
             let parameters: Vec<(&'static str, f64)> = f
                 .parameters
                 .iter()
-                .map(|(n, v)| {
-                    let value = crate::variables::by_name(n)
-                        .and_then(|var| match var.slot {
-                            crate::variables::Slot::Param(p) => Some(p.get(improved)),
-                            _ => None,
-                        })
-                        .unwrap_or(*v);
-                    (*n, value)
-                })
+                .map(|(n, v)| (*n, parameter_value(improved, n).unwrap_or(*v)))
                 .collect();
+            if f.effect == correct::NAME {
+                return Finding {
+                    parameters,
+                    ..f.clone()
+                };
+            }
             Finding {
                 evidence: lib[f.index].evidence(&parameters, ctx),
                 parameters,
@@ -249,6 +256,27 @@ pub fn diagnose(
         fixed: vec![],
     };
     let mut outcome = confirm::confirm(&data, &lib, &ranked, &ctx, start);
+    // What the named effects leave, if structured, gets the generic correction.
+    let last_ctx = context(rec, &outcome.last.comparison, &data.split);
+    let round = outcome.trials.iter().map(|t| t.round).max().unwrap_or(0) + 1;
+    let mut corrected = false;
+    if let Some((trial, kept)) = correct::correct(&data, &last_ctx, &outcome.last, round) {
+        outcome.trials.push(trial);
+        if let Some(kept) = kept {
+            let gain = 1.0
+                - kept.state.comparison.body_validation_nrmse()
+                    / outcome.last.comparison.body_validation_nrmse();
+            outcome.findings.push(Finding {
+                effect: correct::NAME,
+                index: usize::MAX,
+                parameters: kept.parameters,
+                evidence: kept.evidence,
+                validation_gain: gain,
+            });
+            outcome.last = kept.state;
+            corrected = true;
+        }
+    }
     // The final model: everything refitted together on the whole fit data.
     let (improved, improved_estimates) = if outcome.findings.is_empty() {
         (calibrated.clone(), calibration.estimates.clone())
@@ -285,7 +313,9 @@ pub fn diagnose(
     outcome.findings = final_findings(&outcome, &improved.params, &ctx);
     let remaining = locate::locate(&data, &improved);
     let noise = noise::noise_levels(&data, &improved);
-    let unexplained = locate::unexplained(&noise);
+    // Unexplained: the named effects leave a structured mismatch (the generic correction was
+    // needed), or the final model's validation residual still exceeds the noise.
+    let unexplained = corrected || locate::unexplained(&noise);
     let mismatch = locate::reported(&mismatch, &remaining, &noise.excess_bands_hz, unexplained);
     let ranking = ranked
         .into_iter()
@@ -438,5 +468,45 @@ mod tests {
         for (c, r) in &d.noise.residual_over_noise {
             assert!((0.7..1.6).contains(r), "{}: {r} {s}", c.name());
         }
+    }
+
+    #[test]
+    fn a_compliant_top_mount_is_named_with_its_stiffness() {
+        let truth = Params {
+            top_mount_stiffness: 2.5e5,
+            ..Params::plausible()
+        };
+        let rec = Setup::car(truth, 30.0, 200.0, 0.02, 11).record();
+        let d = diagnose(&rec, None, &baseline(), &Options::default()).unwrap();
+        let s = summary(&d);
+        let f = d.findings();
+        assert!(f.len() == 1 && f[0].effect == "top_mount", "{s}");
+        let km = f[0].parameters[0].1;
+        assert!((km - 2.5e5).abs() < 0.2 * 2.5e5, "{s}");
+        assert!(!d.unexplained, "{s}");
+    }
+
+    #[test]
+    fn a_spring_law_outside_the_library_is_unexplained_and_corrected() {
+        // A strongly progressive spring (cubic term 500 times the baseline's): no named effect,
+        // and the wear factor scales c1 and c2 together, so it cannot absorb it.
+        let truth = Params {
+            c2: 5.0e6,
+            ..Params::plausible()
+        };
+        let mut setup = Setup::car(truth, 30.0, 200.0, 0.02, 12);
+        setup.road_rms = 0.012;
+        let rec = setup.record();
+        let d = diagnose(&rec, None, &baseline(), &Options::default()).unwrap();
+        let s = summary(&d);
+        assert!(d.unexplained, "{s}");
+        let names: Vec<&str> = d.findings().iter().map(|f| f.effect).collect();
+        assert_eq!(names, [correct::NAME], "{s}");
+        assert!(
+            d.improved.body_validation_nrmse() < 0.6 * d.calibrated.body_validation_nrmse(),
+            "{s}"
+        );
+        // It runs in the model: improved.json carries the correction's coefficients.
+        assert!(!d.improved.params.correction.is_zero(), "{s}");
     }
 }

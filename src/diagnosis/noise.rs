@@ -15,8 +15,11 @@
 //! simulating the model once more with that much white noise added to the road
 //! ([`road_noise_effect`]). The noise level is the two together, in quadrature.
 
-use super::compare::{predict, rms, simulate, welch_settings, Comparison, Data};
+use super::compare::{
+    predict, rms, simulate, welch_settings, Comparison, Data, Evaluated, Sensors,
+};
 use super::recording::{Channel, Recording};
+use crate::model::Params;
 use crate::spectral::Welch;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -137,16 +140,19 @@ pub fn road_noise_level(rec: &Recording, range: std::ops::Range<usize>) -> f64 {
     (level * nyquist).sqrt()
 }
 
-/// Per channel of the validation recording, the residual the road sensor's own noise causes
-/// through the model `cmp` over the validation samples: the model simulated once more on the
-/// recorded road plus white noise of the road's [`road_noise_level`] (a fixed seed), through the
-/// same sensors, less the model's own prediction (mean removed).
-pub fn road_noise_effect(data: &Data, cmp: &Comparison) -> Vec<Vec<f64>> {
-    let rec = data.validation_rec();
+/// Per channel, the residual the road sensor's own noise causes through the model over `range`
+/// of `rec`: the model `params` simulated once more on the recorded road plus white noise of the
+/// road's [`road_noise_level`] (a fixed seed), through the same `sensors`, less the model's own
+/// prediction `eval` (mean removed).
+fn road_noise_effect(
+    rec: &Recording,
+    eval: &Evaluated,
+    params: &Params,
+    sensors: &Sensors,
+    range: std::ops::Range<usize>,
+) -> Vec<Vec<f64>> {
     let n = rec.channels.len();
-    let range = data.split.validation();
     let sigma = road_noise_level(rec, range.clone());
-    let val = cmp.validation();
     let zeros = || vec![vec![0.0; range.len()]; n];
     if !(sigma.is_finite() && sigma > 0.0) {
         return zeros();
@@ -159,15 +165,15 @@ pub fn road_noise_effect(data: &Data, cmp: &Comparison) -> Vec<Vec<f64>> {
     {
         *q += sigma * e;
     }
-    let Ok(sim) = simulate(&cmp.params, &noisy, val.sim.len()) else {
+    let Ok(sim) = simulate(params, &noisy, eval.sim.len()) else {
         return zeros();
     };
-    let pred = predict(&noisy, &sim, &cmp.sensors);
+    let pred = predict(&noisy, &sim, sensors);
     (0..n)
         .map(|i| {
             let end = range.end.min(pred[i].len());
             let d: Vec<f64> = (range.start..end)
-                .map(|k| pred[i][k] - val.pred[i][k])
+                .map(|k| pred[i][k] - eval.pred[i][k])
                 .collect();
             let m = d.iter().sum::<f64>() / d.len().max(1) as f64;
             d.iter().map(|v| v - m).collect()
@@ -248,26 +254,31 @@ pub struct NoiseLevels {
     pub excess_bands_hz: Vec<[f64; 2]>,
 }
 
-/// The validation recording's noise levels and the model's residual over them.
-pub fn noise_levels(data: &Data, cmp: &Comparison) -> NoiseLevels {
-    let rec = data.validation_rec();
-    let range = data.split.validation();
-    let val = cmp.validation();
-    // The noise is a property of the sensors: estimated over the whole validation recording
-    // after its warm-up (for a validation segment, the whole recording after the fit's warm-up).
-    let noise_range = if data.split.separate() {
-        data.split.validation_start..rec.len()
-    } else {
-        data.split.fit_start..rec.len()
+/// The noise levels of `rec`'s channels over `noise_range` and the residual of `eval` over
+/// `samples` against them.
+fn levels(
+    rec: &Recording,
+    eval: &Evaluated,
+    cmp: &Comparison,
+    noise_range: std::ops::Range<usize>,
+    samples: &[usize],
+) -> NoiseLevels {
+    let road = road_noise_effect(rec, eval, &cmp.params, &cmp.sensors, noise_range.clone());
+    let picked = |d: &[f64]| -> Vec<f64> {
+        samples
+            .iter()
+            .filter_map(|&k| k.checked_sub(noise_range.start).and_then(|j| d.get(j)))
+            .copied()
+            .collect()
     };
-    let road = road_noise_effect(data, cmp);
-    let from_road: Vec<f64> = road.iter().map(|d| rms(d)).collect();
+    let from_road: Vec<f64> = road.iter().map(|d| rms(&picked(d))).collect();
+    let contiguous = samples.windows(2).all(|w| w[1] == w[0] + 1);
     let mut sensor = Vec::new();
     let mut total = Vec::new();
     let mut ratios = Vec::new();
     let mut residuals = Vec::new();
     for (i, from_road_i) in from_road.iter().enumerate() {
-        let r = val.residual(rec, i);
+        let r = eval.residual(rec, i);
         let end = noise_range.end.min(r.len());
         let span = noise_range.start.min(end)..end;
         let incoherent = incoherent_level(rec, &r, span.clone()).unwrap_or(f64::INFINITY);
@@ -278,21 +289,49 @@ pub fn noise_levels(data: &Data, cmp: &Comparison) -> NoiseLevels {
             f64::INFINITY
         });
         let all = (level * level + from_road_i * from_road_i).sqrt();
-        let end = range.end.min(r.len());
-        let validation = &r[range.start.min(end)..end];
-        let residual = rms(validation);
-        residuals.push(validation.to_vec());
+        let evaluated: Vec<f64> = samples.iter().filter_map(|&k| r.get(k)).copied().collect();
+        ratios.push((rec.channels[i].0, rms(&evaluated) / all));
+        residuals.push(evaluated);
         sensor.push(level);
         total.push(all);
-        ratios.push((rec.channels[i].0, residual / all));
     }
+    let road_at_samples: Vec<Vec<f64>> = road.iter().map(|d| picked(d)).collect();
     NoiseLevels {
-        excess_bands_hz: excess_bands(rec, &residuals, &sensor, &road),
+        excess_bands_hz: if contiguous {
+            excess_bands(rec, &residuals, &sensor, &road_at_samples)
+        } else {
+            vec![]
+        },
         sensor,
         from_road,
         total,
         residual_over_noise: ratios,
     }
+}
+
+/// The validation recording's noise levels and the model's residual over them.
+pub fn noise_levels(data: &Data, cmp: &Comparison) -> NoiseLevels {
+    let rec = data.validation_rec();
+    // The noise is a property of the sensors: estimated over the whole validation recording
+    // after its warm-up (for a validation segment, the whole recording after the fit's warm-up).
+    let noise_range = if data.split.separate() {
+        data.split.validation_start..rec.len()
+    } else {
+        data.split.fit_start..rec.len()
+    };
+    let samples: Vec<usize> = data.split.validation().collect();
+    levels(rec, cmp.validation(), cmp, noise_range, &samples)
+}
+
+/// The largest residual over noise of `cmp` on the selection blocks of the fit segment (for
+/// decisions: the validation data decide nothing), the noise estimated over the fit segment.
+pub fn selection_residual_over_noise(data: &Data, cmp: &Comparison) -> f64 {
+    let samples = data.split.indices(super::split::Part::Selection);
+    levels(data.rec, &cmp.fit, cmp, data.split.fit(), &samples)
+        .residual_over_noise
+        .iter()
+        .map(|(_, r)| *r)
+        .fold(0.0, f64::max)
 }
 
 #[cfg(test)]
@@ -340,7 +379,7 @@ mod tests {
         // The residual's rms is well above it (the gain error is structure, not noise).
         let r = rms(&residual[200..]);
         assert!(r > 1.4 * level, "{r} {level}");
-        // A smooth road without noise has (almost) no noise floor; with 1 % white noise, that.
+        // A smooth road without noise has (almost) no noise floor; with white noise, that.
         assert!(road_noise_level(&rec, 200..n) < 1e-3 * rms(&rec.road_height));
         let mut noisy = rec.clone();
         let e = normal_sequence(n, 3);

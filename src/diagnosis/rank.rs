@@ -72,7 +72,11 @@ impl Design {
 }
 
 /// Least squares of `y` on `columns`: coefficients, their t statistics and the residual sum.
-fn least_squares(y: &[f64], columns: &[Vec<f64>], n_eff: f64) -> Option<(Vec<f64>, Vec<f64>, f64)> {
+pub(crate) fn least_squares(
+    y: &[f64],
+    columns: &[Vec<f64>],
+    n_eff: f64,
+) -> Option<(Vec<f64>, Vec<f64>, f64)> {
     let p = columns.len();
     let n = y.len();
     let x = DMatrix::from_fn(n, p, |i, j| columns[j][i]);

@@ -913,27 +913,30 @@ mod tests {
         inst.exit_initialization_mode().unwrap();
         assert_eq!(inst.mode(), Mode::EventMode);
         inst.enter_continuous_time_mode().unwrap();
-        let x = [0.01, 0.2, -0.003, 0.1, 7.0];
+        let x = [0.01, 0.2, -0.003, 0.1, 7.0, 0.001];
         inst.set_continuous_states(&x).unwrap();
-        let mut back = [0.0; 5];
+        let mut back = [0.0; 6];
         inst.continuous_states(&mut back).unwrap();
         assert_eq!(back, x);
-        let mut der = [0.0; 5];
+        let mut der = [0.0; 6];
         inst.derivatives(&mut der).unwrap();
         assert_eq!(der, inst.model().unwrap().derivatives());
-        let mut by_vr = [0.0; 5];
-        inst.get(&[30, 31, 32, 33, 34], VarType::Real, |i, v| by_vr[i] = v)
-            .unwrap();
+        let mut by_vr = [0.0; 6];
+        inst.get(&[30, 31, 32, 33, 34, 35], VarType::Real, |i, v| {
+            by_vr[i] = v
+        })
+        .unwrap();
         assert_eq!(by_vr, der);
-        // Without lag the actuator state is unused: its derivative is 0.
-        assert_eq!(der[4], 0.0);
-        assert!(refused(inst.derivatives(&mut [0.0; 4])).contains('5'));
+        // Without lag and with a rigid mount those states are unused: their derivatives are 0.
+        assert_eq!((der[4], der[5]), (0.0, 0.0));
+        assert!(refused(inst.derivatives(&mut [0.0; 5])).contains('6'));
         inst.event_indicators(&[]).unwrap();
         assert!(
-            refused(inst.set_continuous_states(&[f64::NAN, 0.0, 0.0, 0.0, 0.0])).contains("finite")
+            refused(inst.set_continuous_states(&[f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]))
+                .contains("finite")
         );
         assert_eq!(inst.completed_integrator_step(), Ok(Status::Ok));
-        inst.set_continuous_states(&[2.0, 0.0, 0.0, 0.0, 0.0])
+        inst.set_continuous_states(&[2.0, 0.0, 0.0, 0.0, 0.0, 0.0])
             .unwrap();
         match inst.completed_integrator_step() {
             Err(Failure::Failed(m)) => assert!(m.contains("diverged"), "{m}"),
@@ -965,7 +968,7 @@ mod tests {
         let (mut me, me_log) = instance(Version::Fmi3, Interface::ModelExchange);
         setup(&mut me);
         me.enter_continuous_time_mode().unwrap();
-        me.set_continuous_states(&[0.05, 0.0, 0.0, 0.0, 0.0])
+        me.set_continuous_states(&[0.05, 0.0, 0.0, 0.0, 0.0, 0.0])
             .unwrap();
         assert_eq!(me.completed_integrator_step(), Ok(Status::Warning));
         assert_eq!(me.completed_integrator_step(), Ok(Status::Ok));

@@ -3,9 +3,9 @@
 //! `forces::evaluate::<Dual64>` is called, and the `.eps` parts are read. One set of equations,
 //! no hand-derived second copy.
 //!
-//! Unknowns: the state derivatives (VRs 30..34) and the outputs (VRs 1..12). Knowns: the states
-//! (`wheel_pos`, `wheel_vel`, `body_pos`, `body_vel`, `actuator_applied_force`) and the inputs
-//! (VRs 20..22).
+//! Unknowns: the state derivatives (VRs 30..35) and the outputs (VRs 1..12). Knowns: the states
+//! (`wheel_pos`, `wheel_vel`, `body_pos`, `body_vel`, `actuator_applied_force`,
+//! `top_mount_deflection`) and the inputs (VRs 20..22).
 
 use num_dual::Dual64;
 
@@ -140,6 +140,17 @@ mod tests {
             actuator_gain: -2.5,
             actuator_lag: 0.02,
             payload_mass: -30.0,
+            top_mount_stiffness: 3.0e5,
+            top_mount_damping: 200.0,
+            correction: crate::model::Correction {
+                susp_d2: 2.0e5,
+                susp_d3: -1.0e6,
+                susp_v2: 150.0,
+                susp_v3: -40.0,
+                susp_dv: 800.0,
+                tire_d2: 3.0e5,
+                tire_d3: 1.0e7,
+            },
             ..Params::plausible()
         };
         let u = Inputs {
@@ -148,7 +159,8 @@ mod tests {
             actuator_force: 25.0,
         };
         let mut m = Model::initialize(p, 0.0, u).unwrap();
-        m.set_state([0.021, 0.35, 0.004, -0.12, 40.0]).unwrap();
+        m.set_state([0.021, 0.35, 0.004, -0.12, 40.0, 0.0008])
+            .unwrap();
         m
     }
 
@@ -191,8 +203,9 @@ mod tests {
     #[test]
     fn the_sets_of_knowns_and_unknowns_are_the_documented_ones() {
         let k: Vec<u32> = all_knowns().iter().map(|(vr, _)| *vr).collect();
-        assert_eq!(k, [3, 4, 5, 6, 13, 20, 21, 22]);
+        assert_eq!(k, [3, 4, 5, 6, 13, 14, 20, 21, 22]);
         assert_eq!(known(13), Ok(Known::State(4)));
+        assert_eq!(known(14), Ok(Known::State(5)));
         assert_eq!(known(4), Ok(Known::State(0)));
         assert_eq!(known(6), Ok(Known::State(1)));
         assert_eq!(known(3), Ok(Known::State(2)));
@@ -200,7 +213,7 @@ mod tests {
         let u: Vec<u32> = all_unknowns().iter().map(|(vr, _)| *vr).collect();
         assert_eq!(
             u,
-            [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 30, 31, 32, 33, 34]
+            [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 30, 31, 32, 33, 34, 35]
         );
         assert!(known(100).unwrap_err().contains("m1"));
         assert!(unknown(9999).unwrap_err().contains("9999"));

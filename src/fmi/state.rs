@@ -6,22 +6,22 @@
 //! importer's settings of the instance it restores into (a state saved by a run that stopped at
 //! 1 s can be continued beyond 1 s).
 //!
-//! Serialized form, format version 2: pointer-free, fixed length ([`SERIALIZED_SIZE`] bytes),
+//! Serialized form, format version 3: pointer-free, fixed length ([`SERIALIZED_SIZE`] bytes),
 //! little-endian, fields in this order:
 //!
 //! | bytes | field |
 //! |---|---|
 //! | 4 | magic `b"QCAR"` |
-//! | u32 | format version (2; version 1 had 27 parameters and 4 states) |
+//! | u32 | format version (3; version 2 had 29 parameters and 5 states, version 1 27 and 4) |
 //! | u8 | mode ([`Mode::code`]: 0 Instantiated, 1 Initialization, 2 Event, 3 Continuous-Time, 4 Step, 5 Terminated, 6 Error) |
 //! | u8 | phase: 0 before initialization, 1 initialized |
 //! | u8 | cubic tanh warning already given (0/1) |
 //! | f64 ×2 | start time, time |
-//! | u32 | number of parameters `n` (29) |
+//! | u32 | number of parameters `n` (38) |
 //! | f64 ×n | the parameters in variable-table order (Integer/Boolean as their codes) |
 //! | f64 ×3 | inputs `road_height`, `road_velocity`, `actuator_force` |
 //! | f64 ×2 | static compressions `s0`, `D0` (0 before initialization) |
-//! | f64 ×5 | state `[wheel_pos, wheel_vel, body_pos, body_vel, actuator_applied_force]` (0 before initialization) |
+//! | f64 ×6 | state `[wheel_pos, wheel_vel, body_pos, body_vel, actuator_applied_force, top_mount_deflection]` (0 before initialization) |
 //!
 //! Deserialization checks the length, magic, version, every code and that every number is
 //! finite, then rebuilds and validates the model (`Model::restore`); bad data is an error.
@@ -33,7 +33,7 @@ use crate::variables::{parameters, Slot, VARIABLES};
 use super::instance::{Core, Mode};
 
 pub const MAGIC: [u8; 4] = *b"QCAR";
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 const fn parameter_count() -> usize {
     let mut n = 0;
@@ -244,6 +244,7 @@ mod tests {
             actuator_gain: 2.0,
             actuator_lag: 0.01,
             payload_mass: -20.0,
+            top_mount_stiffness: 4.0e5,
             ..Params::plausible()
         };
         let mut m = Model::initialize(p, 0.5, Inputs::road(0.01)).unwrap();

@@ -12,13 +12,14 @@ use super::params::{Params, TanhMode};
 pub trait Scalar: DualNum<Primitive = f64> + Copy {}
 impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
 
-/// Continuous state `[z1, v1, z2, v2, Fa]`: wheel position and velocity, body position and
-/// velocity, from the static equilibrium, up positive, and the applied actuator force of the
-/// actuator's first-order lag (unused, derivative 0, while `actuator.lag` = 0).
+/// Continuous state `[z1, v1, z2, v2, Fa, u]`: wheel position and velocity, body position and
+/// velocity, from the static equilibrium, up positive; the applied actuator force of the
+/// actuator's first-order lag (unused, derivative 0, while `actuator.lag` = 0); the compression
+/// of the damper's top mount (unused while `top_mount.stiffness` = 0, a rigid mount).
 pub type State<T = f64> = [T; N_STATES];
 
 /// Number of continuous states.
-pub const N_STATES: usize = 5;
+pub const N_STATES: usize = 6;
 
 /// Index of each state in [`State`].
 pub const WHEEL_POS: usize = 0;
@@ -26,6 +27,7 @@ pub const WHEEL_VEL: usize = 1;
 pub const BODY_POS: usize = 2;
 pub const BODY_VEL: usize = 3;
 pub const ACTUATOR_FORCE: usize = 4;
+pub const MOUNT_DEFLECTION: usize = 5;
 
 /// The model inputs of model.md at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -78,6 +80,10 @@ pub struct Evaluation<T = f64> {
     pub bump_stop: T,
     /// Applied actuator force Fa (the lag state, or `gain * u` without lag).
     pub actuator: T,
+    /// The generic correction's suspension and tire forces.
+    pub correction: T,
+    /// Rate of the top mount's compression `u' = sdot - v_damper` (0 without a mount).
+    pub mount_rate: T,
     /// Total suspension force Fsusp = Fs + Fd + Ff + Fb + Fa.
     pub suspension: T,
     /// Total tire force, clamped at 0 with lift-off.
@@ -92,10 +98,23 @@ pub struct Evaluation<T = f64> {
     pub tanh_argument: T,
 }
 
+/// `tanh(x)` for values and dual numbers alike, written through `exp(-2|x|)`: a dual number's own
+/// tanh (sinh / cosh) overflows to NaN beyond |x| of about 710, where tanh is plainly +-1 with a
+/// zero derivative (friction at a fast suspension stroke).
+pub fn tanh<T: Scalar>(x: T) -> T {
+    let e = if x.re() >= 0.0 { (-x * 2.0).exp() } else { (x * 2.0).exp() };
+    let magnitude = (T::one() - e) / (T::one() + e);
+    if x.re() >= 0.0 {
+        magnitude
+    } else {
+        -magnitude
+    }
+}
+
 /// `T(u)` of eq. 5 in the selected mode.
 fn position_shape<T: Scalar>(u: T, mode: TanhMode) -> T {
     match mode {
-        TanhMode::Exact => u.tanh(),
+        TanhMode::Exact => tanh(u),
         TanhMode::Cubic => u - u * u * u / 3.0,
     }
 }
@@ -107,22 +126,27 @@ pub fn evaluate<T: Scalar>(
     x: &State<T>,
     u: &Inputs<T>,
 ) -> Evaluation<T> {
-    let [z1, v1, z2, v2, lagged] = *x;
+    let [z1, v1, z2, v2, lagged, mount] = *x;
     let d = z1 - z2;
     let s = d + eq.s0;
     let sdot = v1 - v2;
 
     let spring = (s * p.c1 + s * s * s * p.c2) * p.k1;
 
-    let linear = if sdot.re() >= 0.0 { p.x2 } else { p.x3 };
     let tanh_argument = d / (3.0 * p.sigma_dz);
-    let damper = (sdot * linear + sdot * sdot.abs() * p.x4 + p.x1)
-        * (position_shape(tanh_argument, p.tanh_mode) * p.x6 + p.x5)
-        * p.k2;
+    let (damper, mount_rate) = if p.top_mount_stiffness > 0.0 {
+        through_mount(p, d, sdot, mount)
+    } else {
+        let linear = if sdot.re() >= 0.0 { p.x2 } else { p.x3 };
+        let force = (sdot * linear + sdot * sdot.abs() * p.x4 + p.x1)
+            * (position_shape(tanh_argument, p.tanh_mode) * p.x6 + p.x5)
+            * p.k2;
+        (force, T::zero())
+    };
 
     // Skipped when off: a tanh per evaluation is a third of the base model's cost.
     let friction = if p.friction_force != 0.0 {
-        (sdot / p.friction_v_eps).tanh() * p.friction_force
+        tanh(sdot / p.friction_v_eps) * p.friction_force
     } else {
         T::zero()
     };
@@ -137,13 +161,27 @@ pub fn evaluate<T: Scalar>(
     } else {
         u.actuator_force * p.actuator_gain
     };
-    let suspension = spring + damper + friction + bump_stop + actuator;
+    let deflection = u.road_height - z1;
+    let (susp_correction, tire_correction) = if p.correction.is_zero() {
+        (T::zero(), T::zero())
+    } else {
+        let c = &p.correction;
+        (
+            d * d * (d * c.susp_d3 + c.susp_d2)
+                + sdot * sdot.abs() * c.susp_v2
+                + sdot * sdot * sdot * c.susp_v3
+                + d * sdot * c.susp_dv,
+            deflection * deflection * (deflection * c.tire_d3 + c.tire_d2),
+        )
+    };
+    let suspension = spring + damper + friction + bump_stop + actuator + susp_correction;
 
-    let tire_compression = u.road_height - z1 + eq.d0;
+    let tire_compression = deflection + eq.d0;
     let dd = tire_compression;
     let tire_rate = u.road_velocity - v1;
-    let mut tire =
-        (dd * p.c3 + dd * dd * p.c4 + dd * dd * dd * p.c5) * p.k3 + tire_rate * p.tire_damping;
+    let mut tire = (dd * p.c3 + dd * dd * p.c4 + dd * dd * dd * p.c5) * p.k3
+        + tire_rate * p.tire_damping
+        + tire_correction;
     if p.tire_lift_off && tire.re() < 0.0 {
         tire = T::zero();
     }
@@ -157,6 +195,8 @@ pub fn evaluate<T: Scalar>(
         friction,
         bump_stop,
         actuator,
+        correction: susp_correction + tire_correction,
+        mount_rate,
         suspension,
         tire,
         tire_compression,
@@ -195,7 +235,45 @@ pub fn state_derivative<T: Scalar>(
         x[BODY_VEL],
         e.body_accel,
         actuator_rate,
+        e.mount_rate,
     ]
+}
+
+/// The damper force through a compliant top mount and the mount's compression rate. The mount
+/// (stiffness km, damping cm) carries the damper's force to the body through a massless node:
+/// `km u + cm u' = Fd(v_d, d)` with the damper's own velocity `v_d = sdot - u'` (the position
+/// term keeps the strut's stroke d: the mount's sub-millimetre compression does not move it, and
+/// the static equilibrium stays model.md's). So
+/// `Fd(v_d) + cm v_d = km u + cm sdot`: eq. 5 plus `cm v_d` is quadratic in `|v_d|` on each side
+/// of zero, and inverted in closed form (the cancellation-free root `2R / (B + sqrt(B^2 + 4 A R))`;
+/// beyond the peak of a degressive curve the discriminant is held at 0).
+fn through_mount<T: Scalar>(p: &Params, d: T, sdot: T, mount: T) -> (T, T) {
+    let (km, cm) = (p.top_mount_stiffness, p.top_mount_damping);
+    let scale = (position_shape(d / (3.0 * p.sigma_dz), p.tanh_mode) * p.x6 + p.x5) * p.k2;
+    let target = mount * km + sdot * cm;
+    let r = target - scale * p.x1;
+    let rebound = r.re() < 0.0;
+    let slope = if rebound { p.x3 } else { p.x2 };
+    let (a, b, rr) = (scale * p.x4, scale * slope + cm, r.abs());
+    let disc = b * b + a * rr * 4.0;
+    let root = if disc.re() > 0.0 {
+        disc.sqrt()
+    } else {
+        T::zero()
+    };
+    let w = rr * 2.0 / (b + root);
+    let damper_velocity = if rebound { -w } else { w };
+    let rate = sdot - damper_velocity;
+    (mount * km + rate * cm, rate)
+}
+
+/// The top mount's static compression `km u0 = k2 x1 x5`: it carries the static damper force of
+/// model.md's equilibrium (0 unless `damper.x1` is).
+pub fn static_mount_deflection(p: &Params) -> f64 {
+    if p.top_mount_stiffness <= 0.0 {
+        return 0.0;
+    }
+    p.k2 * p.x1 * p.x5 / p.top_mount_stiffness
 }
 
 /// Static suspension force at rest (`sdot = 0`, `d = 0`): spring plus the damper's constant term.
@@ -211,7 +289,7 @@ pub fn tire_polynomial(p: &Params, d: f64) -> f64 {
 /// Every output of model.md, in `Outputs::NAMES` order, for any scalar: the one reading of state
 /// and evaluation that the simulation's outputs, the linearization and the FMI Jacobian share.
 pub fn output_values<T: Scalar>(x: &State<T>, e: &Evaluation<T>) -> [T; 12] {
-    let [z1, v1, z2, v2, _] = *x;
+    let [z1, v1, z2, v2, _, _] = *x;
     [
         e.body_accel,
         e.wheel_accel,
@@ -226,4 +304,21 @@ pub fn output_values<T: Scalar>(x: &State<T>, e: &Evaluation<T>) -> [T; 12] {
         e.tire,
         e.suspension,
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_dual::Dual64;
+
+    #[test]
+    fn tanh_is_exact_and_finite_for_values_and_dual_numbers() {
+        for x in [-800.0, -30.0, -1.3, -1e-9, 0.0, 2e-7, 0.4, 5.0, 711.0, 1e300] {
+            let v: f64 = tanh(x);
+            assert!((v - f64::tanh(x)).abs() <= 2.0 * f64::EPSILON, "{x}: {v}");
+            let d = tanh(Dual64::new(x, 1.0));
+            let exact = 1.0 - f64::tanh(x).powi(2);
+            assert!(d.eps.is_finite() && (d.eps - exact).abs() <= 4.0 * f64::EPSILON, "{x}: {d:?}");
+        }
+    }
 }

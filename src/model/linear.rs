@@ -46,15 +46,16 @@ pub struct Linearization {
 }
 
 /// The parameters the linearization is taken of: the damper slope set to the mean of compression
-/// and rebound (the piecewise-linear damper has no derivative at `sdot = 0`), and the actuator
+/// and rebound (the piecewise-linear damper has no derivative at `sdot = 0`), the actuator
 /// without its lag (`Fa = gain * u`: the passive car's modes; the lag only filters the actuator
-/// input column).
+/// input column) and the damper's top mount rigid (the four mechanical states).
 pub fn mean_slope_params(p: &Params) -> Params {
     let mean = 0.5 * (p.x2 + p.x3);
     Params {
         x2: mean,
         x3: mean,
         actuator_lag: 0.0,
+        top_mount_stiffness: 0.0,
         ..p.clone()
     }
 }
@@ -71,7 +72,14 @@ pub fn linearize(p: &Params) -> Result<Linearization, ModelError> {
                 Dual64::from(0.0)
             }
         };
-        let x: State<Dual64> = [seed(0), seed(1), seed(2), seed(3), Dual64::from(0.0)];
+        let x: State<Dual64> = [
+            seed(0),
+            seed(1),
+            seed(2),
+            seed(3),
+            Dual64::from(0.0),
+            Dual64::from(0.0),
+        ];
         let u = Inputs {
             road_height: seed(4),
             road_velocity: seed(5),

@@ -62,6 +62,45 @@ pub struct Params {
     pub payload_mass: f64,
     pub actuator_gain: f64,
     pub actuator_lag: f64,
+    /// Compliant damper top mount: series stiffness km [N/m] (0: rigid, the damper on the body)
+    /// and damping cm [N s/m] between the damper and the body.
+    pub top_mount_stiffness: f64,
+    pub top_mount_damping: f64,
+    /// A generic correction of the suspension force [N]: coefficients of d^2, d^3, sdot |sdot|,
+    /// sdot^3 and d sdot (d = z1 - z2, sdot its rate), and of the tire force: of Δ^2 and Δ^3
+    /// (Δ = q - z1, the dynamic tire compression). All 0 by default.
+    pub correction: Correction,
+}
+
+/// The generic correction's coefficients (see [`Params::correction`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Correction {
+    pub susp_d2: f64,
+    pub susp_d3: f64,
+    pub susp_v2: f64,
+    pub susp_v3: f64,
+    pub susp_dv: f64,
+    pub tire_d2: f64,
+    pub tire_d3: f64,
+}
+
+impl Correction {
+    /// The coefficients with their FMI names, in variable-table order.
+    pub fn named(&self) -> [(&'static str, f64); 7] {
+        [
+            ("correction.susp_d2", self.susp_d2),
+            ("correction.susp_d3", self.susp_d3),
+            ("correction.susp_v2", self.susp_v2),
+            ("correction.susp_v3", self.susp_v3),
+            ("correction.susp_dv", self.susp_dv),
+            ("correction.tire_d2", self.tire_d2),
+            ("correction.tire_d3", self.tire_d3),
+        ]
+    }
+
+    pub fn is_zero(&self) -> bool {
+        self.named().iter().all(|(_, v)| *v == 0.0)
+    }
 }
 
 /// The named parameter sets of model.md.
@@ -107,6 +146,9 @@ impl Params {
             payload_mass: 0.0,
             actuator_gain: 1.0,
             actuator_lag: 0.0,
+            top_mount_stiffness: 0.0,
+            top_mount_damping: 0.0,
+            correction: Correction::default(),
         }
     }
 
@@ -171,7 +213,10 @@ impl Params {
             ("payload.mass", self.payload_mass),
             ("actuator.gain", self.actuator_gain),
             ("actuator.lag", self.actuator_lag),
+            ("top_mount.stiffness", self.top_mount_stiffness),
+            ("top_mount.damping", self.top_mount_damping),
         ];
+        let all = all.into_iter().chain(self.correction.named());
         for (name, value) in all {
             if !value.is_finite() {
                 return Err(ModelError::NonPhysical(format!(
@@ -203,11 +248,34 @@ impl Params {
             ("bump_stop.stiffness", self.bump_stop_stiffness),
             ("tire.damping", self.tire_damping),
             ("actuator.lag", self.actuator_lag),
+            ("top_mount.stiffness", self.top_mount_stiffness),
+            ("top_mount.damping", self.top_mount_damping),
         ];
         for (name, value) in non_negative {
             if value < 0.0 {
                 return Err(ModelError::NonPhysical(format!(
                     "{name} = {value} must be >= 0"
+                )));
+            }
+        }
+        if self.top_mount_stiffness > 0.0 {
+            // The mount's massless node needs the damper force to rise with velocity (it is
+            // inverted for the damper's own velocity), and RK4 must resolve the node's time
+            // constant c / km at the solver step.
+            let shape = self.x5 - self.x6.abs();
+            let slope = self.x2.min(self.x3);
+            if !(shape > 0.0 && slope > 0.0 && self.k2 > 0.0) {
+                return Err(ModelError::NonPhysical(format!(
+                    "top_mount.stiffness = {} needs a damper whose force rises with velocity (damper.x2, damper.x3 > 0, damper.x5 > |damper.x6|, degradation.k2 > 0)",
+                    self.top_mount_stiffness
+                )));
+            }
+            let damping = self.k2 * shape * slope + self.top_mount_damping;
+            let stiffest = MOUNT_STABILITY * damping / self.solver_step;
+            if self.top_mount_stiffness > stiffest {
+                return Err(ModelError::NonPhysical(format!(
+                    "top_mount.stiffness = {} N/m is too stiff for solver.step = {} s (RK4 resolves the mount's time constant up to {stiffest:.4e} N/m; a mount that stiff acts as rigid: use 0)",
+                    self.top_mount_stiffness, self.solver_step
                 )));
             }
         }
@@ -222,6 +290,9 @@ impl Params {
         Ok(())
     }
 }
+
+/// `km h / c` at most this for a top mount (RK4's stability limit on the real axis is 2.79).
+pub const MOUNT_STABILITY: f64 = 2.5;
 
 /// Mileage at which the group 2 factors of Table 2 apply.
 pub const GROUP2_KM: f64 = 200_000.0;

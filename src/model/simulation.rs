@@ -3,8 +3,8 @@
 
 use super::equilibrium::static_equilibrium;
 use super::forces::{
-    evaluate, output_values, state_derivative, Equilibrium, Evaluation, Inputs, State,
-    ACTUATOR_FORCE,
+    evaluate, output_values, state_derivative, static_mount_deflection, Equilibrium, Evaluation,
+    Inputs, State, ACTUATOR_FORCE, MOUNT_DEFLECTION,
 };
 use super::integrator::{advance, check_state};
 use super::params::{Params, TanhMode};
@@ -97,16 +97,17 @@ pub struct Model {
 impl Model {
     /// Initializes at time `t0` with `inputs` held: static equilibrium for the parameters (with the
     /// degradation factors then in force), state `z1 = z2 = road_height`, velocities 0, applied
-    /// actuator force `gain * u(t0)`.
+    /// actuator force `gain * u(t0)`, the top mount at its static compression.
     pub fn initialize(params: Params, t0: f64, inputs: Inputs) -> Result<Self, ModelError> {
         check_inputs(&inputs)?;
         let equilibrium = static_equilibrium(&params)?;
         let q = inputs.road_height;
         let applied = params.actuator_gain * inputs.actuator_force;
+        let mount = static_mount_deflection(&params);
         Ok(Self {
             params,
             equilibrium,
-            state: [q, 0.0, q, 0.0, applied],
+            state: [q, 0.0, q, 0.0, applied, mount],
             inputs,
             time: t0,
             cubic_range_warned: false,
@@ -143,11 +144,15 @@ impl Model {
 
     /// Replaces the parameters mid-run (tunable parameters). `s0`, `D0` are kept: the body sags
     /// or rises, as a real car whose springs age. When `actuator.lag` is switched on from 0, the
-    /// lag state (unused until then) starts at the force applied so far, `gain * u`.
+    /// lag state (unused until then) starts at the force applied so far, `gain * u`; when a top
+    /// mount is switched on, its compression starts where it carries the damper's force so far.
     pub fn set_params(&mut self, params: Params) -> Result<(), ModelError> {
         params.validate()?;
         if self.params.actuator_lag == 0.0 && params.actuator_lag > 0.0 {
             self.state[ACTUATOR_FORCE] = self.params.actuator_gain * self.inputs.actuator_force;
+        }
+        if self.params.top_mount_stiffness == 0.0 && params.top_mount_stiffness > 0.0 {
+            self.state[MOUNT_DEFLECTION] = self.evaluation().damper / params.top_mount_stiffness;
         }
         self.params = params;
         Ok(())

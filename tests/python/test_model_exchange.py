@@ -70,14 +70,15 @@ def test_directional_derivatives_equal_finite_differences(unzipdir):
     der = [u.variable for u in md.derivatives]
     states = [v.derivative for v in der]
     assert [s.name for s in states] == ["wheel_pos", "wheel_vel", "body_pos", "body_vel",
-                                        "actuator_applied_force"]
+                                        "actuator_applied_force", "top_mount_deflection"]
     v = {x.name: x for x in md.modelVariables}
     set_real = fmu.setFloat64 if fmi3 else fmu.setReal
     road_vr = v["road_height"].valueReference
     # an actuator with a lag: its applied force is the fifth state (tunable: set in Event Mode)
     fmu.enterEventMode()
     set_real([v["actuator.gain"].valueReference, v["actuator.lag"].valueReference,
-              v["actuator_force"].valueReference], [-2.0, 0.025, 15.0])
+              v["actuator_force"].valueReference, v["top_mount.stiffness"].valueReference],
+             [-2.0, 0.025, 15.0, 3e5])
     fmu.enterContinuousTimeMode()
     n = len(states)
 
@@ -89,14 +90,14 @@ def test_directional_derivatives_equal_finite_differences(unzipdir):
         return np.array(dx[:])
 
     # away from the damper's switch (sdot = v1 - v2 clearly non-zero)
-    x0, q0 = np.array([0.004, 0.25, -0.006, -0.08, 12.0]), 0.003
+    x0, q0 = np.array([0.004, 0.25, -0.006, -0.08, 12.0, 0.0004]), 0.003
     known = [s.valueReference for s in states] + [road_vr]
     unknown = [d.valueReference for d in der]
     # the lag's own law, independent of the FMU: lag * Fa' = gain * u - Fa
     assert derivatives(x0, q0)[4] == pytest.approx((-2.0 * 15.0 - 12.0) / 0.025, rel=1e-12)
     jac_fd = np.empty((n, n + 1))
     for j in range(n + 1):
-        h = 1e-3 if j == 4 else 1e-7  # a force state: a step in N
+        h = {4: 1e-3, 5: 1e-9}.get(j, 1e-7)  # a force state in N; the stiff mount's compression
         xp, xm = x0.copy(), x0.copy()
         qp = qm = q0
         if j < n:
@@ -116,5 +117,5 @@ def test_directional_derivatives_equal_finite_differences(unzipdir):
     scale = np.maximum(np.abs(jac_fd), 1.0)
     assert np.all(np.abs(jac - jac_fd) / scale < 1e-5), f"AD\n{jac}\nfinite differences\n{jac_fd}"
     # structure: dz/dt = v exactly; the lag state decays at 1 / lag
-    assert jac[0].tolist() == [0, 1, 0, 0, 0, 0] and jac[2].tolist() == [0, 0, 0, 1, 0, 0]
+    assert jac[0].tolist() == [0, 1, 0, 0, 0, 0, 0] and jac[2].tolist() == [0, 0, 0, 1, 0, 0, 0]
     assert jac[4, 4] == pytest.approx(-1 / 0.025, rel=1e-12)

@@ -27,6 +27,9 @@ DEFAULTS = {
     "payload.mass": 0.0,
     "actuator.gain": 1.0,
     "actuator.lag": 0.0,
+    "top_mount.stiffness": 0.0,
+    "top_mount.damping": 0.0,
+    **{f"correction.{k}": 0.0 for k in ("susp_d2", "susp_d3", "susp_v2", "susp_v3", "susp_dv", "tire_d2", "tire_d3")},
 }
 PAPER = {
     "tire.c3": 5000.0, "tire.c4": 500000.0, "tire.c5": 500000.0,
@@ -66,26 +69,58 @@ class Reference:
         p = self.p
         return x[4] if p["actuator.lag"] > 0 else p["actuator.gain"] * u[2]
 
+    def damper(self, v, d):
+        """Eq. 5 at damper velocity v and stroke d."""
+        p = self.p
+        xv = p["damper.x2"] if v >= 0 else p["damper.x3"]
+        arg = d / (3 * p["damper.sigma_dz"])
+        shape = math.tanh(arg) if p["damper.tanh_mode"] == 0 else arg - arg**3 / 3
+        return p["degradation.k2"] * (p["damper.x1"] + xv * v + p["damper.x4"] * v * abs(v)) * (
+            p["damper.x5"] + p["damper.x6"] * shape
+        )
+
+    def mount_rate(self, x):
+        """The top mount's compression rate u' from its series constraint
+        km u + cm u' = Fd(sdot - u', d), solved here by bracketing (the damper's force rises
+        with its velocity)."""
+        p = self.p
+        z1, v1, z2, v2, _, um = x
+        km, cm = p["top_mount.stiffness"], p["top_mount.damping"]
+        sdot, d = v1 - v2, z1 - z2
+
+        def g(rate):
+            return km * um + cm * rate - self.damper(sdot - rate, d)
+
+        lo, hi = -1.0, 1.0
+        while g(lo) > 0:
+            lo *= 2
+        while g(hi) < 0:
+            hi *= 2
+        return brentq(g, lo, hi, xtol=1e-15, rtol=1e-15)
+
     def forces(self, x, u):
         p = self.p
-        z1, v1, z2, v2, _ = x
+        z1, v1, z2, v2, _, um = x
         q, qdot, _ = u
         fa = self.applied(x, u)
         d = z1 - z2
         s = self.s0 + d
         sdot = v1 - v2
         fs = self.spring(s)
-        xv = p["damper.x2"] if sdot >= 0 else p["damper.x3"]
-        arg = d / (3 * p["damper.sigma_dz"])
-        shape = math.tanh(arg) if p["damper.tanh_mode"] == 0 else arg - arg**3 / 3
-        fd = p["degradation.k2"] * (p["damper.x1"] + xv * sdot + p["damper.x4"] * sdot * abs(sdot)) * (
-            p["damper.x5"] + p["damper.x6"] * shape
-        )
+        if p["top_mount.stiffness"] > 0:
+            rate = self.mount_rate(x)
+            fd = p["top_mount.stiffness"] * um + p["top_mount.damping"] * rate
+        else:
+            fd = self.damper(sdot, d)
         ff = p["friction.force"] * math.tanh(sdot / p["friction.v_eps"])
         fb = p["bump_stop.stiffness"] * max(0.0, d - p["bump_stop.gap"])
-        fsusp = fs + fd + ff + fb + fa
+        c = {k[11:]: v for k, v in p.items() if k.startswith("correction.")}
+        fc = (c["susp_d2"] * d**2 + c["susp_d3"] * d**3 + c["susp_v2"] * sdot * abs(sdot) + c["susp_v3"] * sdot**3
+              + c["susp_dv"] * d * sdot)
+        fsusp = fs + fd + ff + fb + fa + fc
         D = self.D0 + q - z1
-        ft = self.tire_poly(D) + p["tire.damping"] * (qdot - v1)
+        ft = (self.tire_poly(D) + p["tire.damping"] * (qdot - v1) + c["tire_d2"] * (q - z1) ** 2
+              + c["tire_d3"] * (q - z1) ** 3)
         if p["tire.lift_off"]:
             ft = max(ft, 0.0)
         g = p["gravity"]
@@ -98,16 +133,19 @@ class Reference:
         lag = self.p["actuator.lag"]
         # lag * Fa' = gain * u - Fa; the state is unused (derivative 0) without lag
         dfa = (self.p["actuator.gain"] * u[2] - x[4]) / lag if lag > 0 else 0.0
-        return np.array([x[1], f["a1"], x[3], f["a2"], dfa])
+        du = self.mount_rate(x) if self.p["top_mount.stiffness"] > 0 else 0.0
+        return np.array([x[1], f["a1"], x[3], f["a2"], dfa, du])
 
     def outputs(self, x, u):
         f = self.forces(x, u)
-        z1, v1, z2, v2, _ = x
+        z1, v1, z2, v2, _, _ = x
         return [f["a2"], f["a1"], z2, z1, v2, v1, z2 - z1, f["D"], f["fs"], f["fd"], f["ft"], f["fsusp"]]
 
     def simulate(self, t, u):
         """One communication step per sample interval, input u[k] held over [t_k, t_k+1]."""
-        x = np.array([u[0][0], 0.0, u[0][0], 0.0, self.p["actuator.gain"] * u[0][2]])
+        km = self.p["top_mount.stiffness"]
+        u0 = self.p["degradation.k2"] * self.p["damper.x1"] * self.p["damper.x5"] / km if km > 0 else 0.0
+        x = np.array([u[0][0], 0.0, u[0][0], 0.0, self.p["actuator.gain"] * u[0][2], u0])
         rows = [self.outputs(x, u[0])]
         hmax = self.p["solver.step"]
         for k in range(len(t) - 1):
@@ -138,6 +176,14 @@ CASES = {
     # a lighter body (signed payload) driven by an actuator of negative gain behind a lag
     "actuator": (
         {"payload.mass": -60.0, "actuator.gain": -2.5, "actuator.lag": 0.03, "degradation.k2": 0.9},
+        dict(rms=0.01),
+    ),
+    # a compliant top mount (the damper's force through it) and the generic correction
+    "mount-correction": (
+        {"top_mount.stiffness": 3e5, "top_mount.damping": 250.0, "damper.x1": 12.0,
+         "correction.susp_d2": 2e5, "correction.susp_d3": -3e6, "correction.susp_v2": 400.0,
+         "correction.susp_v3": -90.0, "correction.susp_dv": 1500.0, "correction.tire_d2": 4e5,
+         "correction.tire_d3": -2e7},
         dict(rms=0.01),
     ),
 }

@@ -16,6 +16,9 @@ TUNABLE = [
     "degradation.k1", "degradation.k2", "degradation.k3",
     "friction.force", "friction.v_eps", "bump_stop.gap", "bump_stop.stiffness",
     "tire.lift_off", "tire.damping", "payload.mass", "actuator.gain", "actuator.lag",
+    "top_mount.stiffness", "top_mount.damping", "correction.susp_d2", "correction.susp_d3",
+    "correction.susp_v2", "correction.susp_v3", "correction.susp_dv", "correction.tire_d2",
+    "correction.tire_d3",
 ]
 FIXED = ["m1", "m2", "gravity", "damper.tanh_mode", "solver.step"]
 INPUTS = ["road_height", "road_velocity", "actuator_force"]
@@ -44,9 +47,11 @@ def test_model_description_has_the_variables_of_model_md(fmu_path, version):
         assert v[name].causality == "parameter" and v[name].variability == "fixed", name
     assert v["tire.lift_off"].type == "Boolean"
     assert v["damper.tanh_mode"].type == ("Int32" if version == "fmi3" else "Integer")
-    # wheel and body positions and velocities, and the actuator lag's applied force (model.md)
-    assert md.numberOfContinuousStates == 5
+    # wheel and body positions and velocities, the actuator lag's applied force (model.md) and
+    # the top mount's compression
+    assert md.numberOfContinuousStates == 6
     assert v["actuator_applied_force"].causality == "local"
+    assert v["top_mount_deflection"].causality == "local"
     assert md.numberOfEventIndicators == 0
     ex = md.defaultExperiment
     assert (float(ex.startTime), float(ex.stopTime), float(ex.stepSize)) == (0.0, 10.24, 0.001)

@@ -1,0 +1,295 @@
+//! Modelling what the library cannot name (a generic correction). When, after the named
+//! findings, the model's residual on the selection blocks of the fit segment is still more than
+//! [`super::locate::RESIDUAL_OVER_NOISE_LIMIT`] times the recording's noise, a small polynomial
+//! correction of the suspension force (in `d^2`, `d^3`, `sdot |sdot|`, `sdot^3`, `d sdot`) and of
+//! the tire force (in `Δ^2`, `Δ^3`, Δ the dynamic tire compression) is fitted: the terms are
+//! chosen by sparse regression of the residual forces (t statistic at least
+//! [`super::rank::T_MIN`]), refitted with the whole calibration on the estimation blocks and kept
+//! only if they pass the same significance rule as a named effect on the selection blocks, with
+//! their number of coefficients as the degrees of freedom (what that many parameters buy by
+//! chance). The coefficients are FMU parameters (`correction.*`), so `improved.json` runs it; it
+//! is reported as the finding `generic_correction`, with where it acts.
+
+use super::compare::{rms, Data};
+use super::confirm::{judge, State, Trial, REFIT_ITERATIONS};
+use super::fit::{Spec, Target, Transform};
+use super::library::Context;
+use super::rank::{autocorrelation_time, least_squares, T_MIN};
+use super::split::Part;
+
+/// The effect name of the generic correction in diagnosis.json.
+pub const NAME: &str = "generic_correction";
+
+/// One term: its FMI coefficient, whether it acts on the suspension (else the tire), its value.
+struct CorrectionTerm {
+    name: &'static str,
+    suspension: bool,
+    label: &'static str,
+    value: fn(d: f64, v: f64, dq: f64) -> f64,
+}
+
+const TERMS: [CorrectionTerm; 7] = [
+    CorrectionTerm {
+        name: "correction.susp_d2",
+        suspension: true,
+        label: "d^2",
+        value: |d, _, _| d * d,
+    },
+    CorrectionTerm {
+        name: "correction.susp_d3",
+        suspension: true,
+        label: "d^3",
+        value: |d, _, _| d * d * d,
+    },
+    CorrectionTerm {
+        name: "correction.susp_v2",
+        suspension: true,
+        label: "sdot |sdot|",
+        value: |_, v, _| v * v.abs(),
+    },
+    CorrectionTerm {
+        name: "correction.susp_v3",
+        suspension: true,
+        label: "sdot^3",
+        value: |_, v, _| v * v * v,
+    },
+    CorrectionTerm {
+        name: "correction.susp_dv",
+        suspension: true,
+        label: "d sdot",
+        value: |d, v, _| d * v,
+    },
+    CorrectionTerm {
+        name: "correction.tire_d2",
+        suspension: false,
+        label: "Δ^2",
+        value: |_, _, dq| dq * dq,
+    },
+    CorrectionTerm {
+        name: "correction.tire_d3",
+        suspension: false,
+        label: "Δ^3",
+        value: |_, _, dq| dq * dq * dq,
+    },
+];
+
+/// The terms the residual forces of `ctx` support, with their start values and scales: a joint
+/// least-squares fit, the weakest term (t below [`T_MIN`]) dropped until all pass.
+fn select(ctx: &Context) -> Vec<(usize, f64, f64)> {
+    let sim = ctx.sim;
+    let d0 = sim.equilibrium.d0;
+    let column = |t: &CorrectionTerm| -> Vec<f64> {
+        ctx.range
+            .clone()
+            .map(|k| {
+                (t.value)(
+                    ctx.compression(k),
+                    sim.compression_rate[k],
+                    sim.tire_compression[k] - d0,
+                )
+            })
+            .collect()
+    };
+    // Rows: the suspension residual, then the tire residual (if the wheel is measured), each
+    // weighted by its rms; a suspension term acts on the suspension rows only (an internal force
+    // cancels in m1 a1 + M2 a2, the tire residual), a tire term on the tire rows only.
+    let ws = 1.0 / rms(&ctx.susp_residual).max(1e-12);
+    let wt = ctx.tire_residual.as_ref().map(|t| 1.0 / rms(t).max(1e-12));
+    let mut y: Vec<f64> = ctx.susp_residual.iter().map(|v| v * ws).collect();
+    if let (Some(t), Some(wt)) = (&ctx.tire_residual, wt) {
+        y.extend(t.iter().map(|v| v * wt));
+    }
+    let n = ctx.range.len();
+    let mut active: Vec<usize> = (0..TERMS.len())
+        .filter(|&j| TERMS[j].suspension || wt.is_some())
+        .collect();
+    let raw: Vec<Vec<f64>> = TERMS.iter().map(column).collect();
+    let design = |j: usize| -> Vec<f64> {
+        let t = &TERMS[j];
+        let mut c: Vec<f64> = if t.suspension {
+            raw[j].iter().map(|v| v * ws).collect()
+        } else {
+            vec![0.0; n]
+        };
+        if let Some(wt) = wt {
+            c.extend(
+                raw[j]
+                    .iter()
+                    .map(|v| v * wt * if t.suspension { 0.0 } else { 1.0 }),
+            );
+        }
+        c
+    };
+    let n_eff = y.len() as f64 / autocorrelation_time(&ctx.susp_residual);
+    loop {
+        if active.is_empty() {
+            return vec![];
+        }
+        let columns: Vec<Vec<f64>> = active.iter().map(|&j| design(j)).collect();
+        let Some((beta, t, _)) = least_squares(&y, &columns, n_eff) else {
+            return vec![];
+        };
+        let weakest = (0..active.len()).min_by(|&a, &b| t[a].abs().total_cmp(&t[b].abs()));
+        match weakest {
+            Some(w) if t[w].abs() < T_MIN => {
+                active.remove(w);
+            }
+            _ => {
+                return active
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &j)| {
+                        // back to newtons per unit term
+                        let w = if TERMS[j].suspension {
+                            ws
+                        } else {
+                            wt.unwrap_or(1.0)
+                        };
+                        let coefficient = beta[i] / w;
+                        let typical = rms(&raw[j]).max(1e-300);
+                        let force = if TERMS[j].suspension {
+                            rms(&ctx.susp_residual)
+                        } else {
+                            ctx.tire_residual.as_ref().map_or(1.0, |t| rms(t))
+                        };
+                        (j, coefficient, (force / typical).max(coefficient.abs()))
+                    })
+                    .collect();
+            }
+        }
+    }
+}
+
+/// Where the correction acts, in words: its terms and the force it adds against the residual.
+fn evidence(terms: &[(usize, f64)]) -> String {
+    let susp: Vec<&str> = terms
+        .iter()
+        .filter(|(j, _)| TERMS[*j].suspension)
+        .map(|(j, _)| TERMS[*j].label)
+        .collect();
+    let tire: Vec<&str> = terms
+        .iter()
+        .filter(|(j, _)| !TERMS[*j].suspension)
+        .map(|(j, _)| TERMS[*j].label)
+        .collect();
+    let mut parts = Vec::new();
+    if !susp.is_empty() {
+        parts.push(format!("the suspension force in {}", susp.join(", ")));
+    }
+    if !tire.is_empty() {
+        parts.push(format!("the tire force in {}", tire.join(", ")));
+    }
+    format!(
+        "no named effect explains the remaining mismatch; a polynomial correction of {} (d = z1 - z2, sdot its rate, Δ = q - z1) reproduces it on data the fit did not see: physics the library does not name acts there (check: the damper's and the tire's measured curves)",
+        parts.join(" and of ")
+    )
+}
+
+/// A kept correction: its coefficients, its evidence and the model with it.
+pub struct Kept {
+    pub parameters: Vec<(&'static str, f64)>,
+    pub evidence: String,
+    pub state: State,
+}
+
+/// The generic correction on top of `current` (fitted on the estimation blocks) when the residual
+/// on the selection blocks exceeds the noise; returns the trial and, if it passes, what is kept.
+pub fn correct(
+    data: &Data,
+    ctx: &Context,
+    current: &State,
+    round: usize,
+) -> Option<(Trial, Option<Kept>)> {
+    let ratio = super::noise::selection_residual_over_noise(data, &current.comparison);
+    if ratio <= super::locate::RESIDUAL_OVER_NOISE_LIMIT {
+        return None;
+    }
+    let chosen = select(ctx);
+    if chosen.is_empty() {
+        return None;
+    }
+    let effect_specs: Vec<Spec> = chosen
+        .iter()
+        .map(|&(j, _, scale)| {
+            // Started at 0, the model as it is (a regression's coefficients from the residual
+            // forces can be far from a stable model); the regression sets the scale.
+            Spec::param(
+                TERMS[j].name,
+                0.0,
+                -100.0 * scale,
+                100.0 * scale,
+                Transform::Linear(scale),
+            )
+        })
+        .collect();
+    let mut specs = effect_specs.clone();
+    specs.extend(current.specs.iter().cloned());
+    let refit = super::calibrate::run(
+        data,
+        Part::Estimation,
+        &current.params,
+        &current.sensors,
+        current.fixed.clone(),
+        specs.clone(),
+        REFIT_ITERATIONS,
+    );
+    let Some((params, sensors, result)) = refit else {
+        return Some((
+            Trial {
+                round,
+                effect: NAME,
+                parameters: vec![],
+                fit_cost: [f64::NAN; 2],
+                delta_bic: f64::NAN,
+                selection_cost: [f64::NAN; 2],
+                body_nrmse: [f64::NAN; 2],
+                likelihood_ratio: f64::NAN,
+                accepted: false,
+                verdict: "the refit could not be simulated".into(),
+            },
+            None,
+        ));
+    };
+    let comparison = super::compare::Comparison::new(&params, &sensors, data).ok()?;
+    let values: Vec<(&'static str, f64)> = effect_specs
+        .iter()
+        .zip(&result.x)
+        .filter_map(|(s, &v)| match s.target {
+            Target::Param(n) => Some((n, v)),
+            _ => None,
+        })
+        .collect();
+    let mut trial = judge(
+        data,
+        round,
+        NAME,
+        values.clone(),
+        &current.comparison,
+        &comparison,
+        values.len(),
+    );
+    if !trial.accepted {
+        return Some((trial, None));
+    }
+    trial.verdict = "kept".into();
+    let terms: Vec<(usize, f64)> = chosen
+        .iter()
+        .zip(&values)
+        .map(|(&(j, _, _), &(_, v))| (j, v))
+        .collect();
+    let state = State {
+        params,
+        sensors,
+        specs: super::calibrate::restarted(&specs, &result.x),
+        fixed: current.fixed.clone(),
+        comparison,
+    };
+    Some((
+        trial,
+        Some(Kept {
+            parameters: values,
+            evidence: evidence(&terms),
+            state,
+        }),
+    ))
+}
