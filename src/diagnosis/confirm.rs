@@ -9,8 +9,10 @@
 //!    effect's extra free parameters, n_eff the samples over the residual's autocorrelation
 //!    time);
 //! 2. selection blocks: a likelihood-ratio test at 0.1 % (`n_eff ln(J0 / J1) > chi2_0.999(p)`), a
-//!    relative reduction of J of at least [`MIN_SELECTION_REDUCTION`], and a better body-channel
-//!    NRMSE.
+//!    reduction of J of at least [`MIN_SELECTION_REDUCTION`] of its part above the noise (J less
+//!    what the recording's noise alone leaves, [`super::noise::selection_noise`]: a real effect
+//!    in a noisy recording removes little of J but much of what is structured in it), and a
+//!    better body-channel NRMSE.
 //!
 //! Findings are added greedily: in each round every remaining candidate is refitted on top of
 //! the findings so far (in parallel threads) and the one with the lowest selection cost among
@@ -28,7 +30,7 @@ use super::split::Part;
 
 /// Required BIC improvement on the estimation blocks.
 pub const BIC_MARGIN: f64 = 10.0;
-/// Required relative reduction of the selection blocks' cost.
+/// Required reduction of the selection blocks' cost, as a share of its part above the noise.
 pub const MIN_SELECTION_REDUCTION: f64 = 0.1;
 /// Levenberg-Marquardt iterations per candidate refit.
 pub const REFIT_ITERATIONS: usize = 12;
@@ -94,6 +96,7 @@ pub fn judge(
     current: &Comparison,
     candidate: &Comparison,
     free: usize,
+    noise_floor: f64,
 ) -> Trial {
     let rec = data.rec;
     let estimation = data.split.indices(Part::Estimation);
@@ -120,10 +123,12 @@ pub fn judge(
             chi2_999(free)
         ));
     }
-    if v1 > (1.0 - MIN_SELECTION_REDUCTION) * v0 {
+    let structured = (v0 - noise_floor).max(0.0);
+    if v0 - v1 < MIN_SELECTION_REDUCTION * structured || v1 >= v0 {
         reasons.push(format!(
-            "selection-block cost reduced by {:.1} % < {:.0} %",
-            100.0 * (1.0 - v1 / v0),
+            "selection-block cost reduced by {:.1} % of its {:.4} above the noise (< {:.0} %)",
+            100.0 * (v0 - v1) / structured.max(1e-300),
+            structured,
             100.0 * MIN_SELECTION_REDUCTION
         ));
     }
@@ -233,6 +238,7 @@ pub fn confirm(
             refit(data, library[r.effect].as_ref(), r, &current, i)
         });
         let cur = &current.comparison;
+        let (_, floor) = super::noise::selection_noise(data, cur);
         let j0 = cur.cost_over(rec, &estimation);
         let v0 = cur.cost_over(rec, &selection);
         let b0 = cur.body_nrmse_over(rec, &selection);
@@ -262,6 +268,7 @@ pub fn confirm(
                 cur,
                 &r.state.comparison,
                 r.free,
+                floor,
             );
             if trial.accepted {
                 let effect = library[remaining[i].effect].as_ref();

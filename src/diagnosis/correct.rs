@@ -200,7 +200,7 @@ pub fn correct(
     current: &State,
     round: usize,
 ) -> Option<(Trial, Option<Kept>)> {
-    let ratio = super::noise::selection_residual_over_noise(data, &current.comparison);
+    let (ratio, floor) = super::noise::selection_noise(data, &current.comparison);
     if ratio <= super::locate::RESIDUAL_OVER_NOISE_LIMIT {
         return None;
     }
@@ -267,6 +267,7 @@ pub fn correct(
         &current.comparison,
         &comparison,
         values.len(),
+        floor,
     );
     if !trial.accepted {
         return Some((trial, None));

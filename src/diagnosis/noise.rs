@@ -323,15 +323,30 @@ pub fn noise_levels(data: &Data, cmp: &Comparison) -> NoiseLevels {
     levels(rec, cmp.validation(), cmp, noise_range, &samples)
 }
 
-/// The largest residual over noise of `cmp` on the selection blocks of the fit segment (for
-/// decisions: the validation data decide nothing), the noise estimated over the fit segment.
-pub fn selection_residual_over_noise(data: &Data, cmp: &Comparison) -> f64 {
+/// The noise on the selection blocks of the fit segment (for decisions: the validation data
+/// decide nothing), estimated over the fit segment with `cmp`'s residual: the largest residual
+/// over noise of the channels, and the cost (sum over the channels of NRMSE^2) the noise alone
+/// would leave there.
+pub fn selection_noise(data: &Data, cmp: &Comparison) -> (f64, f64) {
     let samples = data.split.indices(super::split::Part::Selection);
-    levels(data.rec, &cmp.fit, cmp, data.split.fit(), &samples)
+    let levels = levels(data.rec, &cmp.fit, cmp, data.split.fit(), &samples);
+    let ratio = levels
         .residual_over_noise
         .iter()
         .map(|(_, r)| *r)
-        .fold(0.0, f64::max)
+        .fold(0.0, f64::max);
+    let floor = data
+        .rec
+        .channels
+        .iter()
+        .zip(&levels.total)
+        .map(|((_, m), noise)| {
+            let mean_square =
+                samples.iter().map(|&k| m[k] * m[k]).sum::<f64>() / samples.len().max(1) as f64;
+            noise * noise / mean_square.max(f64::MIN_POSITIVE)
+        })
+        .sum();
+    (ratio, floor)
 }
 
 #[cfg(test)]

@@ -590,7 +590,7 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
             if r.kept { "yes" } else { "no" }
         );
     }
-    let _ = writeln!(s, "\nRefits with each candidate switched on (its parameters and the whole calibration free), on the estimation blocks. Kept only if the estimation-block BIC improves by more than 10, the likelihood ratio on the selection blocks exceeds the chi-square 0.1 % point, the selection-block cost (sum of NRMSE²) falls by at least 10 % and the body channel's selection-block NRMSE falls:\n");
+    let _ = writeln!(s, "\nRefits with each candidate switched on (its parameters and the whole calibration free), on the estimation blocks. Kept only if the estimation-block BIC improves by more than 10, the likelihood ratio on the selection blocks exceeds the chi-square 0.1 % point, the selection-block cost (sum of NRMSE²) falls by at least 10 % of its part above the recording's noise and the body channel's selection-block NRMSE falls:\n");
     let _ = writeln!(s, "| round | effect | parameters | ΔBIC (estimation) | selection cost | LR | verdict |\n|---|---|---|---|---|---|---|");
     for t in &d.outcome.trials {
         let _ = writeln!(

@@ -102,7 +102,11 @@ pub struct Evaluation<T = f64> {
 /// tanh (sinh / cosh) overflows to NaN beyond |x| of about 710, where tanh is plainly +-1 with a
 /// zero derivative (friction at a fast suspension stroke).
 pub fn tanh<T: Scalar>(x: T) -> T {
-    let e = if x.re() >= 0.0 { (-x * 2.0).exp() } else { (x * 2.0).exp() };
+    let e = if x.re() >= 0.0 {
+        (-x * 2.0).exp()
+    } else {
+        (x * 2.0).exp()
+    };
     let magnitude = (T::one() - e) / (T::one() + e);
     if x.re() >= 0.0 {
         magnitude
@@ -313,12 +317,17 @@ mod tests {
 
     #[test]
     fn tanh_is_exact_and_finite_for_values_and_dual_numbers() {
-        for x in [-800.0, -30.0, -1.3, -1e-9, 0.0, 2e-7, 0.4, 5.0, 711.0, 1e300] {
+        for x in [
+            -800.0, -30.0, -1.3, -1e-9, 0.0, 2e-7, 0.4, 5.0, 711.0, 1e300,
+        ] {
             let v: f64 = tanh(x);
             assert!((v - f64::tanh(x)).abs() <= 2.0 * f64::EPSILON, "{x}: {v}");
             let d = tanh(Dual64::new(x, 1.0));
             let exact = 1.0 - f64::tanh(x).powi(2);
-            assert!(d.eps.is_finite() && (d.eps - exact).abs() <= 4.0 * f64::EPSILON, "{x}: {d:?}");
+            assert!(
+                d.eps.is_finite() && (d.eps - exact).abs() <= 4.0 * f64::EPSILON,
+                "{x}: {d:?}"
+            );
         }
     }
 }
