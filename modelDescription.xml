@@ -92,16 +92,16 @@
     <Float64 name="tire_force" valueReference="11" description="Total tire force Ftire (eq. 6 with k3, tire damping, lift-off clamp)" causality="output" variability="continuous" initial="calculated" unit="N"/>
     <Float64 name="susp_force" valueReference="12" description="Total suspension force Fs + Fd + Ff + Fb + Fa, pushing body and wheel apart" causality="output" variability="continuous" initial="calculated" unit="N"/>
     <Float64 name="actuator_applied_force" valueReference="13" description="Applied actuator force Fa (state of the actuator lag: lag*Fa' = gain*actuator_force - Fa; equal to gain*actuator_force and unused while actuator.lag = 0)" causality="local" variability="continuous" initial="calculated" unit="N"/>
-    <Float64 name="road_height" valueReference="20" description="Road height q under the tire, up positive" causality="input" variability="continuous" unit="m" start="0"/>
-    <Float64 name="road_velocity" valueReference="21" description="Road vertical velocity dq/dt (feeds tire damping only)" causality="input" variability="continuous" unit="m/s" start="0"/>
-    <Float64 name="actuator_force" valueReference="22" description="Active-suspension force between body and wheel, positive pushing them apart" causality="input" variability="continuous" unit="N" start="0"/>
+    <Float64 name="road_height" valueReference="20" description="Road height q under the tire, up positive" causality="input" variability="continuous" unit="m" min="-1000" max="1000" start="0"/>
+    <Float64 name="road_velocity" valueReference="21" description="Road vertical velocity dq/dt (feeds tire damping only)" causality="input" variability="continuous" unit="m/s" min="-1000" max="1000" start="0"/>
+    <Float64 name="actuator_force" valueReference="22" description="Active-suspension force between body and wheel, positive pushing them apart" causality="input" variability="continuous" unit="N" min="-1000000" max="1000000" start="0"/>
     <Float64 name="der(wheel_pos)" valueReference="30" description="Derivative of wheel_pos" causality="local" variability="continuous" initial="calculated" unit="m/s" derivative="4"/>
     <Float64 name="der(wheel_vel)" valueReference="31" description="Derivative of wheel_vel" causality="local" variability="continuous" initial="calculated" unit="m/s2" derivative="6"/>
     <Float64 name="der(body_pos)" valueReference="32" description="Derivative of body_pos" causality="local" variability="continuous" initial="calculated" unit="m/s" derivative="3"/>
     <Float64 name="der(body_vel)" valueReference="33" description="Derivative of body_vel" causality="local" variability="continuous" initial="calculated" unit="m/s2" derivative="5"/>
     <Float64 name="der(actuator_applied_force)" valueReference="34" description="Derivative of actuator_applied_force (0 while actuator.lag = 0)" causality="local" variability="continuous" initial="calculated" unit="N/s" derivative="13"/>
-    <Float64 name="m1" valueReference="100" description="Unsprung mass (wheel, quarter car)" causality="parameter" variability="fixed" unit="kg" min="0.000000001" start="27.5"/>
-    <Float64 name="m2" valueReference="101" description="Sprung mass (body, quarter car), without payload" causality="parameter" variability="fixed" unit="kg" min="0.000000001" start="250"/>
+    <Float64 name="m1" valueReference="100" description="Unsprung mass (wheel, quarter car)" causality="parameter" variability="fixed" unit="kg" min="0.01" start="27.5"/>
+    <Float64 name="m2" valueReference="101" description="Sprung mass (body, quarter car), without payload" causality="parameter" variability="fixed" unit="kg" min="0.01" start="250"/>
     <Float64 name="spring.c1" valueReference="102" description="Spring linear stiffness (eq. 4)" causality="parameter" variability="tunable" unit="N/m" start="50000"/>
     <Float64 name="spring.c2" valueReference="103" description="Spring cubic stiffness (eq. 4)" causality="parameter" variability="tunable" unit="N/m3" start="10000"/>
     <Float64 name="tire.c3" valueReference="104" description="Tire linear radial stiffness (eq. 6)" causality="parameter" variability="tunable" unit="N/m" start="150000"/>
@@ -119,7 +119,7 @@
     <Float64 name="degradation.k2" valueReference="116" description="Damper degradation factor (1 new, 0.83 after 200 000 km)" causality="parameter" variability="tunable" min="0" start="1"/>
     <Float64 name="degradation.k3" valueReference="117" description="Tire degradation factor (1 new, 0.70 after 200 000 km)" causality="parameter" variability="tunable" min="0" start="1"/>
     <Float64 name="gravity" valueReference="118" description="Gravitational acceleration" causality="parameter" variability="fixed" unit="m/s2" min="0.000000001" start="9.81"/>
-    <Float64 name="solver.step" valueReference="119" description="Largest RK4 substep inside a communication step" causality="parameter" variability="fixed" unit="s" min="0.000000001" start="0.001"/>
+    <Float64 name="solver.step" valueReference="119" description="Largest RK4 substep inside a communication step" causality="parameter" variability="fixed" unit="s" min="0.000001" start="0.001"/>
     <Float64 name="friction.force" valueReference="120" description="Strut dry friction force Fc (smoothed by tanh(sdot/v_eps))" causality="parameter" variability="tunable" unit="N" min="0" start="0"/>
     <Float64 name="friction.v_eps" valueReference="121" description="Strut friction smoothing velocity" causality="parameter" variability="tunable" unit="m/s" min="0.000000001" start="0.005"/>
     <Float64 name="bump_stop.gap" valueReference="122" description="Free compression travel from the static equilibrium before the bump stop" causality="parameter" variability="tunable" unit="m" min="0" start="0.05"/>
@@ -127,7 +127,7 @@
     <Boolean name="tire.lift_off" valueReference="124" description="Clamp the total tire force to &gt;= 0 so the wheel can leave the road" causality="parameter" variability="tunable" start="false"/>
     <Float64 name="tire.damping" valueReference="125" description="Tire damping coefficient ct" causality="parameter" variability="tunable" unit="N.s/m" min="0" start="0"/>
     <Float64 name="payload.mass" valueReference="126" description="Payload (passengers, luggage) added to the sprung mass; negative for a body lighter than m2, down to -0.5*m2" causality="parameter" variability="tunable" unit="kg" start="0"/>
-    <Float64 name="actuator.gain" valueReference="127" description="Actuator gain: the applied force follows actuator.gain * actuator_force (either sign)" causality="parameter" variability="tunable" start="1"/>
+    <Float64 name="actuator.gain" valueReference="127" description="Actuator gain: the applied force follows actuator.gain * actuator_force (either sign)" causality="parameter" variability="tunable" min="-1000" max="1000" start="1"/>
     <Float64 name="actuator.lag" valueReference="128" description="Actuator first-order lag time constant (0: the force is applied at once)" causality="parameter" variability="tunable" unit="s" min="0" start="0"/>
   </ModelVariables>
   <ModelStructure>

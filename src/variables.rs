@@ -2,7 +2,8 @@
 //! and descriptions of every FMI variable. The FMI layers, both `modelDescription.xml` files, the
 //! parameter files and the documentation are all derived from it.
 
-use crate::model::{Params, TanhMode};
+use crate::model::integrator::MAX_VELOCITY;
+use crate::model::{Inputs, Params, TanhMode};
 
 /// FMI model identifier: the shared library's name inside the FMU (`QuarterCar.so`).
 pub const MODEL_IDENTIFIER: &str = "QuarterCar";
@@ -376,8 +377,33 @@ const fn param(
 
 use Variability::{Fixed, Tunable};
 
+/// The declared minimum of a quantity that must be positive but has no physical lower bound of
+/// its own (a length scale, a velocity scale, gravity).
 const POS: Option<f64> = Some(1e-9);
 const NONNEG: Option<f64> = Some(0.0);
+
+/// Declared minimum of `m1` and `m2` [kg]: 10 g is no vehicle, not even a scale model. Above it an
+/// acceleration `F / m` is finite for every force below about 1e306 N (`5e-324` kg made
+/// `wheel_accel` -inf).
+pub const MIN_MASS: f64 = 0.01;
+/// Declared minimum of `solver.step` [s]: a 1 s communication step is then 10^6 RK4 substeps,
+/// about 0.25 s of CPU on the project's machine (measured; `1e-9` took over 100 s, a hang for an
+/// importer). The FMI layer's cap on substeps per call is the same 10^6.
+pub const MIN_SOLVER_STEP: f64 = 1e-6;
+/// Declared range of `road_height` [m], either sign: the road is measured from the static
+/// equilibrium at initialization, and a road more than 1 km above or below it is not a road
+/// profile (`1e300` made every output NaN).
+pub const MAX_ROAD_HEIGHT: f64 = 1e3;
+/// Declared range of `actuator_force` [N], either sign: 1 MN (100 tonnes-force) between a quarter
+/// car's body and wheel is no actuator.
+pub const MAX_ACTUATOR_COMMAND: f64 = 1e6;
+/// Declared range of `actuator.gain` [1], either sign. With [`MAX_ACTUATOR_COMMAND`] it bounds the
+/// applied force `|gain * actuator_force|` by [`crate::model::integrator::MAX_APPLIED_FORCE`].
+pub const MAX_ACTUATOR_GAIN: f64 = 1e3;
+
+const fn range(max: f64) -> (Option<f64>, Option<f64>) {
+    (Some(-max), Some(max))
+}
 
 /// Every variable, in value-reference order. Outputs follow model.md's list; `Outputs::NAMES`
 /// gives the same order.
@@ -397,18 +423,27 @@ pub const VARIABLES: &[Variable] = &[
     output("susp_force", 12, 11, "N", "Total suspension force Fs + Fd + Ff + Fb + Fa, pushing body and wheel apart"),
     var("actuator_applied_force", 13, Causality::Local, Variability::Continuous, Slot::State(4), Some("N"), "Applied actuator force Fa (state of the actuator lag: lag*Fa' = gain*actuator_force - Fa; equal to gain*actuator_force and unused while actuator.lag = 0)"),
     Variable {
-        ty: VarType::Real,
+        min: range(MAX_ROAD_HEIGHT).0,
+        max: range(MAX_ROAD_HEIGHT).1,
         ..var("road_height", 20, Causality::Input, Variability::Continuous, Slot::Input(Input::RoadHeight), Some("m"), "Road height q under the tire, up positive")
     },
-    var("road_velocity", 21, Causality::Input, Variability::Continuous, Slot::Input(Input::RoadVelocity), Some("m/s"), "Road vertical velocity dq/dt (feeds tire damping only)"),
-    var("actuator_force", 22, Causality::Input, Variability::Continuous, Slot::Input(Input::ActuatorForce), Some("N"), "Active-suspension force between body and wheel, positive pushing them apart"),
+    Variable {
+        min: range(MAX_VELOCITY).0,
+        max: range(MAX_VELOCITY).1,
+        ..var("road_velocity", 21, Causality::Input, Variability::Continuous, Slot::Input(Input::RoadVelocity), Some("m/s"), "Road vertical velocity dq/dt (feeds tire damping only)")
+    },
+    Variable {
+        min: range(MAX_ACTUATOR_COMMAND).0,
+        max: range(MAX_ACTUATOR_COMMAND).1,
+        ..var("actuator_force", 22, Causality::Input, Variability::Continuous, Slot::Input(Input::ActuatorForce), Some("N"), "Active-suspension force between body and wheel, positive pushing them apart")
+    },
     var("der(wheel_pos)", 30, Causality::Local, Variability::Continuous, Slot::Derivative(0), Some("m/s"), "Derivative of wheel_pos"),
     var("der(wheel_vel)", 31, Causality::Local, Variability::Continuous, Slot::Derivative(1), Some("m/s2"), "Derivative of wheel_vel"),
     var("der(body_pos)", 32, Causality::Local, Variability::Continuous, Slot::Derivative(2), Some("m/s"), "Derivative of body_pos"),
     var("der(body_vel)", 33, Causality::Local, Variability::Continuous, Slot::Derivative(3), Some("m/s2"), "Derivative of body_vel"),
     var("der(actuator_applied_force)", 34, Causality::Local, Variability::Continuous, Slot::Derivative(4), Some("N/s"), "Derivative of actuator_applied_force (0 while actuator.lag = 0)"),
-    param("m1", 100, Param::M1, Fixed, Some("kg"), POS, "Unsprung mass (wheel, quarter car)"),
-    param("m2", 101, Param::M2, Fixed, Some("kg"), POS, "Sprung mass (body, quarter car), without payload"),
+    param("m1", 100, Param::M1, Fixed, Some("kg"), Some(MIN_MASS), "Unsprung mass (wheel, quarter car)"),
+    param("m2", 101, Param::M2, Fixed, Some("kg"), Some(MIN_MASS), "Sprung mass (body, quarter car), without payload"),
     param("spring.c1", 102, Param::C1, Tunable, Some("N/m"), None, "Spring linear stiffness (eq. 4)"),
     param("spring.c2", 103, Param::C2, Tunable, Some("N/m3"), None, "Spring cubic stiffness (eq. 4)"),
     param("tire.c3", 104, Param::C3, Tunable, Some("N/m"), None, "Tire linear radial stiffness (eq. 6)"),
@@ -431,7 +466,7 @@ pub const VARIABLES: &[Variable] = &[
     param("degradation.k2", 116, Param::K2, Tunable, None, NONNEG, "Damper degradation factor (1 new, 0.83 after 200 000 km)"),
     param("degradation.k3", 117, Param::K3, Tunable, None, NONNEG, "Tire degradation factor (1 new, 0.70 after 200 000 km)"),
     param("gravity", 118, Param::Gravity, Fixed, Some("m/s2"), POS, "Gravitational acceleration"),
-    param("solver.step", 119, Param::SolverStep, Fixed, Some("s"), POS, "Largest RK4 substep inside a communication step"),
+    param("solver.step", 119, Param::SolverStep, Fixed, Some("s"), Some(MIN_SOLVER_STEP), "Largest RK4 substep inside a communication step"),
     param("friction.force", 120, Param::FrictionForce, Tunable, Some("N"), NONNEG, "Strut dry friction force Fc (smoothed by tanh(sdot/v_eps))"),
     param("friction.v_eps", 121, Param::FrictionVEps, Tunable, Some("m/s"), POS, "Strut friction smoothing velocity"),
     param("bump_stop.gap", 122, Param::BumpStopGap, Tunable, Some("m"), NONNEG, "Free compression travel from the static equilibrium before the bump stop"),
@@ -442,7 +477,10 @@ pub const VARIABLES: &[Variable] = &[
     },
     param("tire.damping", 125, Param::TireDamping, Tunable, Some("N.s/m"), NONNEG, "Tire damping coefficient ct"),
     param("payload.mass", 126, Param::PayloadMass, Tunable, Some("kg"), None, "Payload (passengers, luggage) added to the sprung mass; negative for a body lighter than m2, down to -0.5*m2"),
-    param("actuator.gain", 127, Param::ActuatorGain, Tunable, None, None, "Actuator gain: the applied force follows actuator.gain * actuator_force (either sign)"),
+    Variable {
+        max: range(MAX_ACTUATOR_GAIN).1,
+        ..param("actuator.gain", 127, Param::ActuatorGain, Tunable, None, range(MAX_ACTUATOR_GAIN).0, "Actuator gain: the applied force follows actuator.gain * actuator_force (either sign)")
+    },
     param("actuator.lag", 128, Param::ActuatorLag, Tunable, Some("s"), NONNEG, "Actuator first-order lag time constant (0: the force is applied at once)"),
 ];
 
@@ -454,6 +492,71 @@ pub fn by_vr(vr: u32) -> Option<&'static Variable> {
 /// The variable named `name`.
 pub fn by_name(name: &str) -> Option<&'static Variable> {
     VARIABLES.iter().find(|v| v.name == name)
+}
+
+impl Variable {
+    /// Checks `x` against the variable's declared range (the `min` and `max` of both
+    /// modelDescriptions): finite, and `min <= x <= max` where declared. The one range check of
+    /// the project: the FMI setters, [`Params::validate`], [`check_inputs`] and the FMU state's
+    /// deserialization all call it. The message names the variable, the value and the bound.
+    pub fn check_range(&self, x: f64) -> Result<(), String> {
+        let unit = self.unit.map(|u| format!(" {u}")).unwrap_or_default();
+        if !x.is_finite() {
+            return Err(format!("{} = {x} is not finite", self.name));
+        }
+        if let Some(min) = self.min.filter(|min| x < *min) {
+            return Err(format!(
+                "{} = {}{unit} is below its declared minimum {}{unit}",
+                self.name,
+                show(x),
+                show(min)
+            ));
+        }
+        if let Some(max) = self.max.filter(|max| x > *max) {
+            return Err(format!(
+                "{} = {}{unit} is above its declared maximum {}{unit}",
+                self.name,
+                show(x),
+                show(max)
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A number for a message: plain between 1e-3 and 1e6, in exponent form outside (`5e-324`, not
+/// 324 digits).
+pub fn show(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// The variable of an input.
+pub fn input_variable(input: Input) -> &'static Variable {
+    VARIABLES
+        .iter()
+        .find(|v| v.slot == Slot::Input(input))
+        .expect("every input is in the table")
+}
+
+/// The value of an input.
+pub fn input_value(u: &Inputs, input: Input) -> f64 {
+    match input {
+        Input::RoadHeight => u.road_height,
+        Input::RoadVelocity => u.road_velocity,
+        Input::ActuatorForce => u.actuator_force,
+    }
+}
+
+/// Checks every input against its declared range ([`Variable::check_range`]).
+pub fn check_inputs(u: &Inputs) -> Result<(), String> {
+    for input in [Input::RoadHeight, Input::RoadVelocity, Input::ActuatorForce] {
+        input_variable(input).check_range(input_value(u, input))?;
+    }
+    Ok(())
 }
 
 /// The parameters, in table order.

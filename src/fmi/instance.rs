@@ -7,8 +7,11 @@
 
 use std::borrow::Cow;
 
+use crate::model::integrator::substep_count;
 use crate::model::{Inputs, Model, ModelError, Params, State};
-use crate::variables::{by_vr, Causality, Input, Slot, VarType, Variability, Variable};
+use crate::variables::{
+    by_vr, input_value, show, Causality, Input, Slot, VarType, Variability, Variable, VARIABLES,
+};
 
 use super::jacobian::{self, Known, Unknown};
 use super::state::Snapshot;
@@ -19,6 +22,10 @@ use super::{refuse, Failure, Log, Outcome, Status};
 pub const N_STATES: usize = crate::model::forces::N_STATES;
 /// Number of event indicators: all forces are continuous in the state.
 pub const N_EVENT_INDICATORS: usize = 0;
+/// Most RK4 substeps one `DoStep` takes: a 1 s step at the declared minimum `solver.step`
+/// (1e-6 s), about 0.25 s of CPU on the project's machine. A longer step is refused, so that no
+/// call of a legal communication step size (h = 1e10 s, 1e300 s) hangs the importer.
+pub const MAX_SUBSTEPS_PER_STEP: usize = 1_000_000;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Version {
@@ -396,7 +403,10 @@ impl Instance {
     }
 
     /// Reads the variables `vrs` of type `ty`, handing each value to `put(index, value)`
-    /// (Integers and Booleans as their codes). All references are checked before any is read.
+    /// (Integers and Booleans as their codes). All references are checked before any is read, and
+    /// every value is checked to be finite before any is handed out: a value that is not (an
+    /// output or derivative the model cannot evaluate at the current state, inputs and
+    /// parameters) refuses the call with a message naming the variable; nothing is written.
     pub fn get(&self, vrs: &[u32], ty: VarType, mut put: impl FnMut(usize, f64)) -> Outcome {
         let type_name = self.type_name(ty);
         // Check every reference first (nothing is written on error), without allocating.
@@ -412,17 +422,23 @@ impl Instance {
         let outputs = view.as_ref().map(|m| m.outputs().values());
         let derivatives = view.as_ref().map(|m| m.derivatives());
         let states = view.as_ref().map(|m| *m.state());
-        for (i, &vr) in vrs.iter().enumerate() {
+        let value = |v: &Variable| match v.slot {
+            Slot::Time => self.time(),
+            Slot::Param(p) => p.get(self.params()),
+            Slot::Input(input) => input_value(self.inputs(), input),
+            Slot::Output(k) => outputs.map_or(f64::NAN, |o| o[k]),
+            Slot::Derivative(k) => derivatives.map_or(f64::NAN, |d| d[k]),
+            Slot::State(k) => states.map_or(f64::NAN, |x| x[k]),
+        };
+        for &vr in vrs {
             let v = self.variable(vr, Some(ty), type_name)?;
-            let value = match v.slot {
-                Slot::Time => self.time(),
-                Slot::Param(p) => p.get(self.params()),
-                Slot::Input(input) => input_value(self.inputs(), input),
-                Slot::Output(k) => outputs.map_or(f64::NAN, |o| o[k]),
-                Slot::Derivative(k) => derivatives.map_or(f64::NAN, |d| d[k]),
-                Slot::State(k) => states.map_or(f64::NAN, |x| x[k]),
-            };
-            put(i, value);
+            let x = value(v);
+            if !x.is_finite() {
+                return refuse(not_finite(v, x, self.time()));
+            }
+        }
+        for (i, &vr) in vrs.iter().enumerate() {
+            put(i, value(self.variable(vr, Some(ty), type_name)?));
         }
         Ok(Status::Ok)
     }
@@ -432,7 +448,10 @@ impl Instance {
     /// Inputs may be set in every mode the table allows; fixed parameters only before
     /// `ExitInitializationMode`; tunable parameters also later, except in Continuous-Time Mode
     /// (then validated at once, `s0`/`D0` kept). Outputs, locals and the time are not settable.
-    /// NaN and infinite values are refused. All or nothing: on any error no value is applied.
+    /// NaN, infinite values and values outside the declared `min`/`max` are refused at once; the
+    /// rules between parameters (`payload.mass >= -0.5 m2`) are checked when the model is
+    /// initialized, or at once for a running model. All or nothing: on any error no value is
+    /// applied.
     pub fn set(&mut self, vrs: &[u32], ty: VarType, value: impl Fn(usize) -> f64) -> Outcome {
         let type_name = self.type_name(ty);
         let running = matches!(self.core, Core::Running(_));
@@ -443,12 +462,9 @@ impl Instance {
             let v = self.variable(vr, Some(ty), type_name)?;
             let x = value(i);
             let what = || format!("{} (value reference {vr})", v.name);
-            if !x.is_finite() {
-                return refuse(format!("{} = {x} is not finite; not applied", what()));
-            }
             match (v.causality, v.slot) {
-                (Causality::Input, Slot::Input(input)) => set_input(&mut inputs, input, x),
-                (Causality::Parameter, Slot::Param(p)) => {
+                (Causality::Input, Slot::Input(_)) => {}
+                (Causality::Parameter, Slot::Param(_)) => {
                     if v.variability == Variability::Fixed && running {
                         return refuse(format!(
                             "{} is a fixed parameter: it can only be set before ExitInitializationMode",
@@ -461,9 +477,6 @@ impl Instance {
                             what()
                         ));
                     }
-                    p.set(&mut params, x)
-                        .map_err(|e| Failure::Refused(format!("{}: {e}", what())))?;
-                    params_changed = true;
                 }
                 (causality, _) => {
                     return refuse(format!(
@@ -471,6 +484,20 @@ impl Instance {
                         what()
                     ));
                 }
+            }
+            // The declared range of the variable table: NaN, infinities and values outside
+            // min/max are refused here, before anything is applied.
+            v.check_range(x).map_err(|e| {
+                Failure::Refused(format!("{e} (value reference {vr}); not applied"))
+            })?;
+            match v.slot {
+                Slot::Input(input) => set_input(&mut inputs, input, x),
+                Slot::Param(p) => {
+                    p.set(&mut params, x)
+                        .map_err(|e| Failure::Refused(format!("{}: {e}", what())))?;
+                    params_changed = true;
+                }
+                _ => unreachable!("only inputs and parameters get here"),
             }
         }
         match &mut self.core {
@@ -506,6 +533,26 @@ impl Instance {
         if !(h > 0.0 && h.is_finite()) {
             return refuse(format!("communicationStepSize {h} must be finite and > 0"));
         }
+        if !(t + h).is_finite() {
+            return refuse(format!(
+                "the step from t = {t} s over h = {h} s ends at a time that is not finite"
+            ));
+        }
+        // substep_count's n = ceil(h / solver.step - 1e-6) <= MAX exactly when this ratio is at
+        // most MAX + 1e-6 (also for a ratio that overflows to infinity).
+        let step = self.params().solver_step;
+        let ratio = h / step;
+        if ratio.is_nan() || ratio > MAX_SUBSTEPS_PER_STEP as f64 + 1e-6 {
+            return refuse(format!(
+                "communicationStepSize {} s needs {} RK4 substeps of solver.step = {} s; one doStep \
+                 takes at most {} (about a quarter of a second of CPU): take shorter communication steps",
+                show(h),
+                show(ratio.ceil()),
+                show(step),
+                show(MAX_SUBSTEPS_PER_STEP as f64)
+            ));
+        }
+        debug_assert!(substep_count(h, step) <= MAX_SUBSTEPS_PER_STEP);
         if let Some(stop) = self.stop_time {
             if t + h > stop + 1e-9 * stop.abs().max(1.0) {
                 return refuse(format!(
@@ -564,16 +611,35 @@ impl Instance {
         Ok(Status::Ok)
     }
 
+    /// The continuous states; refused (nothing written) if one is not finite.
     pub fn continuous_states(&self, out: &mut [f64]) -> Outcome {
         Self::check_n_states(out.len())?;
-        out.copy_from_slice(self.view()?.state());
+        let x = *self.view()?.state();
+        self.finite_vector(&x, state_variable)?;
+        out.copy_from_slice(&x);
         Ok(Status::Ok)
     }
 
+    /// The state derivatives; refused (nothing written) if one is not finite, e.g. at a state set
+    /// far outside the physical range.
     pub fn derivatives(&self, out: &mut [f64]) -> Outcome {
         Self::check_n_states(out.len())?;
-        out.copy_from_slice(&self.view()?.derivatives());
+        let der = self.view()?.derivatives();
+        self.finite_vector(&der, derivative_variable)?;
+        out.copy_from_slice(&der);
         Ok(Status::Ok)
+    }
+
+    /// Refuses a vector of values to be returned if one is not finite, naming its variable.
+    fn finite_vector(
+        &self,
+        values: &[f64],
+        variable: impl Fn(usize) -> &'static Variable,
+    ) -> Result<(), Failure> {
+        match values.iter().position(|x| !x.is_finite()) {
+            Some(i) => refuse(not_finite(variable(i), values[i], self.time())),
+            None => Ok(()),
+        }
     }
 
     /// Nominal values of the states: 1 (the modelDescription declares no other nominal).
@@ -643,8 +709,12 @@ impl Instance {
                 u.len()
             ));
         }
+        check_seed(seed)?;
         let model = self.view()?;
-        jacobian::directional(&model, &k, seed, &u, out);
+        let mut values = vec![0.0; out.len()];
+        jacobian::directional(&model, &k, seed, &u, &mut values);
+        finite_sensitivities(&values, unknowns, "directional derivative of", self.time())?;
+        out.copy_from_slice(&values);
         Ok(Status::Ok)
     }
 
@@ -666,8 +736,17 @@ impl Instance {
                 k.len()
             ));
         }
+        check_seed(seed)?;
         let model = self.view()?;
-        jacobian::adjoint(&model, &u, seed, &k, out);
+        let mut values = vec![0.0; out.len()];
+        jacobian::adjoint(&model, &u, seed, &k, &mut values);
+        finite_sensitivities(
+            &values,
+            knowns,
+            "adjoint derivative with respect to",
+            self.time(),
+        )?;
+        out.copy_from_slice(&values);
         Ok(Status::Ok)
     }
 
@@ -708,12 +787,50 @@ fn model_failure(e: ModelError) -> Failure {
     }
 }
 
-pub(crate) fn input_value(u: &Inputs, input: Input) -> f64 {
-    match input {
-        Input::RoadHeight => u.road_height,
-        Input::RoadVelocity => u.road_velocity,
-        Input::ActuatorForce => u.actuator_force,
+/// The variable of continuous state `i` (the one whose derivative is `der(...)` `i`).
+fn state_variable(i: usize) -> &'static Variable {
+    crate::model_description::state_of(derivative_variable(i)).expect("a derivative has a state")
+}
+
+/// The variable `der(...)` of continuous state `i`.
+fn derivative_variable(i: usize) -> &'static Variable {
+    VARIABLES
+        .iter()
+        .find(|v| v.slot == Slot::Derivative(i))
+        .expect("every derivative is in the table")
+}
+
+/// Directional and adjoint derivatives take finite seeds only.
+fn check_seed(seed: &[f64]) -> Result<(), Failure> {
+    match seed.iter().position(|x| !x.is_finite()) {
+        Some(i) => refuse(format!("seed {i} = {} is not finite", seed[i])),
+        None => Ok(()),
     }
+}
+
+/// Refuses sensitivities that are not finite (a seed too large, or a state where the model has no
+/// finite derivative), naming the variable of the first one.
+fn finite_sensitivities(values: &[f64], vrs: &[u32], what: &str, t: f64) -> Result<(), Failure> {
+    match values.iter().position(|x| !x.is_finite()) {
+        Some(i) => {
+            let name = by_vr(vrs[i]).map_or("?", |v| v.name);
+            refuse(format!(
+                "the {what} {name} (value reference {}) = {} is not finite at t = {t} s: \
+                 the seed is too large or the model has no finite derivative at the current state, inputs and parameters",
+                vrs[i], values[i]
+            ))
+        }
+        None => Ok(()),
+    }
+}
+
+/// The refusal of a getter whose value is not finite.
+fn not_finite(v: &Variable, x: f64, t: f64) -> String {
+    format!(
+        "{} (value reference {}) = {x} is not finite at t = {t} s: the model cannot be evaluated \
+         at the current state, inputs and parameters",
+        v.name, v.vr
+    )
 }
 
 fn set_input(u: &mut Inputs, input: Input, x: f64) {
@@ -770,14 +887,22 @@ mod tests {
         // body_pos at the equilibrium follows the road; accelerations vanish there.
         assert_eq!(get1(&inst, 3), 0.01);
         assert!(get1(&inst, 1).abs() < 1e-9);
-        // A non-physical set is accepted until initialization, but outputs cannot be computed.
-        inst.set(&[100], VarType::Real, |_| -1.0).unwrap();
-        assert_eq!(get1(&inst, 100), -1.0);
+        // A value outside its declared range is refused at once and not applied.
+        let msg = refused(inst.set(&[100], VarType::Real, |_| -1.0));
+        assert!(
+            msg.contains("m1") && msg.contains("minimum 0.01 kg"),
+            "{msg}"
+        );
+        assert_eq!(get1(&inst, 100), 27.5);
+        // A rule between parameters is accepted until the model is evaluated (the importer may
+        // set m2 after payload.mass), but then outputs cannot be computed.
+        inst.set(&[126], VarType::Real, |_| -200.0).unwrap();
+        assert_eq!(get1(&inst, 126), -200.0);
         let msg = refused(inst.get(&[1], VarType::Real, |_, _| ()));
-        assert!(msg.contains("m1"), "{msg}");
+        assert!(msg.contains("payload.mass"), "{msg}");
         inst.enter_initialization_mode().unwrap();
         match inst.exit_initialization_mode() {
-            Err(Failure::Failed(m)) => assert!(m.contains("m1"), "{m}"),
+            Err(Failure::Failed(m)) => assert!(m.contains("payload.mass"), "{m}"),
             other => panic!("{other:?}"),
         }
     }

@@ -194,7 +194,13 @@ impl Snapshot {
         );
         let running_mode = !matches!(mode, Mode::Instantiated | Mode::InitializationMode);
         let core = match phase {
-            0 if setup_mode => Core::Setup { params, inputs },
+            0 if setup_mode => {
+                // Before initialization only the declared ranges hold (the rules between
+                // parameters are checked when the model is initialized), as for the setters.
+                params.check_declared_ranges().map_err(|e| e.to_string())?;
+                crate::variables::check_inputs(&inputs)?;
+                Core::Setup { params, inputs }
+            }
             1 if running_mode => Core::Running(
                 Model::restore(params, Equilibrium { s0, d0 }, state, inputs, time, warned)
                     .map_err(|e| e.to_string())?,

@@ -1,13 +1,25 @@
 //! Fixed-step classical RK4 with substeps that land exactly on each communication point (model.md
 //! "Numerics").
 
-use super::forces::{derivatives, Equilibrium, Inputs, State, BODY_POS, WHEEL_POS};
+use super::forces::{
+    derivatives, Equilibrium, Inputs, State, ACTUATOR_FORCE, BODY_POS, BODY_VEL, WHEEL_POS,
+    WHEEL_VEL,
+};
 use super::params::Params;
 use super::ModelError;
+use crate::variables::show;
 
 /// Largest displacement of body or wheel relative to the road under the tire [m] before a state
 /// counts as diverged.
 pub const MAX_DISPLACEMENT: f64 = 1.0;
+/// Largest vertical speed of body or wheel [m/s] before a state counts as diverged: 1 km/s, three
+/// times the speed of sound in air, is no suspension motion whatever the parameters (the wheel
+/// hop of a 1 m displacement at 14 Hz is 90 m/s). Also the declared range of `road_velocity`.
+pub const MAX_VELOCITY: f64 = 1.0e3;
+/// Largest applied actuator force `|Fa|` [N] before the actuator state counts as diverged: the
+/// largest `|actuator.gain * actuator_force|` the declared ranges allow (1e3 * 1e6 N).
+pub const MAX_APPLIED_FORCE: f64 =
+    crate::variables::MAX_ACTUATOR_GAIN * crate::variables::MAX_ACTUATOR_COMMAND;
 
 /// Number of equal substeps for a communication step `h`: `max(1, ceil(h / solver_step - 1e-6))`.
 /// The tolerance keeps `h = 0.0010000000000000002` with a 1 ms solver step one substep.
@@ -41,7 +53,9 @@ pub fn rk4_step(
     std::array::from_fn(|i| x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
 }
 
-/// Checks a state for divergence: non-finite, or a displacement beyond [`MAX_DISPLACEMENT`].
+/// Checks a state for divergence: non-finite, a displacement beyond [`MAX_DISPLACEMENT`] from the
+/// road, a speed beyond [`MAX_VELOCITY`], or an applied actuator force beyond
+/// [`MAX_APPLIED_FORCE`].
 pub fn check_state(x: &State, t: f64, road_height: f64) -> Result<(), ModelError> {
     if x.iter().any(|v| !v.is_finite()) {
         return Err(ModelError::Diverged(format!(
@@ -52,10 +66,30 @@ pub fn check_state(x: &State, t: f64, road_height: f64) -> Result<(), ModelError
         let rel = x[i] - road_height;
         if rel.abs() > MAX_DISPLACEMENT {
             return Err(ModelError::Diverged(format!(
-                "the {name} moved {rel:.3} m from the road at t = {t} s (limit {MAX_DISPLACEMENT} m): \
-                 the simulation diverged"
+                "the {name} moved {} m from the road at t = {t} s (limit {MAX_DISPLACEMENT} m): \
+                 the simulation diverged",
+                show(rel)
             )));
         }
+    }
+    for (name, i) in [("wheel_vel", WHEEL_VEL), ("body_vel", BODY_VEL)] {
+        if x[i].abs() > MAX_VELOCITY {
+            return Err(ModelError::Diverged(format!(
+                "{name} = {} m/s at t = {t} s is beyond the physical limit {} m/s: \
+                 the simulation diverged",
+                show(x[i]),
+                show(MAX_VELOCITY)
+            )));
+        }
+    }
+    let fa = x[ACTUATOR_FORCE];
+    if fa.abs() > MAX_APPLIED_FORCE {
+        return Err(ModelError::Diverged(format!(
+            "actuator_applied_force = {} N at t = {t} s is beyond the largest applied force {} N \
+             (|actuator.gain * actuator_force| within their declared ranges): the simulation diverged",
+            show(fa),
+            show(MAX_APPLIED_FORCE)
+        )));
     }
     Ok(())
 }
@@ -102,5 +136,29 @@ mod tests {
         assert_eq!(substep_count(0.01, 0.001), 10);
         assert_eq!(substep_count(0.0015, 0.001), 2);
         assert_eq!(substep_count(1e-6, 0.001), 1);
+        // A 1 s step at the declared minimum solver.step is 10^6 substeps, not one more.
+        assert_eq!(
+            substep_count(1.0, crate::variables::MIN_SOLVER_STEP),
+            1_000_000
+        );
+    }
+
+    #[test]
+    fn divergence_covers_velocities_and_the_actuator_state() {
+        let ok = [0.5, -999.0, -0.5, 999.0, -0.99e9];
+        check_state(&ok, 0.0, 0.0).unwrap();
+        for (i, bad, word) in [
+            (0, 1.5, "wheel moved"),
+            (2, -1.5, "body moved"),
+            (1, 1e160, "wheel_vel"),
+            (3, -1.001e3, "body_vel"),
+            (4, 2e9, "actuator_applied_force"),
+            (3, f64::NAN, "non-finite"),
+        ] {
+            let mut x = [0.0; 5];
+            x[i] = bad;
+            let msg = check_state(&x, 0.0, 0.0).unwrap_err().to_string();
+            assert!(msg.contains(word) && msg.contains("diverged"), "{msg}");
+        }
     }
 }

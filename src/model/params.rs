@@ -142,75 +142,13 @@ impl Params {
     }
 
     /// Checks that the set describes a physical quarter car. Returns the first violated rule.
+    ///
+    /// Every parameter must lie in its declared range, the `min`/`max` of the variable table
+    /// ([`Params::check_declared_ranges`], the same check as the FMI setters'). The rules that the
+    /// table cannot express, because they relate two parameters, are checked here:
+    /// - `payload.mass >= -0.5 * m2` (a body lighter than the nominal, down to half of it).
     pub fn validate(&self) -> Result<(), ModelError> {
-        let all = [
-            ("m1", self.m1),
-            ("m2", self.m2),
-            ("spring.c1", self.c1),
-            ("spring.c2", self.c2),
-            ("tire.c3", self.c3),
-            ("tire.c4", self.c4),
-            ("tire.c5", self.c5),
-            ("damper.x1", self.x1),
-            ("damper.x2", self.x2),
-            ("damper.x3", self.x3),
-            ("damper.x4", self.x4),
-            ("damper.x5", self.x5),
-            ("damper.x6", self.x6),
-            ("damper.sigma_dz", self.sigma_dz),
-            ("degradation.k1", self.k1),
-            ("degradation.k2", self.k2),
-            ("degradation.k3", self.k3),
-            ("gravity", self.gravity),
-            ("solver.step", self.solver_step),
-            ("friction.force", self.friction_force),
-            ("friction.v_eps", self.friction_v_eps),
-            ("bump_stop.gap", self.bump_stop_gap),
-            ("bump_stop.stiffness", self.bump_stop_stiffness),
-            ("tire.damping", self.tire_damping),
-            ("payload.mass", self.payload_mass),
-            ("actuator.gain", self.actuator_gain),
-            ("actuator.lag", self.actuator_lag),
-        ];
-        for (name, value) in all {
-            if !value.is_finite() {
-                return Err(ModelError::NonPhysical(format!(
-                    "{name} = {value} is not finite"
-                )));
-            }
-        }
-        let positive = [
-            ("m1", self.m1),
-            ("m2", self.m2),
-            ("damper.sigma_dz", self.sigma_dz),
-            ("gravity", self.gravity),
-            ("solver.step", self.solver_step),
-            ("friction.v_eps", self.friction_v_eps),
-        ];
-        for (name, value) in positive {
-            if value <= 0.0 {
-                return Err(ModelError::NonPhysical(format!(
-                    "{name} = {value} must be > 0"
-                )));
-            }
-        }
-        let non_negative = [
-            ("degradation.k1", self.k1),
-            ("degradation.k2", self.k2),
-            ("degradation.k3", self.k3),
-            ("friction.force", self.friction_force),
-            ("bump_stop.gap", self.bump_stop_gap),
-            ("bump_stop.stiffness", self.bump_stop_stiffness),
-            ("tire.damping", self.tire_damping),
-            ("actuator.lag", self.actuator_lag),
-        ];
-        for (name, value) in non_negative {
-            if value < 0.0 {
-                return Err(ModelError::NonPhysical(format!(
-                    "{name} = {value} must be >= 0"
-                )));
-            }
-        }
+        self.check_declared_ranges()?;
         // A body lighter than the nominal is a negative payload, down to half the nominal mass.
         if self.payload_mass < -0.5 * self.m2 {
             return Err(ModelError::NonPhysical(format!(
@@ -218,6 +156,16 @@ impl Params {
                 self.payload_mass,
                 -0.5 * self.m2
             )));
+        }
+        Ok(())
+    }
+
+    /// Checks every parameter against its declared range in the variable table
+    /// ([`crate::variables::Variable::check_range`]): finite, `>= min`, `<= max`.
+    pub fn check_declared_ranges(&self) -> Result<(), ModelError> {
+        for (v, p) in crate::variables::parameters() {
+            v.check_range(p.get(self))
+                .map_err(ModelError::NonPhysical)?;
         }
         Ok(())
     }
@@ -276,5 +224,69 @@ mod tests {
             .contains("tire.damping"));
         Params::plausible().validate().unwrap();
         Params::paper_table1().validate().unwrap();
+    }
+
+    #[test]
+    fn validation_uses_the_declared_minimum_not_zero() {
+        // 5e-324 kg is > 0 but far below the declared 0.01 kg: it made wheel_accel -inf.
+        let min = crate::variables::by_name("m1").unwrap().min.unwrap();
+        for m1 in [5e-324, 0.5 * min, -0.0] {
+            let msg = Params {
+                m1,
+                ..Params::plausible()
+            }
+            .validate()
+            .unwrap_err()
+            .to_string();
+            assert!(
+                msg.contains("m1") && msg.contains("minimum 0.01 kg"),
+                "{msg}"
+            );
+        }
+        Params {
+            m1: min,
+            m2: min,
+            ..Params::plausible()
+        }
+        .validate()
+        .unwrap();
+        let step = crate::variables::by_name("solver.step")
+            .unwrap()
+            .min
+            .unwrap();
+        let msg = Params {
+            solver_step: 0.999 * step,
+            ..Params::plausible()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(
+            msg.contains("solver.step") && msg.contains("minimum 1e-6 s"),
+            "{msg}"
+        );
+        let msg = Params {
+            actuator_gain: 1e300,
+            ..Params::plausible()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(
+            msg.contains("actuator.gain") && msg.contains("maximum"),
+            "{msg}"
+        );
+        // The relative rule the table cannot express.
+        let msg = Params {
+            payload_mass: -126.0,
+            ..Params::plausible()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(
+            msg.contains("payload.mass") && msg.contains("-0.5 * m2"),
+            "{msg}"
+        );
     }
 }

@@ -269,8 +269,17 @@ impl Model {
 impl Model {
     /// After an integrator step taken by the importer (Model Exchange): fails on a diverged
     /// state and raises the cubic tanh's range warning once, exactly as [`Model::do_step`] does.
+    /// It checks the state (finite, displacements, velocities and the actuator state within their
+    /// limits) and that the state derivatives are finite.
     pub fn completed_integrator_step(&mut self) -> Result<(), ModelError> {
         check_state(&self.state, self.time, self.inputs.road_height)?;
+        let der = self.derivatives();
+        if der.iter().any(|d| !d.is_finite()) {
+            return Err(ModelError::Diverged(format!(
+                "the state derivatives are not finite at t = {} s: {der:?} (state {:?})",
+                self.time, self.state
+            )));
+        }
         if !self.cubic_range_warned {
             if let Some(u) = cubic_range_excess(&self.params, &self.state) {
                 self.raise_cubic_warning(u, self.time);
@@ -294,19 +303,9 @@ fn cubic_range_excess(p: &Params, x: &State) -> Option<f64> {
     (p.tanh_mode == TanhMode::Cubic && u > 1.0).then_some(u)
 }
 
+/// Inputs must be finite and within their declared ranges (the variable table's `min`/`max`).
 fn check_inputs(u: &Inputs) -> Result<(), ModelError> {
-    for (name, v) in [
-        ("road_height", u.road_height),
-        ("road_velocity", u.road_velocity),
-        ("actuator_force", u.actuator_force),
-    ] {
-        if !v.is_finite() {
-            return Err(ModelError::BadInput(format!(
-                "input {name} = {v} is not finite"
-            )));
-        }
-    }
-    Ok(())
+    crate::variables::check_inputs(u).map_err(|e| ModelError::BadInput(format!("input {e}")))
 }
 
 /// Inputs sampled at increasing times: one communication step per sample interval, each sample
