@@ -97,6 +97,7 @@ const TANH_MODE: u32 = 114;
 const LIFT_OFF: u32 = 124;
 const ACTUATOR_GAIN: u32 = 127;
 const ACTUATOR_LAG: u32 = 128;
+const PAYLOAD: u32 = 126;
 
 fn road(t: f64) -> f64 {
     0.02 * (2.0 * std::f64::consts::PI * 1.5 * t).sin()
@@ -157,6 +158,15 @@ impl Fmu2 {
             assert_eq!(fmi2SetupExperiment(self.c, 0, 0.0, 0.0, 0, 0.0), OK2);
             assert_eq!(fmi2EnterInitializationMode(self.c), OK2);
             assert_eq!(fmi2ExitInitializationMode(self.c), OK2, "{}", self.last());
+        }
+    }
+
+    /// Model Exchange: initialized and in Continuous-Time Mode.
+    fn init_me(&self) {
+        unsafe {
+            assert_eq!(fmi2EnterInitializationMode(self.c), OK2);
+            assert_eq!(fmi2ExitInitializationMode(self.c), OK2, "{}", self.last());
+            assert_eq!(fmi2EnterContinuousTimeMode(self.c), OK2);
         }
     }
 
@@ -526,16 +536,25 @@ fn nan_inputs_and_non_physical_parameters_are_errors_and_the_process_survives() 
             fmi3EnterInitializationMode(g.c, false, 0.0, 0.0, false, 0.0),
             OK3
         );
-        assert_eq!(g.set(M1, -27.5), OK3);
+        // Below the declared minimum: refused when set, not applied.
+        assert_eq!(g.set(M1, -27.5), ERR3);
+        assert!(
+            g.last().contains("m1") && g.last().contains("minimum"),
+            "{}",
+            g.last()
+        );
+        assert_eq!(g.get(M1), 27.5);
+        // A rule between parameters (payload.mass >= -0.5 m2) fails the initialization.
+        assert_eq!(g.set(PAYLOAD, -200.0), OK3);
         assert_eq!(fmi3ExitInitializationMode(g.c), ERR3);
-        assert!(g.last().contains("m1"), "{}", g.last());
+        assert!(g.last().contains("payload.mass"), "{}", g.last());
         let (mut a, mut b, mut c, mut d) = (false, false, false, 0.0);
         assert_eq!(
             fmi3DoStep(g.c, 0.0, 0.001, true, &mut a, &mut b, &mut c, &mut d),
             ERR3
         );
         assert!(g.last().contains("Error"), "{}", g.last());
-        assert_eq!(g.get(M1), -27.5);
+        assert_eq!(g.get(PAYLOAD), -200.0);
         assert_eq!(fmi3Reset(g.c), OK3);
     }
     g.init();
@@ -1003,4 +1022,272 @@ fn integer_and_boolean_parameters_through_both_versions() {
         "{statuses:?}"
     );
     assert!(f.last().contains("cubic"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hardening (issue 12): declared ranges, finite values, Model Exchange bounds, bounded call time
+// ---------------------------------------------------------------------------------------------
+
+const BODY_VEL: u32 = 5;
+const SPRING_C1: u32 = 102;
+const DAMPER_X1: u32 = 107;
+const DAMPER_X5: u32 = 111;
+const SOLVER_STEP: u32 = 119;
+const OUTPUT_VRS: [u32; 12] = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12];
+
+/// The declared bound of a variable, as the modelDescription states it.
+fn declared(name: &str) -> (Option<f64>, Option<f64>) {
+    let v = qcar::variables::by_name(name).unwrap();
+    (v.min, v.max)
+}
+
+/// All outputs through fmi2GetReal: the status and the values.
+fn outputs2(f: &Fmu2) -> (u32, [f64; 12]) {
+    let mut y = [f64::NAN; 12];
+    let status = unsafe { fmi2GetReal(f.c, OUTPUT_VRS.as_ptr(), 12, y.as_mut_ptr()) };
+    (status, y)
+}
+
+fn outputs3(f: &Fmu3) -> (u32, [f64; 12]) {
+    let mut y = [f64::NAN; 12];
+    let status = unsafe { fmi3GetFloat64(f.c, OUTPUT_VRS.as_ptr(), 12, y.as_mut_ptr(), 12) };
+    (status, y)
+}
+
+#[test]
+fn values_outside_the_declared_range_are_refused_naming_the_variable_and_the_bound() {
+    let (m1_min, _) = declared("m1");
+    let m1_min = m1_min.expect("m1 declares a minimum");
+    let (road_min, road_max) = declared("road_height");
+    assert!(road_min.is_some() && road_max.is_some());
+    let f = Fmu2::cs();
+    let g = Fmu3::cs();
+    // 5e-324 kg is > 0 but no mass: it used to initialize and give wheel_accel = -inf.
+    assert_eq!(f.set(M1, 5e-324), ERR2);
+    for text in ["m1", "5e-324", "minimum 0.01 kg"] {
+        assert!(f.last().contains(text), "{text}: {}", f.last());
+    }
+    assert_eq!(g.set(M1, 5e-324), ERR3);
+    assert!(g.last().contains("m1") && g.last().contains("minimum 0.01 kg"));
+    // The bound itself is accepted, the next number below it is not.
+    assert_eq!(f.set(M1, m1_min.next_down()), ERR2);
+    assert_eq!(f.set(M1, m1_min), OK2, "{}", f.last());
+    assert_eq!(f.set(M1, 27.5), OK2);
+    // solver.step below its minimum (1e-9 made doStep(h = 1) run for minutes).
+    assert_eq!(f.set(SOLVER_STEP, 1e-9), ERR2);
+    assert!(
+        f.last().contains("solver.step") && f.last().contains("minimum 1e-6 s"),
+        "{}",
+        f.last()
+    );
+    f.init();
+    g.init();
+    // Inputs beyond their declared range: refused, not applied, the outputs stay finite and OK.
+    for (vr, x, name) in [
+        (ROAD, 1e300, "road_height"),
+        (ROAD, road_min.unwrap().next_down(), "road_height"),
+        (21, -1e300, "road_velocity"),
+        (ACTUATOR, 1e300, "actuator_force"),
+    ] {
+        assert_eq!(f.set(vr, x), ERR2);
+        assert!(
+            f.last().contains(name) && f.last().contains("declared"),
+            "{}",
+            f.last()
+        );
+        assert_eq!(g.set(vr, x), ERR3);
+        assert!(g.last().contains(name), "{}", g.last());
+        let (s2, y2) = outputs2(&f);
+        let (s3, y3) = outputs3(&g);
+        assert_eq!((s2, s3), (OK2, OK3));
+        assert!(y2.iter().chain(&y3).all(|y| y.is_finite()), "{y2:?} {y3:?}");
+    }
+    assert_eq!(f.get(ROAD), 0.0);
+    // The whole declared range of the road is usable: a road 1 km up is a shifted equilibrium.
+    assert_eq!(f.set(ROAD, road_max.unwrap()), OK2);
+    assert_eq!(f.set(ACTUATOR_GAIN, 1e300), ERR2);
+    assert!(f.last().contains("actuator.gain"), "{}", f.last());
+    assert_eq!(f.run(0, 3, 0.001).len(), 3);
+}
+
+#[test]
+fn a_non_finite_output_is_an_error_before_and_after_a_failed_step_never_nan_with_ok() {
+    // Parameters without a declared bound can still make a force overflow: the damper's constant
+    // term x1 * x5 = 1e308 * 10 N. Getters then refuse instead of returning inf with OK.
+    let f = Fmu2::cs();
+    f.init();
+    assert_eq!(f.set(DAMPER_X1, 1e308), OK2);
+    assert_eq!(f.set(DAMPER_X5, 10.0), OK2);
+    let (status, _) = outputs2(&f);
+    assert_eq!(status, ERR2);
+    assert!(
+        f.last().contains("not finite") && f.last().contains("value reference"),
+        "{}",
+        f.last()
+    );
+    // Parameters and the time are still readable.
+    assert_eq!(f.get(M1), 27.5);
+    // The step diverges (non-finite state): the instance fails; its getters still never return
+    // a non-finite value with OK.
+    assert_eq!(unsafe { fmi2DoStep(f.c, 0.0, 0.001, 1) }, ERR2);
+    assert!(f.last().contains("diverged"), "{}", f.last());
+    assert_eq!(outputs2(&f).0, ERR2);
+    assert!(f.get(BODY_POS).is_finite());
+    assert_eq!(f.set(DAMPER_X1, 0.0), ERR2, "Error mode accepts no setter");
+    assert_eq!(unsafe { fmi2Reset(f.c) }, OK2);
+    f.init();
+    assert_eq!(f.run(0, 5, 0.001).len(), 5);
+
+    let g = Fmu3::cs();
+    g.init();
+    assert_eq!(g.set(SPRING_C1, 1e308), OK3);
+    assert_eq!(g.set(K2, 1e308), OK3);
+    assert_eq!(g.set(DAMPER_X1, 1e308), OK3);
+    let (status, _) = outputs3(&g);
+    assert_eq!(status, ERR3, "{}", g.last());
+    assert!(g.last().contains("not finite"), "{}", g.last());
+}
+
+#[test]
+fn model_exchange_checks_velocities_the_actuator_state_and_finite_derivatives() {
+    unsafe {
+        let f = Fmu3::me();
+        assert_eq!(
+            fmi3EnterInitializationMode(f.c, false, 0.0, 0.0, false, 0.0),
+            OK3
+        );
+        assert_eq!(fmi3ExitInitializationMode(f.c), OK3);
+        assert_eq!(fmi3EnterContinuousTimeMode(f.c), OK3);
+        // A velocity of 1e160 m/s: its damper force overflows, the derivatives are not finite.
+        let x = [0.0, 0.0, 0.0, 1e160, 0.0];
+        assert_eq!(fmi3SetContinuousStates(f.c, x.as_ptr(), 5), OK3);
+        let mut dx = [0.0; 5];
+        assert_eq!(
+            fmi3GetContinuousStateDerivatives(f.c, dx.as_mut_ptr(), 5),
+            ERR3
+        );
+        assert!(
+            f.last().contains("der(") && f.last().contains("not finite"),
+            "{}",
+            f.last()
+        );
+        // The state itself is finite and readable (a trial state of the importer's solver).
+        assert_eq!(f.get(BODY_VEL), 1e160);
+        let mut back = [0.0; 5];
+        assert_eq!(fmi3GetContinuousStates(f.c, back.as_mut_ptr(), 5), OK3);
+        assert_eq!(back, x);
+        let mut col = [0.0; 1];
+        assert_eq!(
+            fmi3GetDirectionalDerivative(f.c, &31, 1, &6, 1, &1.0, 1, col.as_mut_ptr(), 1),
+            ERR3,
+            "{col:?}"
+        );
+        // Accepting it as an integrator step fails the instance: it used to return OK.
+        let (mut enter, mut terminate) = (true, true);
+        assert_eq!(
+            fmi3CompletedIntegratorStep(f.c, true, &mut enter, &mut terminate),
+            ERR3
+        );
+        assert!(
+            f.last().contains("body_vel") && f.last().contains("diverged"),
+            "{}",
+            f.last()
+        );
+        assert_eq!(fmi3SetContinuousStates(f.c, x.as_ptr(), 5), ERR3);
+        assert_eq!(fmi3Reset(f.c), OK3);
+
+        // FMI 2: a velocity whose derivatives are still finite, and the actuator state.
+        let g = Fmu2::new(f2::fmi2Type_fmi2ModelExchange);
+        for (x, word) in [
+            ([0.0, 1e100, 0.0, 0.0, 0.0], "wheel_vel"),
+            ([0.0, 0.0, 0.0, 0.0, 1e12], "actuator_applied_force"),
+        ] {
+            assert_eq!(fmi2Reset(g.c), OK2);
+            assert_eq!(fmi2EnterInitializationMode(g.c), OK2);
+            assert_eq!(fmi2ExitInitializationMode(g.c), OK2);
+            assert_eq!(fmi2EnterContinuousTimeMode(g.c), OK2);
+            assert_eq!(fmi2SetContinuousStates(g.c, x.as_ptr(), 5), OK2);
+            let mut dx = [f64::NAN; 5];
+            let status = fmi2GetDerivatives(g.c, dx.as_mut_ptr(), 5);
+            assert!(
+                status == ERR2 || dx.iter().all(|d| d.is_finite()),
+                "OK with {dx:?}"
+            );
+            let (mut enter, mut terminate) = (1, 1);
+            assert_eq!(
+                fmi2CompletedIntegratorStep(g.c, 1, &mut enter, &mut terminate),
+                ERR2
+            );
+            assert!(
+                g.last().contains(word) && g.last().contains("diverged"),
+                "{}",
+                g.last()
+            );
+        }
+        // A seed that overflows the sensitivity is an error, not inf with OK.
+        assert_eq!(fmi2Reset(g.c), OK2);
+        g.init_me();
+        let mut out = [0.0; 1];
+        assert_eq!(
+            fmi2GetDirectionalDerivative(g.c, &31, 1, &4, 1, &1e308, out.as_mut_ptr()),
+            ERR2
+        );
+        assert!(g.last().contains("der(wheel_vel)"), "{}", g.last());
+        assert_eq!(
+            fmi2GetDirectionalDerivative(g.c, &31, 1, &4, 1, &f64::NAN, out.as_mut_ptr()),
+            ERR2
+        );
+        assert_eq!(
+            fmi2GetDirectionalDerivative(g.c, &31, 1, &4, 1, &1.0, out.as_mut_ptr()),
+            OK2
+        );
+        assert!(out[0].is_finite() && out[0] < 0.0);
+    }
+}
+
+#[test]
+fn solver_step_at_its_declared_minimum_steps_one_second_in_well_under_a_second() {
+    // A hang guard, not a speed test: 1e-9 s took over 100 s per second simulated; at the declared
+    // minimum a 1 s step is 10^6 RK4 substeps (about 0.25 s measured on the project's machine).
+    let (min, _) = declared("solver.step");
+    let min = min.unwrap();
+    let f = Fmu2::cs();
+    assert_eq!(f.set(SOLVER_STEP, min), OK2);
+    f.init();
+    assert_eq!(f.set(ROAD, 0.01), OK2);
+    let start = std::time::Instant::now();
+    assert_eq!(unsafe { fmi2DoStep(f.c, 0.0, 1.0, 1) }, OK2, "{}", f.last());
+    let seconds = start.elapsed().as_secs_f64();
+    eprintln!("doStep(h = 1 s) at solver.step = {min} s: {seconds:.3} s");
+    assert!(seconds < 5.0, "{seconds} s");
+    // The body settled on the raised road, as with the default solver step.
+    assert!((f.get(BODY_POS) - 0.01).abs() < 1e-3, "{}", f.get(BODY_POS));
+
+    // A step that needs more substeps than one call takes is refused at once (h = 1e10 s at the
+    // default 1 ms used to run for days), and the instance goes on.
+    let g = Fmu3::cs();
+    unsafe {
+        assert_eq!(
+            fmi3EnterInitializationMode(g.c, false, 0.0, 0.0, false, 0.0),
+            OK3
+        );
+        assert_eq!(fmi3ExitInitializationMode(g.c), OK3);
+        for h in [1e10, 1e300, f64::MAX, 1000.001] {
+            let (mut a, mut b, mut c, mut d) = (false, false, false, 0.0);
+            let start = std::time::Instant::now();
+            assert_eq!(
+                fmi3DoStep(g.c, 0.0, h, true, &mut a, &mut b, &mut c, &mut d),
+                ERR3
+            );
+            assert!(start.elapsed().as_secs_f64() < 1.0);
+            assert!(g.last().contains("substeps"), "{}", g.last());
+        }
+        let (mut a, mut b, mut c, mut d) = (false, false, false, 0.0);
+        assert_eq!(
+            fmi3DoStep(g.c, 1e308, 1e308, true, &mut a, &mut b, &mut c, &mut d),
+            ERR3
+        );
+        assert!(g.last().contains("not finite"), "{}", g.last());
+        assert_eq!(g.run(0, 3, 0.001).len(), 3);
+    }
 }
