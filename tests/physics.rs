@@ -5,6 +5,7 @@
 use std::f64::consts::PI;
 
 use nalgebra::{Complex, Matrix2, Matrix4};
+use qcar::model::linear::linearize;
 use qcar::model::{static_equilibrium, Inputs, Model, Params};
 
 /// Group 2 of Table 2 (after 200 000 km).
@@ -85,11 +86,10 @@ impl Linear {
         -w * w * z[1]
     }
 
-    /// Modal natural frequencies |lambda|/2pi [Hz] and damping ratios, body mode first.
-    fn modes(&self) -> [(f64, f64); 2] {
+    /// `xdot = A x` for the state [z1, v1, z2, v2].
+    fn a(&self) -> Matrix4<f64> {
         let (m1, m2, ks, cs, kt) = (self.m1, self.m2, self.ks, self.cs, self.kt);
-        // State [z1, v1, z2, v2].
-        let a = Matrix4::new(
+        Matrix4::new(
             0.0,
             1.0,
             0.0,
@@ -106,8 +106,26 @@ impl Linear {
             cs / m2,
             -ks / m2,
             -cs / m2,
-        );
-        let mut modes: Vec<(f64, f64)> = a
+        )
+    }
+
+    /// The input columns of `xdot = A x + B u`, `u = [road_height, road_velocity, actuator_force]`:
+    /// the road pushes the wheel through the tire stiffness (tire damping 0 in these sets, so the
+    /// road velocity acts on nothing), the actuator force `gain * u` (no lag) pushes body and
+    /// wheel apart.
+    fn b(&self, gain: f64) -> [[f64; 3]; 4] {
+        [
+            [0.0; 3],
+            [self.kt / self.m1, 0.0, -gain / self.m1],
+            [0.0; 3],
+            [0.0, 0.0, gain / self.m2],
+        ]
+    }
+
+    /// Modal natural frequencies |lambda|/2pi [Hz] and damping ratios, body mode first.
+    fn modes(&self) -> [(f64, f64); 2] {
+        let mut modes: Vec<(f64, f64)> = self
+            .a()
             .complex_eigenvalues()
             .iter()
             .filter(|l| l.im > 0.0)
@@ -143,6 +161,78 @@ fn static_equilibrium_has_zero_residual() {
             (raised.state()[2] - 0.05).abs() < 1e-12,
             "{:?}",
             raised.state()
+        );
+    }
+}
+
+/// The project's linearization (`qcar modes`, the study's mode tables) against this file's own
+/// linear quarter car: the same A and B, the same modes. The test's `Linear` stays derived from
+/// model.md alone; `linearize` differentiates the core's force code with dual numbers.
+#[test]
+fn the_project_linearization_matches_the_independent_linear_model() {
+    for (label, p) in [
+        ("plausible", Params::plausible()),
+        ("group 2", group2(Params::plausible())),
+        (
+            "payload -60 kg",
+            Params {
+                payload_mass: -60.0,
+                ..Params::plausible()
+            },
+        ),
+        // x1 != 0 and the cubic T(u): the damper's position term adds stiffness.
+        ("paper-table1", Params::paper_table1()),
+        (
+            "actuator gain -2.5, lag 0.02 s",
+            Params {
+                actuator_gain: -2.5,
+                actuator_lag: 0.02,
+                ..Params::plausible()
+            },
+        ),
+    ] {
+        let mine = Linear::of(&p);
+        let lin = linearize(&p).unwrap();
+        let a = mine.a();
+        let scale = a.amax();
+        for i in 0..4 {
+            for j in 0..4 {
+                assert!(
+                    (lin.a[i][j] - a[(i, j)]).abs() <= 1e-9 * scale,
+                    "{label}: A[{i}][{j}] {} vs {}",
+                    lin.a[i][j],
+                    a[(i, j)]
+                );
+            }
+        }
+        let b = mine.b(p.actuator_gain);
+        for (i, (row, expected)) in lin.b.iter().zip(&b).enumerate() {
+            for (j, (x, e)) in row.iter().zip(expected).enumerate() {
+                assert!(
+                    (x - e).abs() <= 1e-9 * e.abs().max(1e-9),
+                    "{label}: B[{i}][{j}] {x} vs {e}"
+                );
+            }
+        }
+        let expected = mine.modes();
+        let modes = lin.modes();
+        assert_eq!(modes.len(), 2, "{label}: {modes:?}");
+        for (m, (f, zeta)) in modes.iter().zip(expected) {
+            assert!(
+                (m.frequency_hz - f).abs() <= 1e-6 * f,
+                "{label}: {} Hz vs {f} Hz",
+                m.frequency_hz
+            );
+            assert!(
+                (m.damping_ratio - zeta).abs() <= 1e-6 * zeta.abs(),
+                "{label}: damping ratio {} vs {zeta}",
+                m.damping_ratio
+            );
+        }
+        assert_eq!(
+            (modes[0].name, modes[1].name),
+            ("body", "wheel hop"),
+            "{label}"
         );
     }
 }
