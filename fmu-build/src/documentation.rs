@@ -12,9 +12,11 @@ use qcar::model::{wear_factors, Params};
 use qcar::model_description::{
     escape, real, typed_value, DEFAULT_STEP_SIZE, DEFAULT_STOP_TIME, MODEL_DESCRIPTION,
 };
+use qcar::fmi::instance::MAX_SUBSTEPS_PER_STEP;
+use qcar::model::integrator::{MAX_APPLIED_FORCE, MAX_DISPLACEMENT, MAX_VELOCITY};
 use qcar::variables::{
-    parameters, Causality, Variability, Variable, INSTANTIATION_TOKEN, MODEL_IDENTIFIER,
-    MODEL_VERSION, VARIABLES,
+    parameters, Causality, Variability, Variable, INSTANTIATION_TOKEN, MIN_SOLVER_STEP,
+    MODEL_IDENTIFIER, MODEL_VERSION, VARIABLES,
 };
 
 const STYLE: &str = "body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em;line-height:1.45}\
@@ -50,20 +52,27 @@ fn unit(v: &Variable) -> String {
     escape(v.unit.unwrap_or("1"))
 }
 
-/// A value for a reader: tiny bounds such as the `1e-9` that stands for "> 0" in exponent form.
+/// A value for a reader: tiny and huge bounds (the `1e-9` that stands for "> 0", `1e6`) in
+/// exponent form.
 fn readable(v: &Variable, value: f64) -> String {
-    if value != 0.0 && value.abs() < 1e-3 {
+    if value != 0.0 && !(1e-3..1e6).contains(&value.abs()) {
         format!("{value:e}")
     } else {
         typed_value(v.ty, value)
     }
 }
 
+/// The declared `min` and `max` of a variable for a table cell (empty where none is declared).
+fn bounds(v: &Variable) -> (String, String) {
+    let cell = |b: Option<f64>| b.map(|b| readable(v, b)).unwrap_or_default();
+    (cell(v.min), cell(v.max))
+}
+
 /// The inputs and outputs with their value references and display units.
 fn interface_table(out: &mut String) {
     out.push_str(
         "<table>\n<tr><th>name</th><th>causality</th><th>VR</th><th>unit</th><th>display unit</th>\
-         <th>start</th><th>description</th></tr>\n",
+         <th>start</th><th>min</th><th>max</th><th>description</th></tr>\n",
     );
     let interface = VARIABLES
         .iter()
@@ -77,10 +86,11 @@ fn interface_table(out: &mut String) {
         let start = qcar::variables::start_value(v)
             .map(|s| typed_value(v.ty, s))
             .unwrap_or_default();
+        let (min, max) = bounds(v);
         let _ = writeln!(
             out,
             "<tr><td><code>{}</code></td><td>{causality}</td><td class=\"num\">{}</td><td>{}</td><td>{}</td>\
-             <td class=\"num\">{start}</td><td>{}</td></tr>",
+             <td class=\"num\">{start}</td><td class=\"num\">{min}</td><td class=\"num\">{max}</td><td>{}</td></tr>",
             escape(v.name),
             v.vr,
             unit(v),
@@ -101,7 +111,7 @@ fn parameter_table(out: &mut String) {
     for (name, _) in &sets {
         let _ = write!(out, "<th><code>{}</code></th>", escape(name));
     }
-    out.push_str("<th>variability</th><th>min</th><th>description</th></tr>\n");
+    out.push_str("<th>variability</th><th>min</th><th>max</th><th>description</th></tr>\n");
     for (v, p) in parameters() {
         let _ = write!(
             out,
@@ -120,10 +130,10 @@ fn parameter_table(out: &mut String) {
                 typed_value(v.ty, value)
             );
         }
-        let min = v.min.map(|m| readable(v, m)).unwrap_or_default();
+        let (min, max) = bounds(v);
         let _ = writeln!(
             out,
-            "<td>{}</td><td class=\"num\">{min}</td><td>{}</td></tr>",
+            "<td>{}</td><td class=\"num\">{min}</td><td class=\"num\">{max}</td><td>{}</td></tr>",
             variability(v.variability),
             escape(v.description)
         );
@@ -231,14 +241,25 @@ m1 * z1'' = Ftire - Fsusp - m1*g</pre>
 <p>Static equilibrium (computed when leaving Initialization Mode, with v = 0, q = 0, Fa = 0 and the
 degradation factors then in force): <code>s0</code> solves <code>Fs(s0) + k2*x1*x5 = M2*g</code>;
 <code>D0</code> is the smallest positive root of <code>Ft(D0) = (m1 + M2)*g</code> at which <code>Ft</code> is
-increasing. If there is no such root, or the parameters are not physical (a mass &lt;= 0, a NaN, a value
-below its <code>min</code>), <code>ExitInitializationMode</code> returns an error with a log message.
+increasing. If there is no such root, or the parameters are not physical,
+<code>ExitInitializationMode</code> returns an error with a log message. Every variable's declared
+<code>min</code> and <code>max</code> (the tables below, and the modelDescription) are the range checks: a
+setter refuses a NaN, an infinity or a value outside them at once, with an error naming the variable and the
+bound, and applies nothing. The one rule between two parameters, <code>payload.mass &gt;= -0.5*m2</code>, is
+checked when the model is initialized (or at once when a running model's <code>payload.mass</code> changes).
 Changing a tunable parameter during a simulation does not recompute <code>s0</code> and <code>D0</code>:
 the body sags or rises, as a real car whose springs age.</p>
 <p>All forces are continuous in the state (the damper's compression/rebound switch, the lift-off clamp
 and the bump stop are kinks, not jumps), so Model Exchange needs no event indicators. A state that
-becomes non-finite, or a displacement of more than 1 m from the road under the tire, ends the step with
-an error status and a log message; the instance then accepts only getters, reset and free.</p>
+becomes non-finite, a displacement of more than {max_disp} m from the road under the tire, a speed of body or
+wheel beyond {max_vel} m/s (no suspension motion, whatever the parameters) or an applied actuator force beyond
+{max_fa:e} N (the largest <code>|actuator.gain * actuator_force|</code> the declared ranges allow) ends the
+Co-Simulation step with an error status and a log message, and so does <code>CompletedIntegratorStep</code> in
+Model Exchange, which also requires finite state derivatives; the instance then accepts only getters, the FMU
+state functions, reset and free. No getter ever returns NaN or an infinity with an OK status: a value the
+model cannot evaluate finitely at the current state, inputs and parameters (an output, a state derivative, a
+directional or adjoint derivative) makes the call return an error naming the variable, and nothing is
+written.</p>
 
 <h2 id="effects">Optional physics (all off by default; the base model is the paper's)</h2>
 <table>
@@ -269,6 +290,9 @@ are what an importer shows by default. In Model Exchange the derivatives <code>d
         lo = plausible.tire_lift_off,
         td = real(plausible.tire_damping),
         pm = real(plausible.payload_mass),
+        max_disp = real(MAX_DISPLACEMENT),
+        max_vel = real(MAX_VELOCITY),
+        max_fa = MAX_APPLIED_FORCE,
     );
     interface_table(&mut out);
 
@@ -337,6 +361,12 @@ default {step} s. Inputs are held over each communication step (zero-order hold;
 interpolate inputs), so a finer communication step follows a road more closely, while for the same held
 input the result does not depend on the substep count beyond the integrator's own error. Outputs read
 after a step belong to the state at t + h and the input still held from that step.</li>
+<li><b>Cost of a step.</b> One RK4 substep costs about 0.15 to 0.25 &#181;s on the project's x86_64 machine.
+<code>solver.step</code> has the declared minimum {min_step:e} s, so that a 1 s communication step is at most
+10^6 substeps, measured at 0.22 to 0.25 s of CPU (a step of 1e-9 s made <code>doStep(h = 1)</code> run for
+minutes). One <code>doStep</code> takes at most {max_substeps:e} substeps: a longer communication step (more than
+1000 s at the default {step} s) is refused with an error naming h, <code>solver.step</code> and the limit, and the
+instance stays usable, so no legal step size hangs the importer.</li>
 <li><b>Model Exchange</b> leaves the integration to the importer's solver and its handling of the
 inputs. fmpy's CVode driver, for one, sets the inputs only at output points and lets CVode step up to
 (stop - start)/50 ahead of them: on a road that stays flat for a while the response comes late (a 10 mm
@@ -370,6 +400,8 @@ FMU supports it; add <code>fmi_type='ModelExchange'</code> for Model Exchange):<
 </html>
 "##,
         step = real(plausible.solver_step),
+        min_step = MIN_SOLVER_STEP,
+        max_substeps = MAX_SUBSTEPS_PER_STEP as f64,
         cubic_mm = 3.0 * Params::paper_table1().sigma_dz * 1000.0,
         id = MODEL_IDENTIFIER,
         stop = real(DEFAULT_STOP_TIME),

@@ -86,6 +86,31 @@ elif scenario == "diverging_state":
     outs = s.get(OUTPUTS)
     st["outputs finite after divergence"] = int(all(math.isfinite(v) for v in outs))
     call("doStep after divergence", s.do_step, (k + 1) * 1e-3, 1e-3)
+elif scenario == "subnormal_mass":
+    # 5e-324 kg is > 0 but far below the declared minimum: it used to initialize, wheel_accel -inf
+    call("set m1 5e-324", s.set, {"m1": 5e-324})
+    init_ok(s)
+    outs = s.get(OUTPUTS)
+    st["m1 after refusal"] = s.get(["m1"])[0]
+    st["outputs finite"] = int(all(math.isfinite(v) for v in outs))
+elif scenario == "huge_inputs":
+    init_ok(s)
+    steps(s, 5)
+    call("set road_height 1e300", s.set, {"road_height": 1e300})
+    call("set actuator_force -1e300", s.set, {"actuator_force": -1e300})
+    outs = steps(s, 5, 5e-3)
+    st["outputs finite"] = int(all(math.isfinite(v) for v in outs))
+elif scenario == "solver_step_minimum":
+    import time
+    call("set solver.step 1e-9", s.set, {"solver.step": 1e-9})
+    declared = {v.name: v for v in s.md.modelVariables}
+    minimum = float(declared["solver.step"].min)
+    init_ok(s, {"solver.step": minimum})
+    s.set({"road_height": 0.01})
+    start = time.perf_counter()
+    st["doStep h = 1 at the minimum"] = s.status_of(s.do_step, 0.0, 1.0)
+    st["seconds"] = time.perf_counter() - start
+    st["minimum"] = minimum
 else:
     raise SystemExit(f"unknown scenario {scenario}")
 
@@ -126,6 +151,9 @@ EXPECT = {
     "negative_mass": ([], ["m1"]),
     "no_static_equilibrium": (["exitInitializationMode"], ["equilibrium"]),
     "diverging_state": (["doStep diverging", "doStep after divergence"], []),
+    "subnormal_mass": (["set m1 5e-324"], ["m1", "minimum 0.01 kg"]),
+    "huge_inputs": (["set road_height 1e300", "set actuator_force -1e300"], ["road_height", "actuator_force", "maximum", "minimum"]),
+    "solver_step_minimum": (["set solver.step 1e-9"], ["solver.step", "minimum"]),
 }
 
 
@@ -150,6 +178,15 @@ def test_error_returns_status_logs_and_process_survives(unzipdir, scenario):
         assert w.lower() in text, f"the error message does not mention '{w}': {errors}"
     if scenario == "diverging_state":
         assert status["outputs finite after divergence"] == 1, "outputs after divergence are not finite"
+    if scenario in ("subnormal_mass", "huge_inputs"):
+        assert status["outputs finite"] == 1, "outputs after the refused values are not finite"
+    if scenario == "subnormal_mass":
+        assert status["m1 after refusal"] == 27.5, "the refused mass was applied"
+    if scenario == "solver_step_minimum":
+        # a hang guard, not a speed test: 1e-9 s took minutes for one simulated second
+        assert status["minimum"] == 1e-6, status
+        assert status["doStep h = 1 at the minimum"] == 0, report["messages"]
+        assert status["seconds"] < 5.0, status
     assert report["reset"] == 0, f"Reset after the error returned {report['reset']}"
     assert report["after_reset"] is True, f"simulating after Reset: {report['after_reset']} {report['reset_messages']}"
     assert report["fresh_ok"] is True, "a fresh instance did not simulate after the error"
