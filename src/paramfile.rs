@@ -210,7 +210,7 @@ mod tests {
             .to_string();
         assert_eq!(
             e,
-            "b.json: non-physical parameters: m2 = -2e-300 must be > 0"
+            "b.json: non-physical parameters: m2 = -2e-300 kg is below its declared minimum 0.01 kg"
         );
         let e = parse(r#"{"tire.lift_off": 1e300}"#, "b.json")
             .unwrap_err()
