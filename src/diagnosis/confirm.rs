@@ -86,18 +86,31 @@ fn chi2_999(p: usize) -> f64 {
     [10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12][p.clamp(1, 8) - 1]
 }
 
-/// The significance rule (module documentation) for `candidate` against `current`, with `free`
-/// extra parameters: the trial's figures and verdict (accepted or the reasons not).
+/// A refitted candidate to judge: its name, its fitted parameters, its model and its number of
+/// extra free parameters.
+pub struct Candidate<'a> {
+    pub effect: &'static str,
+    pub parameters: Vec<(&'static str, f64)>,
+    pub comparison: &'a Comparison,
+    pub free: usize,
+}
+
+/// The significance rule (module documentation) for `candidate` against `current` (whose cost
+/// on the selection blocks the noise alone would leave at `noise_floor`): the trial's figures and
+/// verdict (accepted or the reasons not).
 pub fn judge(
     data: &Data,
     round: usize,
-    effect: &'static str,
-    parameters: Vec<(&'static str, f64)>,
     current: &Comparison,
-    candidate: &Comparison,
-    free: usize,
     noise_floor: f64,
+    candidate: Candidate,
 ) -> Trial {
+    let Candidate {
+        effect,
+        parameters,
+        comparison: candidate,
+        free,
+    } = candidate;
     let rec = data.rec;
     let estimation = data.split.indices(Part::Estimation);
     let selection = data.split.indices(Part::Selection);
@@ -263,12 +276,14 @@ pub fn confirm(
             let mut trial = judge(
                 data,
                 round,
-                effect,
-                r.values.clone(),
                 cur,
-                &r.state.comparison,
-                r.free,
                 floor,
+                Candidate {
+                    effect,
+                    parameters: r.values.clone(),
+                    comparison: &r.state.comparison,
+                    free: r.free,
+                },
             );
             if trial.accepted {
                 let effect = library[remaining[i].effect].as_ref();

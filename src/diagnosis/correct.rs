@@ -11,7 +11,7 @@
 //! is reported as the finding `generic_correction`, with where it acts.
 
 use super::compare::{rms, Data};
-use super::confirm::{judge, State, Trial, REFIT_ITERATIONS};
+use super::confirm::{judge, Candidate, State, Trial, REFIT_ITERATIONS};
 use super::fit::{Spec, Target, Transform};
 use super::library::Context;
 use super::rank::{autocorrelation_time, least_squares, T_MIN};
@@ -262,12 +262,14 @@ pub fn correct(
     let mut trial = judge(
         data,
         round,
-        NAME,
-        values.clone(),
         &current.comparison,
-        &comparison,
-        values.len(),
         floor,
+        Candidate {
+            effect: NAME,
+            parameters: values.clone(),
+            comparison: &comparison,
+            free: values.len(),
+        },
     );
     if !trial.accepted {
         return Some((trial, None));
