@@ -3,6 +3,7 @@
 //! the FMI 2.0 / 3.0 adapters (`fmi`, exported from the cdylib).
 
 pub mod comfort;
+pub mod control;
 pub mod diagnosis;
 pub mod fmi;
 pub mod model;

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 
+use qcar::control::{self, ClosedLoop, Coupling, Skyhook};
 use qcar::road::{RoadEvent, RoadSpec};
 use qcar::{model, modes, paramfile, ride, timeseries};
 
@@ -30,9 +31,11 @@ enum Command {
         /// Road CSV with columns time, road_height [, road_velocity, actuator_force].
         #[arg(long)]
         road: PathBuf,
-        /// Output CSV: time and every output of the model.
+        /// Output CSV: time and every output of the model (and actuator_force with --controller).
         #[arg(long)]
         out: PathBuf,
+        #[command(flatten)]
+        control: ControlArgs,
     },
     /// Generate an ISO 8608 road (random-phase multisine) as a time signal at a given speed.
     Road(RoadArgs),
@@ -60,6 +63,84 @@ enum Command {
     Diagnose(qcar::diagnosis::cli::DiagnoseArgs),
     /// The study's report from a runs directory: report.md/html, figures, tables, spectra.
     StudyReport(qcar::study::cli::StudyReportArgs),
+}
+
+/// `qcar simulate --controller skyhook`: the SkyhookController's law closing the loop through
+/// `actuator_force`, sampled every control step as a co-simulation master does (src/control.rs).
+#[derive(clap::Args)]
+struct ControlArgs {
+    /// Close the loop with this controller (skyhook: actuator_force = clamp(-c_sky*body_vel +
+    /// c_ground*wheel_vel, -force_max, force_max), the SkyhookController FMU's law).
+    #[arg(long, value_enum)]
+    controller: Option<ControllerKind>,
+    /// Skyhook damping [N s/m], the FMU's c_sky [default: 2500].
+    #[arg(long, allow_negative_numbers = true)]
+    c_sky: Option<f64>,
+    /// Groundhook damping [N s/m], the FMU's c_ground [default: 0].
+    #[arg(long, allow_negative_numbers = true)]
+    c_ground: Option<f64>,
+    /// Actuator force limit [N], the FMU's force.max [default: 2000].
+    #[arg(long, allow_negative_numbers = true)]
+    force_max: Option<f64>,
+    /// How controller and car exchange values: gauss-seidel (the force over a control step is
+    /// the law of the outputs at its start) or jacobi (of the outputs one control step earlier,
+    /// as FMUs stepped in parallel see them) [default: gauss-seidel].
+    #[arg(long, value_enum)]
+    coupling: Option<CouplingKind>,
+    /// Control steps per road interval: the controller samples the car this many times per road
+    /// sample (a finer step approaches the continuous closed loop) [default: 1].
+    #[arg(long)]
+    control_substeps: Option<usize>,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum ControllerKind {
+    Skyhook,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum CouplingKind {
+    GaussSeidel,
+    Jacobi,
+}
+
+impl ControlArgs {
+    /// The closed loop asked for, if any; bad values (or controller options without
+    /// `--controller`) are refused before anything runs.
+    fn closed_loop(&self) -> anyhow::Result<Option<ClosedLoop>> {
+        let Some(ControllerKind::Skyhook) = self.controller else {
+            let given = [
+                ("--c-sky", self.c_sky.is_some()),
+                ("--c-ground", self.c_ground.is_some()),
+                ("--force-max", self.force_max.is_some()),
+                ("--coupling", self.coupling.is_some()),
+                ("--control-substeps", self.control_substeps.is_some()),
+            ];
+            if let Some((name, _)) = given.iter().find(|(_, given)| *given) {
+                anyhow::bail!("{name} needs --controller skyhook");
+            }
+            return Ok(None);
+        };
+        let d = Skyhook::DEFAULT;
+        let law = Skyhook {
+            c_sky: self.c_sky.unwrap_or(d.c_sky),
+            c_ground: self.c_ground.unwrap_or(d.c_ground),
+            force_max: self.force_max.unwrap_or(d.force_max),
+        };
+        law.validate().map_err(anyhow::Error::msg)?;
+        let substeps = self.control_substeps.unwrap_or(1);
+        if substeps == 0 {
+            anyhow::bail!("--control-substeps must be >= 1");
+        }
+        Ok(Some(ClosedLoop {
+            law,
+            coupling: match self.coupling.unwrap_or(CouplingKind::GaussSeidel) {
+                CouplingKind::GaussSeidel => Coupling::GaussSeidel,
+                CouplingKind::Jacobi => Coupling::Jacobi,
+            },
+            substeps,
+        }))
+    }
 }
 
 #[derive(clap::Args)]
@@ -120,12 +201,28 @@ fn parse_event(text: &str) -> Result<RoadEvent, String> {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Simulate { params, road, out } => {
+        Command::Simulate {
+            params,
+            road,
+            out,
+            control,
+        } => {
+            let closed_loop = control.closed_loop()?;
             let params = paramfile::load(&params)?;
             let series = timeseries::read_inputs(&road)?;
-            let trajectory = model::simulate(&params, &series)
-                .with_context(|| format!("simulating {}", road.display()))?;
-            timeseries::write_atomically(&out, &timeseries::trajectory_csv(&trajectory))?;
+            let text = match closed_loop {
+                None => {
+                    let trajectory = model::simulate(&params, &series)
+                        .with_context(|| format!("simulating {}", road.display()))?;
+                    timeseries::trajectory_csv(&trajectory)
+                }
+                Some(closed_loop) => {
+                    let run = control::simulate(&params, &series, &closed_loop)
+                        .with_context(|| format!("simulating {}", road.display()))?;
+                    control::csv(&run)
+                }
+            };
+            timeseries::write_atomically(&out, &text)?;
         }
         Command::Road(args) => {
             let events = args
