@@ -97,17 +97,46 @@ impl Crate {
     }
 }
 
-/// The index, `documentation/licenses/README.txt`.
+/// The index, `documentation/licenses/README.txt`, of the QuarterCar FMUs.
 pub fn index_text(crates: &[Crate]) -> String {
+    index_text_for(
+        &Binary {
+            name: "QuarterCar",
+            package: PACKAGE,
+            copyright: qcar::model_description::COPYRIGHT,
+            license: qcar::model_description::LICENSE,
+        },
+        crates,
+    )
+}
+
+/// The FMU binary whose linked crates an index lists.
+#[derive(Debug, Clone, Copy)]
+pub struct Binary<'a> {
+    /// The model identifier (the binary's name in the FMU).
+    pub name: &'a str,
+    /// The workspace package whose library is the binary.
+    pub package: &'a str,
+    pub copyright: &'a str,
+    pub license: &'a str,
+}
+
+/// The index of the licenses folder of `binary`'s FMUs.
+pub fn index_text_for(binary: &Binary, crates: &[Crate]) -> String {
+    let Binary {
+        name,
+        package,
+        copyright,
+        license,
+    } = *binary;
     let mut out = format!(
-        "Third-party crates linked into the QuarterCar binary\n\n\
-         The model's shared library is built from the Rust package '{PACKAGE}' ({}, license {}) \
-         and the {} crates below: the normal dependency closure of '{PACKAGE}' for {TARGET}, \
-         read from `cargo metadata` when this FMU was built (procedural macros, build scripts \
-         and their dependencies are not linked and not listed). Each crate's file holds its \
-         license expression and the license texts found in its source.\n\n",
-        qcar::model_description::COPYRIGHT,
-        qcar::model_description::LICENSE,
+        "Third-party crates linked into the {name} binary\n\n\
+         The model's shared library is built from the Rust package '{package}' ({copyright}, \
+         license {license}) and the {} crates below: the normal dependency closure of \
+         '{package}' for {TARGET}, without the project's own workspace packages, read from \
+         `cargo metadata` when this FMU was built (procedural macros, build scripts and their \
+         dependencies are not linked and not listed). Each crate's file holds its license \
+         expression and the license texts found in its source.\n\n",
         crates.len()
     );
     let width = crates
@@ -128,7 +157,12 @@ pub fn index_text(crates: &[Crate]) -> String {
 
 /// Every file of the licenses folder: (path inside the FMU, text), the index first.
 pub fn files(crates: &[Crate]) -> Vec<(String, String)> {
-    std::iter::once((format!("{FOLDER}/README.txt"), index_text(crates)))
+    files_with_index(index_text(crates), crates)
+}
+
+/// [`files`] with another binary's index.
+pub fn files_with_index(index: String, crates: &[Crate]) -> Vec<(String, String)> {
+    std::iter::once((format!("{FOLDER}/README.txt"), index))
         .chain(
             crates
                 .iter()
@@ -138,8 +172,14 @@ pub fn files(crates: &[Crate]) -> Vec<(String, String)> {
 }
 
 /// Runs `cargo metadata` on the workspace at `root` (with the cargo that runs us) and returns
-/// the linked crates with their license texts, sorted by name and version.
+/// the crates linked into the QuarterCar library with their license texts, sorted by name and
+/// version.
 pub fn linked_crates(root: &Path) -> Result<Vec<Crate>> {
+    linked_crates_of(root, PACKAGE)
+}
+
+/// [`linked_crates`] of another workspace package's library.
+pub fn linked_crates_of(root: &Path, package: &str) -> Result<Vec<Crate>> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| OsString::from("cargo"));
     let output = Command::new(&cargo)
         .args([
@@ -162,8 +202,8 @@ pub fn linked_crates(root: &Path) -> Result<Vec<Crate>> {
     let metadata: Value =
         serde_json::from_slice(&output.stdout).context("cargo metadata: not JSON")?;
     let mut crates = Vec::new();
-    for package in closure(&metadata, PACKAGE)? {
-        crates.push(with_texts(package)?);
+    for dependency in closure(&metadata, package)? {
+        crates.push(with_texts(dependency)?);
     }
     Ok(crates)
 }
@@ -181,7 +221,8 @@ fn array_of<'a>(v: &'a Value, key: &str) -> Result<&'a Vec<Value>> {
 }
 
 /// The packages (metadata `packages` entries) of the normal dependency closure of `root_name`,
-/// without it, without procedural macros, sorted by name and version.
+/// without it, without procedural macros and without the workspace's own packages (those
+/// without a `source`, whose dependencies are still followed), sorted by name and version.
 pub fn closure<'a>(metadata: &'a Value, root_name: &str) -> Result<Vec<&'a Value>> {
     let mut packages = HashMap::new();
     for p in array_of(metadata, "packages")? {
@@ -220,7 +261,11 @@ pub fn closure<'a>(metadata: &'a Value, root_name: &str) -> Result<Vec<&'a Value
             }
         }
     }
-    let mut out: Vec<&Value> = seen.iter().map(|id| packages[id]).collect();
+    let mut out: Vec<&Value> = seen
+        .iter()
+        .map(|id| packages[id])
+        .filter(|p| !p["source"].is_null())
+        .collect();
     out.sort_by_key(|p| {
         (
             p["name"].as_str().unwrap_or("").to_string(),

@@ -64,7 +64,7 @@ pub struct Entry {
 }
 
 impl Entry {
-    fn text(path: String, text: String) -> Self {
+    pub fn text(path: String, text: String) -> Self {
         Self {
             path,
             data: text.into_bytes(),
