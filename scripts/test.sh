@@ -5,7 +5,8 @@
 #   bash scripts/test.sh
 #
 # Stages: system packages, Python venv, cargo fmt, cargo clippy, cargo test, release build,
-# fmu-build (the two FMUs), pytest (tests/python: fmpy, ecospy).
+# fmu-build (the QuarterCar and SkyhookController FMUs, the co-simulation .ssp archives),
+# pytest (tests/python: fmpy, ecospy, libcosimpy, fmucontainer, the co-simulations).
 # Environment: PYTHON (default python3) makes the venv; QCAR_SKIP_SETUP=1 skips apt and pip.
 set -euo pipefail
 
@@ -55,7 +56,9 @@ cargo build --release --workspace
 
 stage fmu
 cargo run --release -p fmu-build
-ls -l target/fmu/QuarterCar-fmi2.fmu target/fmu/QuarterCar-fmi3.fmu
+FMU_DIR="${CARGO_TARGET_DIR:-target}/fmu"
+ls -l "$FMU_DIR"/QuarterCar-fmi{2,3}.fmu "$FMU_DIR"/SkyhookController-fmi{2,3}.fmu \
+    "$FMU_DIR"/QuarterCarSkyhook-fmi{2,3}.ssp
 
 # ---------------------------------------------------------------- Python tests
 stage pytest
