@@ -407,6 +407,13 @@ def run_container(container: Path, road: Road, step: float) -> dict[str, np.ndar
     return out
 
 
+def run_system_in_container(ssp: Path, version: int, workdir: Path, road: Road, step: float,
+                            sequential: bool = False,
+                            start: dict[tuple[str, str], object] | None = None) -> dict[str, np.ndarray]:
+    """`build_container`, then `run_container` on it."""
+    return run_container(build_container(ssp, version, workdir, step, sequential, start), road, step)
+
+
 def run_bare_fmu(version: int, road: Road, step: float, start: dict | None = None) -> dict[str, np.ndarray]:
     """The QuarterCar FMU alone in fmpy (no controller: actuator_force stays 0)."""
     from fmpy import simulate_fmu

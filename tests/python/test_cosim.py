@@ -17,13 +17,18 @@ road at 20 m/s:
 - the archive holds the committed description; the container made from the `.ssp` itself equals
   the one made from the generated description; bad controller options of `qcar simulate` are
   refused in one line with exit status 2 and nothing written.
+
+Every co-simulation and FMU run goes to a fresh Python process (`isolated`): after ecospy has
+run an FMU in a process (tests/python/test_ecospy.py), libcosim and the containers crash there.
 """
 
 from __future__ import annotations
 
 import io
+import pickle
 import subprocess
 import sys
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -74,14 +79,37 @@ def road(work):
     return cosim.make_road(work / "roadC.csv", "C", 20.0, 5.0, seed=3)
 
 
+CHILD = """
+import pickle, sys
+sys.path.insert(0, sys.argv[3])
+import cosim
+name, args, kwargs = pickle.loads(open(sys.argv[1], "rb").read())
+open(sys.argv[2], "wb").write(pickle.dumps(getattr(cosim, name)(*args, **kwargs)))
+"""
+
+
+def isolated(name: str, *args, **kwargs):
+    """`cosim.<name>(*args, **kwargs)` in a fresh Python process: the co-simulation tools load
+    FMU binaries and C++ runtimes into their process, and a tool that another test ran in this
+    process before (ecospy) can leave symbols behind that crash them."""
+    with tempfile.TemporaryDirectory() as tmp:
+        call, result = Path(tmp) / "call.pickle", Path(tmp) / "result.pickle"
+        call.write_bytes(pickle.dumps((name, args, kwargs)))
+        proc = subprocess.run([sys.executable, "-c", CHILD, str(call), str(result), str(REPO / "scripts")],
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0 and result.exists(), (
+            f"cosim.{name} failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+        return pickle.loads(result.read_bytes())
+
+
 def run_tool(label: str, road, step: float, work: Path, start=None):
     if label.startswith("libcosim"):
-        return cosim.run_libcosim(cosim.ssp_path(2), road, step, start)
+        return isolated("run_libcosim", cosim.ssp_path(2), road, step, start)
     version = 3 if "FMI 3" in label else 2
     sequential = label.endswith("sequential")
     tag = f"{label.replace(' ', '_')}-{step * 1e6:.0f}us-{'passive' if start else 'skyhook'}"
-    container = cosim.build_container(cosim.ssp_path(version), version, work / tag, step, sequential, start)
-    return cosim.run_container(container, road, step)
+    return isolated("run_system_in_container", cosim.ssp_path(version), version, work / tag, road, step,
+                    sequential, start)
 
 
 @pytest.fixture(scope="module")
@@ -209,7 +237,7 @@ def test_a_passive_cosimulation_is_the_bare_fmu(label, road, work, runs):
     version = 3 if "FMI 3" in label else 2
     step = STEPS[0]
     passive = run_tool(label, road, step, work, start=cosim.PASSIVE)
-    bare = cosim.run_bare_fmu(version, road, step)
+    bare = isolated("run_bare_fmu", version, road, step)
     assert np.all(passive["actuator_force"] == 0.0)
     for name in ("body_accel", "wheel_accel", "susp_travel", "tire_force"):
         err = cosim.relative_error(passive, bare, name)
@@ -249,10 +277,9 @@ def test_the_container_made_from_the_ssp_itself_is_the_generated_one(road, work)
     """fmucontainer reads the `.ssp` directly (not its parameter bindings): with the bound sets
     equal to the FMUs' start values it gives the container generated from the description."""
     step = STEPS[0]
-    direct = cosim.run_container(cosim.build_container_from_ssp(cosim.ssp_path(2), 2, work / "direct", step),
-                                 road, step)
-    generated = cosim.run_container(cosim.build_container(cosim.ssp_path(2), 2, work / "generated", step),
-                                    road, step)
+    direct = isolated("run_container", cosim.build_container_from_ssp(cosim.ssp_path(2), 2, work / "direct", step),
+                      road, step)
+    generated = isolated("run_system_in_container", cosim.ssp_path(2), 2, work / "generated", road, step)
     for name in cosim.SIGNALS:
         np.testing.assert_array_equal(direct[name], generated[name])
 
