@@ -28,7 +28,7 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from conftest import DT, make_road, rms
+from conftest import DT, make_road, rms, run_python
 
 try:
     from libcosimpy.CosimExecution import CosimExecution
@@ -127,12 +127,41 @@ def libcosim_run(fmu_path, q, start):
     return rows, dict(zip(start, applied)), status
 
 
-def test_libcosimpy_runs_the_fmi2_fmu_like_fmpy(fmu2_path, road):
+# Each importer runs in a process of its own: once another loader (fmpy's, in an earlier test of
+# the same pytest process) has loaded the FMU's library, libcosim and the fmucontainer runtime
+# crash loading theirs in that process.
+ISOLATED = """
+import json, sys
+import numpy as np
+import test_importers as t
+kind, fmu, out = sys.argv[1], sys.argv[2], sys.argv[3]
+road = np.load(sys.argv[4])
+if kind == "libcosim":
+    rows, applied, status = t.libcosim_run(fmu, road["road_height"], t.START)
+    np.save(out, rows)
+    print(json.dumps({"applied": applied, "time_ns": status.current_time}))
+else:
+    got = t.simulate_fmu(fmu, input=road, step_size=t.DT, output_interval=t.DT, stop_time=t.DURATION,
+                         output=["time", *t.OUTPUTS])
+    np.save(out, got)
+"""
+
+
+def isolated(kind, fmu, road, workdir):
+    workdir.mkdir(exist_ok=True)
+    np.save(workdir / "road.npy", road)
+    out = workdir / f"{kind}.npy"
+    proc = run_python(ISOLATED, kind, fmu, out, workdir / "road.npy", timeout=300)
+    assert proc.returncode == 0, f"{kind} run failed ({proc.returncode}):\n{proc.stderr[-3000:]}"
+    return np.load(out), proc.stdout
+
+
+def test_libcosimpy_runs_the_fmi2_fmu_like_fmpy(fmu2_path, road, tmp_path):
     require(LIBCOSIM_ERROR)
-    q = road["road_height"]
-    rows, applied, status = libcosim_run(fmu2_path, q, START)
-    assert applied == START, f"libcosim did not apply the start values: {applied}"
-    assert status.current_time == round(DURATION * 1e9), status
+    rows, stdout = isolated("libcosim", fmu2_path, road, tmp_path)
+    report = json.loads(stdout.strip().splitlines()[-1])
+    assert report["applied"] == START, f"libcosim did not apply the start values: {report}"
+    assert report["time_ns"] == round(DURATION * 1e9), report
     ref = fmpy_run(fmu2_path, road)
     # fmpy reports t = 0 too; libcosim's row k is the state after step k
     compare("libcosimpy", rows, ref[1:])
@@ -178,8 +207,7 @@ def test_a_container_of_each_fmu_runs_in_fmpy_like_the_fmu(fmu2_path, fmu3_path,
     require(TOOLBOX_ERROR)
     fmu = {2: fmu2_path, 3: fmu3_path}[version]
     container = build_container(fmu, version, tmp_path / "container")
-    got = simulate_fmu(str(container), input=road, step_size=DT, output_interval=DT,
-                       stop_time=DURATION, output=["time", *OUTPUTS])
+    got, _ = isolated("container", container, road, tmp_path / "run")
     ref = fmpy_run(fmu, road)
     np.testing.assert_allclose(got["time"], ref["time"], rtol=0, atol=1e-9)
     compare(f"fmucontainer (FMI {version})", got, ref)
