@@ -103,14 +103,18 @@ EFFECT_DEFAULTS = {
 DEFAULTS = {**PLAUSIBLE, **EFFECT_DEFAULTS}
 
 # The library effects of model.md / diagnosis.md and their main parameters (as the contract names them).
-LIBRARY = ("strut_friction", "bump_stop", "tire_lift_off", "tire_damping", "payload_mass")
+# The tool's library grew a massless top mount (issue 10): the truth's massless mount is that effect.
+LIBRARY = ("strut_friction", "bump_stop", "tire_lift_off", "tire_damping", "payload_mass", "top_mount")
 MAIN_PARAMETER = {
     "strut_friction": "friction.force",
     "bump_stop": "bump_stop.gap",
     "tire_lift_off": None,
     "tire_damping": "tire.damping",
     "payload_mass": "payload.mass",
+    "top_mount": "top_mount.stiffness",
 }
+# The tool's model of what no library effect names (diagnosis.md's open vocabulary).
+GENERIC = "generic_correction"
 # What switches each library effect off (for the effect-size reference run).
 EFFECT_OFF = {
     "strut_friction": {"friction.force": 0.0},
@@ -119,6 +123,25 @@ EFFECT_OFF = {
     "tire_damping": {"tire.damping": 0.0},
     "payload_mass": {"payload.mass": 0.0},
 }
+
+# Physics outside the tool's model (the project's model.md has none of it), each off by default:
+# - a top mount with its own node mass (`mount.node_mass` [kg], needs a top mount stiffness) and
+#   damping (`mount.damping` [N s/m], with a node mass): the damper rod ends on a node of mass mn
+#   that the rubber mount (km, cm) ties to the body, a third mode at sqrt(km / mn);
+# - a damper that follows a measured curve (`damper.table`: (velocity [m/s], force [N]) points,
+#   piecewise linear, no wear factor) instead of eq. 5, and whose force lags that curve
+#   (`damper.lag` [s]: h' = (F(v) - h) / lag, the compliance of oil and gas: hysteresis loops);
+# - actuator dynamics of second order (`actuator.natural_hz`, `actuator.damping_ratio`) instead of
+#   model.md's first-order lag: fa'' = w^2 (gain u - fa) - 2 zeta w fa'.
+# The tire's footprint (a road averaged over a contact length) is a property of the road the tire
+# sees, built by the road generator (Case.contact_length).
+OUTSIDE_DEFAULTS = {"mount.node_mass": 0.0, "mount.damping": 0.0, "damper.table": (), "damper.lag": 0.0,
+                    "actuator.natural_hz": 0.0, "actuator.damping_ratio": 0.0}
+OUTSIDE_PHYSICS = tuple(OUTSIDE_DEFAULTS)
+# The plant's states: wheel and body position and velocity, the massless mount's compression, the
+# actuator's force, the mount node's position and velocity, the actuator's force rate (second-order
+# actuator), the lagging damper's force. States a case does not use keep a zero derivative.
+STATES = ("z1", "v1", "z2", "v2", "u", "fa", "zn", "vn", "fad", "h")
 
 # Every channel the DAQ can record, and what the recordings hold by default (a car).
 ALL_CHANNELS = ("road_height", "body_accel", "wheel_accel", "susp_travel", "body_pos", "wheel_pos")
@@ -145,7 +168,7 @@ class Model:
     with lag 0 the force is gain * command at once and fa is unused).
     """
 
-    def __init__(self, params: dict | None = None, top_mount: float = 0.0):
+    def __init__(self, params: dict | None = None, top_mount: float = 0.0, outside: dict | None = None):
         params = dict(params or {})
         unknown = sorted(set(params) - set(DEFAULTS))
         if unknown:
@@ -169,14 +192,39 @@ class Model:
         self.ct = float(p["tire.damping"])
         self.ka, self.tau = float(p["actuator.gain"]), float(p["actuator.lag"])
         self.km = float(top_mount)
-        values = [self.m1, self.M2, self.g, self.c1, self.c3, self.k1, self.k2, self.k3, self.ka, self.tau]
+        self.outside = dict(outside or {})
+        unknown = sorted(set(self.outside) - set(OUTSIDE_PHYSICS))
+        if unknown:
+            raise ModelError(f"unknown outside physics: {', '.join(unknown)}")
+        o = {**OUTSIDE_DEFAULTS, **self.outside}
+        self.mn, self.cm = float(o["mount.node_mass"]), float(o["mount.damping"])
+        self.table = tuple((float(v), float(f)) for v, f in o["damper.table"]) if o["damper.table"] else ()
+        self.tau_h = float(o["damper.lag"])
+        self.wa = 2.0 * math.pi * float(o["actuator.natural_hz"])
+        self.za = float(o["actuator.damping_ratio"])
+        values = [self.m1, self.M2, self.g, self.c1, self.c3, self.k1, self.k2, self.k3, self.ka, self.tau,
+                  self.mn, self.cm, self.tau_h, self.wa, self.za]
         if not all(math.isfinite(v) for v in values) or self.m1 <= 0 or self.M2 <= 0 or self.tau < 0:
             raise ModelError("masses must be positive, the actuator lag >= 0 and every parameter finite")
-        if self.km < 0 or (self.km > 0 and (self.x2 <= 0 or self.x3 <= 0)):
+        if self.km < 0 or (self.km > 0 and self.mn == 0 and (self.x2 <= 0 or self.x3 <= 0)):
             raise ModelError("a top mount needs km >= 0 and a damper with positive slopes x2, x3")
+        if min(self.mn, self.cm, self.tau_h, self.wa, self.za) < 0:
+            raise ModelError("outside physics: node mass, mount damping, damper lag and actuator dynamics >= 0")
+        if (self.mn > 0 or self.cm > 0) and self.km <= 0:
+            raise ModelError("a mount node mass or mount damping needs a top mount stiffness")
+        if self.cm > 0 and self.mn <= 0:
+            raise ModelError("mount damping is simulated with a node mass only")
+        if (self.table or self.tau_h > 0) and self.km > 0 and self.mn == 0:
+            raise ModelError("a damper table or lag is not combined with a massless top mount")
+        if self.table and (any(b[0] <= a[0] for a, b in zip(self.table, self.table[1:]))
+                           or len(self.table) < 2):
+            raise ModelError("damper.table: at least two (velocity, force) points, velocities increasing")
         self.s0, self.D0 = self._equilibrium()
         # The mount carries the static damper force k2*x1*x5 (x1 = 0 in `plausible`: none).
-        self.u0 = self.k2 * self.x1 * self.x5 / self.km if self.km > 0 else 0.0
+        self.u0 = self.k2 * self.x1 * self.x5 / self.km if self.km > 0 and self.mn == 0 else 0.0
+        # With a node mass, the mount's static force: the static damper force less the node's weight.
+        self.Fd0 = self.damper(0.0, 0.0) if not self.table else self.table_force(0.0)
+        self.Fm0 = self.Fd0 - self.mn * self.g
 
     # -- element forces (eqs. 4 to 6); each works on floats and on numpy arrays alike
     def spring(self, s):
@@ -189,6 +237,24 @@ class Model:
         """Eq. 5: compression slope x2 for v >= 0, rebound slope x3 for v < 0."""
         slope = self.x3 + (self.x2 - self.x3) * (v >= 0)
         return self.k2 * (self.x1 + slope * v + self.x4 * v * abs(v)) * (self.x5 + self.x6 * tanh(d * self.pos_scale))
+
+    def table_force(self, v):
+        """The damper force of a measured curve (`damper.table`): piecewise linear in the velocity
+        through its points, extended linearly beyond its ends; no stroke dependence, no wear factor.
+        Floats and arrays."""
+        vs = np.array([p[0] for p in self.table])
+        fs = np.array([p[1] for p in self.table])
+        v = np.asarray(v, float)
+        f = np.interp(v, vs, fs)
+        lo = (fs[1] - fs[0]) / (vs[1] - vs[0])
+        hi = (fs[-1] - fs[-2]) / (vs[-1] - vs[-2])
+        f = np.where(v < vs[0], fs[0] + lo * (v - vs[0]), f)
+        f = np.where(v > vs[-1], fs[-1] + hi * (v - vs[-1]), f)
+        return float(f) if f.ndim == 0 else f
+
+    def damper_curve(self, v, d, tanh=math.tanh):
+        """The damper's force at velocity v and stroke d: its table if it has one, else eq. 5."""
+        return self.table_force(v) if self.table else self.damper(v, d, tanh)
 
     def damper_velocity(self, F, d, tanh=math.tanh, sqrt=math.sqrt):
         """The damper velocity at which eq. 5 gives force F at stroke d (the top mount's series
@@ -207,51 +273,78 @@ class Model:
     def _equilibrium(self):
         """s0: Fs(s0) + k2*x1*x5 = M2*g; D0: the smallest positive root of Ft(D0) = (m1 + M2)*g at which
         Ft increases (model.md). Brent's method on a bracket found by scanning, to machine precision."""
-        w_body = self.M2 * self.g
-        w_total = (self.m1 + self.M2) * self.g
-        s0 = _first_rising_root(lambda s: self.spring(s) + self.k2 * self.x1 * self.x5 - w_body)
+        # the mount node (if it has mass) hangs on the body: the spring carries it too
+        w_body = (self.M2 + self.mn) * self.g
+        w_total = (self.m1 + self.M2 + self.mn) * self.g
+        fd0 = self.table_force(0.0) if self.table else self.k2 * self.x1 * self.x5
+        s0 = _first_rising_root(lambda s: self.spring(s) + fd0 - w_body)
         D0 = _first_rising_root(lambda D: self.tire_poly(D) - w_total)
         if s0 is None or D0 is None:
             raise ModelError("no static equilibrium (spring or tire cannot carry the weight within 1 m)")
         return s0, D0
 
     def applied(self, fa, cmd):
-        """The actuator force acting: the lag's state, or gain * command without lag."""
-        return fa if self.tau > 0 else self.ka * cmd
+        """The actuator force acting: the lag's (or the actuator dynamics') state, or gain * command
+        without either."""
+        return fa if self.tau > 0 or self.wa > 0 else self.ka * cmd
 
     # -- the whole force balance
-    def evaluate(self, z1, v1, z2, v2, u, fa, q, qd, cmd=0.0, tanh=math.tanh, sqrt=math.sqrt):
-        """Accelerations and forces at one state (floats) or along a trajectory (arrays).
+    def evaluate(self, y, q, qd, cmd=0.0, tanh=math.tanh, sqrt=math.sqrt):
+        """The state derivatives and forces at one state (floats) or along a trajectory (arrays).
 
-        Returns (wheel_accel, body_accel, udot, fadot, Fs, Fd, Ff, Fb, Ftire, Fa). Pass np.tanh /
-        np.sqrt for arrays. `u` is the top-mount compression (ignored without a mount), `fa` the
-        actuator's lag state, `cmd` the actuator command."""
+        `y` holds the plant states (z1, v1, z2, v2, u, fa, zn, vn, fad, h) (see STATES). Returns a
+        dict: `der` the derivatives of the states (in their order) and the forces Fs, Fd (the
+        damper's, on the wheel), Fm (the mount's, on the body), Ff, Fb, Ft, Fa. Pass np.tanh /
+        np.sqrt for arrays."""
+        z1, v1, z2, v2, u, fa, zn, vn, fad, h = y
+        zero = 0.0 * v1
         d = z1 - z2
         sdot = v1 - v2
         Fs = self.spring(self.s0 + d)
-        if self.km > 0:
+        udot = vndot = fadd = hdot = zero
+        if self.mn > 0:  # mount with its own node: the damper works between wheel and node
+            dv, dd = v1 - vn, z1 - zn
+        else:
+            dv, dd = sdot, d
+        if self.km > 0 and self.mn == 0:
             Fd = self.km * u
             udot = sdot - self.damper_velocity(Fd, d - (u - self.u0), tanh, sqrt)
+        elif self.tau_h > 0:  # the damper's force lags its curve (oil and gas compliance)
+            Fd = h + zero
+            hdot = (self.damper_curve(dv, dd, tanh) - h) / self.tau_h
         else:
-            Fd = self.damper(sdot, d, tanh)
-            udot = 0.0 * sdot
-        Ff = self.Fc * tanh(sdot / self.v_eps) if self.Fc != 0 else 0.0 * sdot
+            Fd = self.damper_curve(dv, dd, tanh)
+        if self.mn > 0:
+            Fm = self.Fm0 + self.km * (zn - z2) + self.cm * (vn - v2)
+            vndot = (Fd - Fm) / self.mn - self.g
+        else:
+            Fm = Fd
+        Ff = self.Fc * tanh(sdot / self.v_eps) if self.Fc != 0 else zero
         e = d - self.gap
         Fb = self.kb * 0.5 * (e + abs(e))
         Ft = self.tire_poly(self.D0 + q - z1) + self.ct * (qd - v1)
         if self.lift_off:
             Ft = 0.5 * (Ft + abs(Ft))
-        Fa = self.applied(fa, cmd) + 0.0 * sdot
-        fadot = (self.ka * cmd - fa) / self.tau if self.tau > 0 else 0.0 * sdot
-        Fsusp = Fs + Fd + Ff + Fb + Fa
-        a2 = Fsusp / self.M2 - self.g
-        a1 = (Ft - Fsusp) / self.m1 - self.g
-        return a1, a2, udot, fadot, Fs, Fd, Ff, Fb, Ft, Fa
+        Fa = self.applied(fa, cmd) + zero
+        if self.wa > 0:  # second-order actuator: fa'' = wa^2 (gain cmd - fa) - 2 za wa fa'
+            fadot = fad + zero
+            fadd = self.wa * self.wa * (self.ka * cmd - fa) - 2.0 * self.za * self.wa * fad
+        elif self.tau > 0:
+            fadot = (self.ka * cmd - fa) / self.tau
+        else:
+            fadot = zero
+        Fwheel = Fs + Fd + Ff + Fb + Fa
+        Fbody = Fs + Fm + Ff + Fb + Fa
+        a2 = Fbody / self.M2 - self.g
+        a1 = (Ft - Fwheel) / self.m1 - self.g
+        return {"der": (v1, a1, v2, a2, udot, fadot, vn, vndot, fadd, hdot),
+                "Fs": Fs, "Fd": Fd, "Fm": Fm, "Ff": Ff, "Fb": Fb, "Ft": Ft, "Fa": Fa}
 
     def initial_state(self, q0, cmd0=0.0):
-        """Static equilibrium for the road height q0: z1 = z2 = q0, at rest, mount at its static
-        deflection, the actuator's force at gain * command (model.md: Fa(t0) = gain * u(t0))."""
-        return np.array([q0, 0.0, q0, 0.0, self.u0, self.ka * cmd0])
+        """Static equilibrium for the road height q0: z1 = z2 = q0, at rest, the massless mount at its
+        static deflection, the mount node at rest on the body, the actuator's force at gain * command
+        (model.md: Fa(t0) = gain * u(t0)), a lagging damper at its static force."""
+        return np.array([q0, 0.0, q0, 0.0, self.u0, self.ka * cmd0, q0, 0.0, 0.0, self.Fd0])
 
 
 def _first_rising_root(f, hi=1.0, n=20001):
@@ -284,7 +377,8 @@ class GridRoad:
         return self.t0 + self.dt * np.arange(self.q.size)
 
 
-def iso8608_road(t0, t1, dt, speed, class_index, seed, band=(0.025, 3.0), bumps=(), fade_s=FADE_S):
+def iso8608_road(t0, t1, dt, speed, class_index, seed, band=(0.025, 3.0), bumps=(), fade_s=FADE_S,
+                 contact_length=0.0):
     """ISO 8608 random-phase multisine road over [t0, t1] on the grid dt, plus bumps.
 
     Spatial PSD Gd(n) = 16e-6 * 4^i * (n / 0.1)^-2 m^3 (i = 0 for class A); lines every 1/T in time
@@ -293,6 +387,10 @@ def iso8608_road(t0, t1, dt, speed, class_index, seed, band=(0.025, 3.0), bumps=
     acceleration are summed exactly on the grid by inverse FFT. Faded in from flat over `fade_s`
     from t0 (a C2 smoothstep). `bumps`: (time [s], length [m], height [m]) humps of the C3 shape
     h sin^4(pi x / L) (height < 0: potholes).
+
+    `contact_length` L > 0: the road as a tire's footprint sees it, the height averaged over L
+    along the road (each line's amplitude times sinc(n L), n in cycles/m; same phases, so it is
+    the same road through the footprint's filter). Bumps are added unfiltered.
     """
     n = int(round((t1 - t0) / dt)) + 1
     m = n - 1  # FFT length: the period T = m * dt
@@ -304,6 +402,8 @@ def iso8608_road(t0, t1, dt, speed, class_index, seed, band=(0.025, 3.0), bumps=
     gd0 = 16e-6 * 4.0 ** class_index
     amp = np.zeros(k.size)
     amp[lines] = np.sqrt(2.0 * gd0 * (nspace[lines] / 0.1) ** -2 * (1.0 / T) / speed)
+    if contact_length > 0:
+        amp *= np.sinc(nspace * contact_length)  # numpy's sinc(x) = sin(pi x) / (pi x)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 1]))
     phase = rng.uniform(0.0, 2.0 * np.pi, k.size)
     spec = 0.5 * m * amp * np.exp(1j * phase)
@@ -405,10 +505,10 @@ RTOL, ATOL, MAX_STEP = 1e-10, 1e-12, 1e-3
 
 
 def _accelerations(m: Model):
-    """model.md's force balance for one state as a closure over plain floats: the same equations as
-    Model.evaluate (a test holds the two together), written out because a 120 s case costs over a
-    million calls and every attribute lookup counts. Returns acc(z1, v1, z2, v2, u, fa, q, qd, cmd)
-    -> (a1, a2, udot, fadot)."""
+    """model.md's force balance (and the outside physics) for one state as a closure over plain
+    floats: the same equations as Model.evaluate (a test holds the two together), written out
+    because a 120 s case costs over a million calls and every attribute lookup counts. Returns
+    acc(z1, v1, z2, v2, u, fa, zn, vn, fad, h, q, qd, cmd) -> (a1, a2, udot, fadot, vndot, fadd, hdot)."""
     tanh, sqrt = math.tanh, math.sqrt
     s0, D0, u0 = m.s0, m.D0, m.u0
     k1c1, k1c2 = m.k1 * m.c1, m.k1 * m.c2
@@ -419,13 +519,38 @@ def _accelerations(m: Model):
     ka, tau = m.ka, m.tau
     inv_tau = 1.0 / tau if tau > 0 else 0.0
     inv_m1, inv_M2, grav = 1.0 / m.m1, 1.0 / m.M2, m.g
+    mn, cm, Fm0 = m.mn, m.cm, m.Fm0
+    inv_mn = 1.0 / mn if mn > 0 else 0.0
+    massless_mount = km > 0 and mn == 0
+    tau_h = m.tau_h
+    inv_tau_h = 1.0 / tau_h if tau_h > 0 else 0.0
+    wa, za = m.wa, m.za
+    wa2, two_za_wa = wa * wa, 2.0 * za * wa
+    tv = [p[0] for p in m.table]
+    tf = [p[1] for p in m.table]
+    if m.table:  # the table's segments, extended at both ends by their end slopes
+        slopes = [(tf[i + 1] - tf[i]) / (tv[i + 1] - tv[i]) for i in range(len(tv) - 1)]
+        last = len(slopes) - 1
+    table = bool(m.table)
 
-    def acc(z1, v1, z2, v2, u, fa, q, qd, cmd):
+    def curve(v, dd):
+        if table:
+            i = 0
+            while i < last and v > tv[i + 1]:
+                i += 1
+            return tf[i] + slopes[i] * (v - tv[i])
+        P = k2 * (x5 + x6 * tanh(dd * ps))
+        if v >= 0:
+            return (x1 + x2 * v + x4 * v * v) * P
+        return (x1 + x3 * v - x4 * v * v) * P
+
+    def acc(z1, v1, z2, v2, u, fa, zn, vn, fad, h, q, qd, cmd):
         d = z1 - z2
         sdot = v1 - v2
         s = s0 + d
         F = k1c1 * s + k1c2 * s * s * s
-        if km:
+        udot = vndot = hdot = fadd = 0.0
+        if massless_mount:
             # top mount: the damper force is the mount force; the damper velocity follows from it
             Fd = km * u
             g = Fd / (k2 * (x5 + x6 * tanh((d - u + u0) * ps))) - x1
@@ -437,18 +562,26 @@ def _accelerations(m: Model):
             w = 2.0 * ag / (a + sqrt(disc if disc > 0.0 else 0.0))
             udot = sdot - (w if g >= 0 else -w)
         else:
-            P = k2 * (x5 + x6 * tanh(d * ps))
-            if sdot >= 0:
-                Fd = (x1 + x2 * sdot + x4 * sdot * sdot) * P
+            dv, dd = (v1 - vn, z1 - zn) if mn else (sdot, d)
+            if tau_h:
+                Fd = h
+                hdot = (curve(dv, dd) - h) * inv_tau_h
             else:
-                Fd = (x1 + x3 * sdot - x4 * sdot * sdot) * P
-            udot = 0.0
-        F += Fd
+                Fd = curve(dv, dd)
+        if mn:
+            Fm = Fm0 + km * (zn - z2) + cm * (vn - v2)
+            vndot = (Fd - Fm) * inv_mn - grav
+        else:
+            Fm = Fd
         if Fc:
             F += Fc * tanh(sdot * inv_veps)
         if kb and d > gap:
             F += kb * (d - gap)
-        if tau > 0:
+        if wa:
+            F += fa
+            fadot = fad
+            fadd = wa2 * (ka * cmd - fa) - two_za_wa * fad
+        elif tau > 0:
             F += fa
             fadot = (ka * cmd - fa) * inv_tau
         else:
@@ -458,7 +591,7 @@ def _accelerations(m: Model):
         Ft = k3c3 * D + k3c4 * D * D + k3c5 * D * D * D + ct * (qd - v1)
         if lift and Ft < 0.0:
             Ft = 0.0
-        return (Ft - F) * inv_m1 - grav, F * inv_M2 - grav, udot, fadot
+        return (Ft - F - Fd) * inv_m1 - grav, (F + Fm) * inv_M2 - grav, udot, fadot, vndot, fadd, hdot
 
     return acc
 
@@ -521,9 +654,9 @@ def group_delay_s(aa):
 
 
 # The signal each recordable channel measures, as an expression of the right-hand side's locals.
-SIGNAL = {"road_height": "q", "body_accel": "a2", "wheel_accel": "a1", "susp_travel": "(z2 - z1)",
+SIGNAL = {"road_height": "qr", "body_accel": "a2", "wheel_accel": "a1", "susp_travel": "(z2 - z1)",
           "body_pos": "z2", "wheel_pos": "z1"}
-N_PLANT = 6  # z1, v1, z2, v2, u, fa
+N_PLANT = len(STATES)
 
 
 def _filters(aa, channels):
@@ -536,7 +669,7 @@ def _filters(aa, channels):
     return {c: butterworth_sections(*aa) for c in channels}
 
 
-def _rhs(model: Model, road_at, command_at, filters):
+def _rhs(model: Model, road_at, command_at, filters, recorded_road_at=None):
     """The ODE right-hand side: the plant states (z1, v1, z2, v2, u, fa), then the states of each
     recorded channel's analog anti-alias filter, driven by the clean signals. A real DAQ filters the
     analog signal before the ADC: integrating the filter with the plant is that, exactly, and lets
@@ -566,14 +699,15 @@ def _rhs(model: Model, road_at, command_at, filters):
     states = "".join(f", y{i}" for i in range(N_PLANT, j))
     code = "\n".join([
         "def rhs(t, y):",
-        f"    z1, v1, z2, v2, u, fa{states} = y.tolist()",
+        f"    z1, v1, z2, v2, u, fa, zn, vn, fad, h{states} = y.tolist()",
         "    q, qd = road_at(t)",
+        "    qr = recorded_road_at(t)[0]" if recorded_road_at is not None else "    qr = q",
         "    cmd = command_at(t)[0]",
-        "    a1, a2, udot, fadot = acc(z1, v1, z2, v2, u, fa, q, qd, cmd)",
+        "    a1, a2, udot, fadot, vndot, fadd, hdot = acc(z1, v1, z2, v2, u, fa, zn, vn, fad, h, q, qd, cmd)",
         *("    " + line for line in lines),
-        f"    return [v1, a1, v2, a2, udot, fadot{''.join(', ' + n for n in names)}]",
+        f"    return [v1, a1, v2, a2, udot, fadot, vn, vndot, fadd, hdot{''.join(', ' + n for n in names)}]",
     ])
-    scope = {"road_at": road_at, "command_at": command_at, "acc": acc}
+    scope = {"road_at": road_at, "command_at": command_at, "acc": acc, "recorded_road_at": recorded_road_at}
     exec(code, scope)  # noqa: S102 - generated from the filter constants above only
     return scope["rhs"]
 
@@ -608,26 +742,30 @@ def _dop853(rhs, y0, t0, rtol=RTOL, atol=ATOL):
 
 
 def simulate(model: Model, road: GridRoad, t_out, aa=None, command: GridRoad | None = None,
-             channels=CHANNELS):
+             channels=CHANNELS, contact: GridRoad | None = None):
     """Integrates `model` from the static equilibrium at road.t0 and returns the plant states at the
-    (increasing) times t_out as an (n, 6) array; with `aa` (one (order, cutoff) for every channel, or
-    a dict channel -> (order, cutoff) or None) also each of `channels` through its anti-alias filter
-    at t_out, as a dict. `command` is the actuator command signal (none: 0). t_out should lie on the
-    road grid where outputs are computed from the states, so that the road there is exact."""
+    (increasing) times t_out as an (n, N_PLANT) array; with `aa` (one (order, cutoff) for every
+    channel, or a dict channel -> (order, cutoff) or None) also each of `channels` through its
+    anti-alias filter at t_out, as a dict. `command` is the actuator command signal (none: 0).
+    `contact`: the road the tire sees, when it differs from the recorded `road` (a footprint
+    averages the road over its length). t_out should lie on the road grid where outputs are
+    computed from the states, so that the road there is exact."""
     t_out = np.asarray(t_out, float)
     filters = _filters(aa, channels) if aa is not None else {}
-    q0 = float(road.q[0])
+    tire_road = contact if contact is not None else road
+    q0 = float(tire_road.q[0])
     cmd0 = float(command.q[0]) if command is not None else 0.0
     y0 = list(model.initial_state(q0, cmd0))
-    a1_0, a2_0, _, _ = _accelerations(model)(*y0, q0, 0.0, cmd0)
-    at_rest = {"road_height": q0, "body_accel": a2_0, "wheel_accel": a1_0, "susp_travel": 0.0,
+    a1_0, a2_0 = _accelerations(model)(*y0, q0, 0.0, cmd0)[:2]
+    at_rest = {"road_height": float(road.q[0]), "body_accel": a2_0, "wheel_accel": a1_0, "susp_travel": 0.0,
                "body_pos": q0, "wheel_pos": q0}
     for name, sections in filters.items():  # filters at rest on the signals at the start
         scale = _filter_scale(name)
         for _, c in sections:
             y0 += [at_rest[name] / scale] if c is None else [at_rest[name] / scale, 0.0]
     command_at = _road_function(command) if command is not None else _zero_function()
-    solver = _dop853(_rhs(model, _road_function(road), command_at, filters), y0, road.t0)
+    recorded_at = _road_function(road) if contact is not None else None
+    solver = _dop853(_rhs(model, _road_function(tire_road), command_at, filters, recorded_at), y0, road.t0)
     Y = np.empty((t_out.size, len(y0)))
     for k, tk in enumerate(t_out):
         Y[k] = y0 if tk == road.t0 else solver.integrate(tk)
@@ -651,16 +789,19 @@ def simulate(model: Model, road: GridRoad, t_out, aa=None, command: GridRoad | N
 
 
 def outputs(model: Model, states, q, qd, cmd=None):
-    """Output signals along a trajectory (model.md names), from the states and the inputs there."""
-    z1, v1, z2, v2, u, fa = np.asarray(states).T
-    cmd = np.zeros_like(z1) if cmd is None else np.asarray(cmd, float)
-    a1, a2, udot, fadot, Fs, Fd, Ff, Fb, Ft, Fa = model.evaluate(z1, v1, z2, v2, u, fa, q, qd, cmd,
-                                                                 np.tanh, np.sqrt)
+    """Output signals along a trajectory (model.md names), from the states and the inputs there
+    (q, qd: the road the tire sees)."""
+    y = np.asarray(states).T
+    cmd = np.zeros_like(y[0]) if cmd is None else np.asarray(cmd, float)
+    r = model.evaluate(tuple(y), q, qd, cmd, np.tanh, np.sqrt)
+    z1, v1, z2, v2 = y[:4]
+    a1, a2 = r["der"][1], r["der"][3]
     return {
         "body_accel": a2, "wheel_accel": a1, "body_pos": z2, "wheel_pos": z1, "body_vel": v2,
         "wheel_vel": v1, "susp_travel": z2 - z1, "tire_compression": model.D0 + q - z1,
-        "spring_force": Fs, "damper_force": Fd, "friction_force": Ff, "bump_force": Fb,
-        "tire_force": Ft, "susp_force": Fs + Fd + Ff + Fb + Fa, "actuator_force": Fa, "mount_rate": udot,
+        "spring_force": r["Fs"], "damper_force": r["Fd"], "mount_force": r["Fm"], "friction_force": r["Ff"],
+        "bump_force": r["Fb"], "tire_force": r["Ft"], "susp_force": r["Fs"] + r["Fm"] + r["Ff"] + r["Fb"] + r["Fa"],
+        "actuator_force": r["Fa"], "mount_rate": r["der"][4],
     }
 
 
@@ -764,6 +905,11 @@ class Case:
     calibrate: tuple = ()            # what the engineer asks `qcar diagnose --calibrate` for
     scored: tuple = ()               # calibration estimates scored against the truth
     draw: object = None              # seed -> {"truth": ..., "baseline": ..., "sensor": ...}
+    outside: dict = field(default_factory=dict)  # physics outside the tool's model (OUTSIDE_DEFAULTS)
+    contact_length: float = 0.0      # the tire's footprint [m] (0: a point contact)
+    # library effects that model the outside physics in kind (a lagging damper is a compliance in
+    # series with it, as a top mount is): naming them is not a misattribution
+    acceptable: tuple = ()
 
 
 def resolve(case: Case, seed: int) -> Case:
@@ -795,6 +941,18 @@ DAQ_C = Sensor(noise={"road_height": 0.01, "body_accel": 0.04, "wheel_accel": 0.
                bias={"body_accel": 0.03, "wheel_accel": 0.05},
                gain={"road_height": 1.0, "body_accel": 1.01, "wheel_accel": 0.97, "susp_travel": 1.0},
                aa_order=4, aa_cutoff_hz=500.0)
+
+# A DAQ whose channels have anti-alias filters of their own (order and cut-off per channel).
+DAQ_D = Sensor(noise={"road_height": 0.01, "body_accel": 0.03, "wheel_accel": 0.04, "susp_travel": 0.02},
+               bias={"body_accel": -0.04, "wheel_accel": 0.08},
+               gain={"road_height": 1.0, "body_accel": 1.03, "wheel_accel": 0.98, "susp_travel": 1.01},
+               aa={"road_height": (2, 150.0), "body_accel": (4, 100.0), "wheel_accel": (2, 400.0),
+                   "susp_travel": (4, 200.0)})
+
+# A measured damper curve (velocity [m/s], force [N], compression positive): digressive, with
+# blow-off knees near 0.1 m/s, of the `plausible` damper's size at low speed and well below it fast.
+DAMPER_TABLE = ((-1.0, -1300.0), (-0.3, -600.0), (-0.1, -330.0), (-0.03, -140.0), (0.0, 0.0),
+                (0.03, 55.0), (0.1, 120.0), (0.3, 230.0), (1.0, 520.0))
 
 # Bumps for the bump-stop cases: three humps, two in the fit segment and one in the validation
 # segment (the last 30 %); for lift-off two potholes and two humps that launch the wheel, each a
@@ -871,6 +1029,14 @@ def _draw_active(rng):
             "actuator": {"kind": "multisine", "rms": 300.0 / abs(gain), "band": (0.5, 20.0)}}
 
 
+def _draw_actuator_dynamics(rng):
+    gain = _signed(rng, 0.3, 5.0)
+    return {"outside": {"actuator.natural_hz": _uniform(rng, 8.0, 15.0),
+                        "actuator.damping_ratio": _uniform(rng, 0.3, 0.6)},
+            "truth": {"actuator.gain": gain},
+            "actuator": {"kind": "multisine", "rms": 300.0 / abs(gain), "band": (0.5, 20.0)}}
+
+
 def _draw_rig(extra=None):
     """A rig of this seed: masses 1 to 3 kg, its springs and damper around RIG's, an actuator of
     either sign and gain 0.3 to 5 behind a 5 to 40 ms lag; the manual's values off by up to 3 times
@@ -944,11 +1110,29 @@ CASES = [
     Case("friction_wrong_wear", "strut friction 40 N on group 2 wear; the engineer believes k2 = 0.9",
          {"friction.force": 40.0, **GROUP2}, expected=("strut_friction",),
          baseline={"degradation.k2": 0.9}, sensor=DAQ_A),
-    # outside the library
-    Case("top_mount", "elastic damper top mount 400 kN/m in series with the damper (outside the library)",
-         {}, top_mount=4.0e5, out_of_library="top_mount", sensor=DAQ_C),
+    # a massless elastic top mount: a library effect since issue 10
+    Case("top_mount", "elastic damper top mount 400 kN/m in series with the damper",
+         {}, top_mount=4.0e5, expected=("top_mount",), sensor=DAQ_C),
     Case("top_mount_worn", "damper top mount 400 kN/m with a worn damper (k2 = 0.85)",
-         {"degradation.k2": 0.85}, top_mount=4.0e5, out_of_library="top_mount", sensor=DAQ_B),
+         {"degradation.k2": 0.85}, top_mount=4.0e5, expected=("top_mount",), sensor=DAQ_B),
+    # physics outside the tool's model (issue 10): named in kind, or flagged unexplained
+    Case("mount_node", "a rubber top mount (600 kN/m, 200 N s/m) carrying a 4 kg node under the damper rod",
+         {}, top_mount=6.0e5, outside={"mount.node_mass": 4.0, "mount.damping": 200.0},
+         out_of_library="mount_node_mass", acceptable=("top_mount",), sensor=DAQ_D),
+    Case("damper_curve", "the damper follows a measured digressive curve (blow-off knees) and lags it by 4 ms",
+         {}, outside={"damper.table": DAMPER_TABLE, "damper.lag": 0.004}, out_of_library="damper_table_hysteresis",
+         acceptable=("top_mount",), sensor=DAQ_D),
+    Case("footprint", "the tire averages the road over a 0.3 m footprint, class C road at 10 m/s",
+         {}, contact_length=0.3, road_class=2, speed=10.0, out_of_library="tire_footprint", sensor=DAQ_B),
+    Case("actuator_dynamics", "an active car whose actuator is a resonant second-order system (8 to 15 Hz, "
+         "damping ratio 0.3 to 0.6) of gain 0.3 to 5 of either sign", {}, draw=_draw_actuator_dynamics,
+         out_of_library="actuator_second_order", sensor=DAQ_C),
+    # recordings of the body's acceleration only (issue 10)
+    Case("body_only_control", "group 2 wear, body acceleration recorded alone", {**GROUP2},
+         channels=("body_accel",), sensor=DAQ_D),
+    Case("body_only_mount_node", "the rubber top mount with its 4 kg node, body acceleration recorded alone",
+         {}, top_mount=6.0e5, outside={"mount.node_mass": 4.0, "mount.damping": 200.0},
+         out_of_library="mount_node_mass", acceptable=("top_mount",), channels=("body_accel",), sensor=DAQ_A),
     # what real measurements bring, nothing missing (issue 9): one car per seed from the ranges
     Case("sensor_gains", "channel gains 0.92 to 1.08 (against the road's), nothing else", {},
          draw=_draw_gains, scored=("body_accel.gain", "wheel_accel.gain", "susp_travel.gain")),
@@ -982,12 +1166,16 @@ def main_parameters(case: Case) -> dict:
     for effect in case.expected:
         name = MAIN_PARAMETER[effect]
         if name:
-            out[name] = truth[name]
+            out[name] = _main_value(truth, case, name)
         if effect == "bump_stop":
             out["bump_stop.stiffness"] = truth["bump_stop.stiffness"]
         if effect == "tire_lift_off":
             out["tire.lift_off"] = 1
     return out
+
+
+def _main_value(truth: dict, case: Case, name: str):
+    return case.top_mount if name == "top_mount.stiffness" else truth[name]
 
 
 def scored_truth(case: Case) -> dict:
@@ -1041,6 +1229,12 @@ def _excitation(case: Case, t0, t1, dt, duration, seed, validation=False):
     else:
         road = iso8608_road(t0, t1, dt, case.speed, case.road_class, seed + (101 if validation else 0),
                             bumps=() if validation else bumps)
+    contact = None
+    if case.contact_length > 0:
+        if case.excitation != "iso8608":
+            raise ValueError("a tire footprint is simulated on an ISO 8608 road only")
+        contact = iso8608_road(t0, t1, dt, case.speed, case.road_class, seed + (101 if validation else 0),
+                               bumps=() if validation else bumps, contact_length=case.contact_length)
     command = None
     a = case.actuator
     if a:
@@ -1051,7 +1245,7 @@ def _excitation(case: Case, t0, t1, dt, duration, seed, validation=False):
             band = tuple(sorted(a["band"]))
             command = multisine_signal(t0, t1, dt, band, rms_value, seed + (202 if validation else 2),
                                        start=t0 + FADE_S if case.excitation != "sweep" else 0.0)
-    return road, command
+    return road, command, contact
 
 
 def _record(case: Case, model: Model, seed, duration, rate, validation=False):
@@ -1070,35 +1264,39 @@ def _record(case: Case, model: Model, seed, duration, rate, validation=False):
         raise ValueError(f"a channel delay beyond {MAX_DELAY_S} s")
     t_start = t0 - math.ceil(MAX_DELAY_S * rate) / rate
     n_grid += int(round((t0 - t_start) / dt))
-    road, command = _excitation(case, t_start, t_start + (n_grid - 1) * dt, dt, duration, seed, validation)
+    road, command, contact = _excitation(case, t_start, t_start + (n_grid - 1) * dt, dt, duration, seed,
+                                         validation)
     channels = ("road_height", *case.channels)
     aa = {c: case.sensor.filter_of(c) for c in channels}
     # each channel read at its own delay: integrate to the union of the sampling times
     times = {c: t_out - case.sensor.delay.get(c, 0.0) for c in channels}
     union = np.unique(np.concatenate([times[c] for c in channels]))
-    states, filtered_all = simulate(model, road, union, aa=aa, command=command, channels=channels)
+    states, filtered_all = simulate(model, road, union, aa=aa, command=command, channels=channels,
+                                    contact=contact)
     road_at = _road_function(road)
+    tire_road_at = _road_function(contact) if contact is not None else road_at
     command_at = _road_function(command) if command is not None else _zero_function()
     index = {c: np.searchsorted(union, times[c]) for c in channels}
     rec_span = slice(n_pre, None)
     clean, filtered = {}, {}
     for c in channels:
         idx = index[c]
-        qv = np.array([road_at(t) for t in times[c]])
+        qv = np.array([tire_road_at(t) for t in times[c]])
         cmd = np.array([command_at(t)[0] for t in times[c]])
         sig = outputs(model, states[idx], qv[:, 0], qv[:, 1], cmd)
-        sig["road_height"] = qv[:, 0]
+        sig["road_height"] = np.array([road_at(t)[0] for t in times[c]])
         clean[c] = sig[c][rec_span]
         filtered[c] = (filtered_all[c][idx] if c in filtered_all else sig[c])[rec_span]
     rec, noise_free = measure(case.sensor, filtered, clean, seed + (303 if validation else 0), channels)
     # inputs and signals at the recording's own times (no delay), for the diagnostics
-    qv = np.array([road_at(t) for t in t_out])
+    qv = np.array([tire_road_at(t) for t in t_out])
     cmd = np.array([command_at(t)[0] for t in t_out])
     at = np.searchsorted(union, t_out)
     signals = outputs(model, states[at], qv[:, 0], qv[:, 1], cmd)
     signals = {k: v[rec_span] for k, v in signals.items()}
     command_rec = cmd[rec_span] if command is not None else None
-    return t_out[rec_span], rec, noise_free, clean, filtered, command_rec, signals, (road, command, union, t_out)
+    return (t_out[rec_span], rec, noise_free, clean, filtered, command_rec, signals,
+            (road, command, union, t_out, contact))
 
 
 def generate(case: Case | str, out_dir, seed: int = 1, duration: float = 120.0, rate: float = 200.0,
@@ -1119,8 +1317,8 @@ def generate(case: Case | str, out_dir, seed: int = 1, duration: float = 120.0, 
               f"({duration:g} s at {rate:g} Hz)", file=sys.stderr)
     started = time.perf_counter()
     params = {**case.system, **case.truth}
-    model = Model(params, top_mount=case.top_mount)
-    t_rec, rec, noise_free, clean, filtered, command, sig, (road, cmd_signal, union, t_out) = _record(
+    model = Model(params, top_mount=case.top_mount, outside=case.outside)
+    t_rec, rec, noise_free, clean, filtered, command, sig, (road, cmd_signal, union, t_out, contact) = _record(
         case, model, seed, duration, rate)
     channels = ("road_height", *case.channels)
     n_rec = t_rec.size
@@ -1145,11 +1343,11 @@ def generate(case: Case | str, out_dir, seed: int = 1, duration: float = 120.0, 
         airborne = sig["tire_force"] <= 0.0
         n, seconds = _episodes(airborne, 1.0 / rate)
         diag["lift_off"] = {"episodes": n, "seconds": seconds, "in_validation": _episodes(airborne[val], 1.0 / rate)[0]}
-    if reference and (case.expected or case.top_mount):
+    if reference and (case.expected or case.top_mount or case.outside or case.contact_length):
         off = dict(params)
         for effect in case.expected:
-            off.update(EFFECT_OFF[effect])
-        ref_model = Model(off, top_mount=0.0)
+            off.update(EFFECT_OFF.get(effect, {}))
+        ref_model = Model(off, top_mount=0.0)  # no mount, no outside physics, a point contact
         n_pre = t_out.size - n_rec
         at = np.searchsorted(union, t_out)
         road_at = _road_function(road)
@@ -1196,7 +1394,10 @@ def generate(case: Case | str, out_dir, seed: int = 1, duration: float = 120.0, 
         "description": case.description,
         "seed": seed, "duration_s": duration, "rate_hz": rate,
         "params": {**DEFAULTS, **params},
-        "out_of_library": ({"effect": case.out_of_library, "top_mount.stiffness": case.top_mount}
+        "out_of_library": ({"effect": case.out_of_library, "top_mount.stiffness": case.top_mount,
+                            "physics": {k: (list(map(list, v)) if k == "damper.table" else v)
+                                        for k, v in case.outside.items()},
+                            "contact_length_m": case.contact_length, "acceptable": list(case.acceptable)}
                            if case.out_of_library else None),
         "expected": {"effects": list(case.expected), "main": main_parameters(case),
                      "unexplained": bool(case.out_of_library), "calibration": scored_truth(case)},
@@ -1242,6 +1443,10 @@ def case_table_markdown() -> str:
         truth = ", ".join(f"{k}={v:g}" for k, v in c.truth.items()) or ("drawn per seed" if c.draw else "new car")
         if c.top_mount:
             truth += f", top_mount.stiffness={c.top_mount:g}"
+        for k, v in c.outside.items():
+            truth += f", {k}=" + ("table" if k == "damper.table" else f"{v:g}")
+        if c.contact_length:
+            truth += f", footprint {c.contact_length:g} m"
         if c.baseline:
             truth += "; baseline " + ", ".join(f"{k}={v:g}" for k, v in c.baseline.items())
         if c.excitation == "sweep":

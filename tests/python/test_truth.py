@@ -52,13 +52,16 @@ def run(model, road, every=4):
     ({"payload.mass": 80.0, "damper.x1": 20.0, **WORN}, 0.0),
     ({"tire.c3": 5000.0, "tire.c4": 5e5, "tire.c5": 5e5}, 0.0),  # paper-table1's tire
     ({"damper.x1": 20.0, **ALL_EFFECTS}, 4e5),
-], ids=["plausible", "payload-x1-worn", "paper-tire", "effects-mount"])
+    ({"damper.x1": 20.0, "payload.mass": 30.0}, (6e5, {"mount.node_mass": 4.0, "mount.damping": 200.0})),
+    ({}, (0.0, {"damper.table": ((-1.0, -1300.0), (0.0, 15.0), (1.0, 520.0)), "damper.lag": 0.004})),
+], ids=["plausible", "payload-x1-worn", "paper-tire", "effects-mount", "mount-node", "damper-table"])
 def test_static_equilibrium_has_zero_residual(params, top_mount):
-    m = truth.Model(params, top_mount=top_mount)
-    M2 = m.M2
+    top_mount, outside = top_mount if isinstance(top_mount, tuple) else (top_mount, None)
+    m = truth.Model(params, top_mount=top_mount, outside=outside)
+    M2 = m.M2 + m.mn  # the mount node hangs on the body's spring
     W = (m.m1 + M2) * m.g
     # the defining equations of model.md, to machine precision
-    assert abs(m.spring(m.s0) + m.k2 * m.x1 * m.x5 - M2 * m.g) <= 1e-12 * M2 * m.g
+    assert abs(m.spring(m.s0) + m.Fd0 - M2 * m.g) <= 1e-12 * M2 * m.g
     assert abs(m.tire_poly(m.D0) - W) <= 1e-12 * W
     # D0 is the smallest positive root, with Ft rising there
     D = np.linspace(0.0, m.D0, 2001)[:-1]
@@ -68,8 +71,8 @@ def test_static_equilibrium_has_zero_residual(params, top_mount):
     acc = truth._accelerations(m)
     for q0 in (0.0, 0.03):
         y = m.initial_state(q0)
-        a1, a2, udot, fadot = acc(*y, q0, 0.0, 0.0)
-        assert max(abs(a1), abs(a2), abs(udot), abs(fadot)) < 1e-11, (a1, a2, udot, fadot)
+        rates = acc(*y, q0, 0.0, 0.0)
+        assert max(abs(r) for r in rates) < 1e-11, rates
 
 
 def test_fast_rhs_agrees_with_vectorized_model():
@@ -77,20 +80,28 @@ def test_fast_rhs_agrees_with_vectorized_model():
     rng = np.random.default_rng(4)
     n = 2000
     actuator = {"actuator.gain": -2.5, "actuator.lag": 0.02}
-    for params, km in (({}, 0.0), ({**ALL_EFFECTS, **WORN, "damper.x1": 15.0}, 0.0), ({**WORN}, 4e5),
-                       ({**actuator, "payload.mass": -40.0}, 0.0), ({"actuator.gain": 3.0}, 0.0)):
-        m = truth.Model(params, top_mount=km)
+    node = {"mount.node_mass": 4.0, "mount.damping": 200.0}
+    table = {"damper.table": ((-1.0, -1300.0), (-0.1, -330.0), (0.0, 0.0), (0.1, 120.0), (1.0, 520.0)),
+             "damper.lag": 0.004}
+    resonant = {"actuator.natural_hz": 12.0, "actuator.damping_ratio": 0.4}
+    for params, km, outside in (({}, 0.0, None), ({**ALL_EFFECTS, **WORN, "damper.x1": 15.0}, 0.0, None),
+                                ({**WORN}, 4e5, None), ({**actuator, "payload.mass": -40.0}, 0.0, None),
+                                ({"actuator.gain": 3.0}, 0.0, None), ({**WORN, "damper.x1": 15.0}, 6e5, node),
+                                ({**ALL_EFFECTS}, 0.0, table), ({"damper.x1": 10.0}, 6e5, {**node, **table}),
+                                ({"actuator.gain": -2.0}, 0.0, resonant)):
+        m = truth.Model(params, top_mount=km, outside=outside)
         y = np.column_stack([rng.normal(0, 0.02, n), rng.normal(0, 0.3, n), rng.normal(0, 0.02, n),
                              rng.normal(0, 0.3, n), m.u0 + rng.normal(0, 1e-3 if km else 0.0, n),
-                             rng.normal(0, 100.0, n)])
+                             rng.normal(0, 100.0, n), rng.normal(0, 0.02, n), rng.normal(0, 0.3, n),
+                             rng.normal(0, 1e3, n), rng.normal(0, 200.0, n)])
         q, qd, cmd = rng.normal(0, 0.02, n), rng.normal(0, 0.5, n), rng.normal(0, 50.0, n)
         acc = truth._accelerations(m)
         fast = np.array([acc(*row, qi, qdi, ci) for row, qi, qdi, ci in zip(y, q, qd, cmd)])
-        a1, a2, udot, fadot = m.evaluate(*y.T, q, qd, cmd, np.tanh, np.sqrt)[:4]
-        np.testing.assert_allclose(fast[:, 0], a1, rtol=1e-12, atol=1e-9)
-        np.testing.assert_allclose(fast[:, 1], a2, rtol=1e-12, atol=1e-9)
-        np.testing.assert_allclose(fast[:, 2], udot, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(fast[:, 3], fadot, rtol=1e-12, atol=1e-12)
+        der = m.evaluate(tuple(y.T), q, qd, cmd, np.tanh, np.sqrt)["der"]
+        # the closure's rates (a1, a2, udot, fadot, vndot, fadd, hdot) are these derivatives
+        for column, index in enumerate((1, 3, 4, 5, 7, 8, 9)):
+            expected = np.broadcast_to(der[index], (n,))
+            np.testing.assert_allclose(fast[:, column], expected, rtol=1e-12, atol=1e-9)
 
 
 def modes(model):
@@ -101,7 +112,7 @@ def modes(model):
     y0 = model.initial_state(0.0)[:4]
 
     def f(y):
-        a1, a2, _, _ = acc(y[0], y[1], y[2], y[3], model.u0, 0.0, 0.0, 0.0, 0.0)
+        a1, a2 = acc(y[0], y[1], y[2], y[3], model.u0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)[:2]
         return np.array([y[1], a1, y[3], a2])
 
     h = 1e-7
@@ -231,6 +242,74 @@ def test_top_mount_carries_the_damper_force_and_vanishes_when_stiff():
     assert e_stiff < e_soft / 10  # the mount's effect goes as 1 / km (25 times stiffer here)
 
 
+# ------------------------------------------------------------------- physics outside the library
+
+def test_a_light_mount_node_is_the_massless_mount():
+    """A 20 g node on the mount is, below the node's own mode (800 Hz), the massless series
+    mount: two independent writings of the mount (a node with two states, a constraint solved for
+    the damper's velocity) agree."""
+    road = grid_road(duration=1.5)
+    massless = run(truth.Model({}, top_mount=4e5), road)
+    light = run(truth.Model({}, top_mount=4e5, outside={"mount.node_mass": 0.02}), road)
+    heavy = run(truth.Model({}, top_mount=4e5, outside={"mount.node_mass": 4.0, "mount.damping": 200.0}), road)
+    scale = rms(massless["wheel_accel"])
+    assert rms(light["wheel_accel"] - massless["wheel_accel"]) < 0.02 * scale
+    assert rms(heavy["wheel_accel"] - massless["wheel_accel"]) > 0.05 * scale  # the node's mass matters
+
+
+def test_a_damper_table_sampled_from_eq5_is_eq5_and_its_lag_is_first_order():
+    params = {"damper.x6": 0.0}  # no stroke dependence, so that a velocity table can be eq. 5
+    eq5 = truth.Model(params)
+    v = np.concatenate([-np.geomspace(2.0, 1e-4, 400), [0.0], np.geomspace(1e-4, 2.0, 400)])
+    table = tuple(zip(v.tolist(), eq5.damper(v, 0.0, np.tanh).tolist()))
+    road = grid_road(duration=1.5)
+    base = run(eq5, road)
+    tabled = run(truth.Model(params, outside={"damper.table": table}), road)
+    assert rms(tabled["body_accel"] - base["body_accel"]) < 1e-3 * rms(base["body_accel"])
+    # a lag much shorter than the motion: the same; 4 ms: the force trails its curve
+    quick = run(truth.Model(params, outside={"damper.table": table, "damper.lag": 1e-5}), road)
+    assert rms(quick["damper_force"] - base["damper_force"]) < 0.01 * rms(base["damper_force"])
+    lagged_model = truth.Model(params, outside={"damper.table": table, "damper.lag": 0.004})
+    lagged = run(lagged_model, road, every=1)
+    curve = lagged_model.table_force(lagged["wheel_vel"] - lagged["body_vel"])
+    assert rms(lagged["damper_force"] - curve) > 0.1 * rms(curve)
+    # h' = (F(v) - h) / lag, checked by central differences on the 4 kHz output
+    h, dt = lagged["damper_force"], road.dt
+    rate = ((curve - h) / 0.004)[1:-1]
+    assert rms((h[2:] - h[:-2]) / (2 * dt) - rate) < 0.01 * rms(rate)  # (kinks at v = 0 in single samples)
+
+
+def test_second_order_actuator_has_its_step_response():
+    """A command step: fa = K u (1 - exp(-z w t) (cos wd t + z / sqrt(1 - z^2) sin wd t))."""
+    fn, z, gain = 10.0, 0.4, -2.0
+    m = truth.Model({"actuator.gain": gain}, outside={"actuator.natural_hz": fn, "actuator.damping_ratio": z})
+    dt = 2.5e-4
+    t = np.arange(0.0, 0.4 + dt / 2, dt)
+    road = truth.GridRoad(0.0, dt, np.zeros_like(t), np.zeros_like(t))
+    w, w1, w2 = truth._smoothstep(t, 0.05, 1e-3)
+    command = truth.GridRoad(0.0, dt, 100.0 * w, 100.0 * w1, 100.0 * w2)
+    states = truth.simulate(m, road, t, command=command)
+    after = t > 0.06
+    tau = t[after] - (0.05 + 0.5e-3)
+    wn = 2 * np.pi * fn
+    wd = wn * np.sqrt(1 - z * z)
+    expected = gain * 100.0 * (1 - np.exp(-z * wn * tau) * (np.cos(wd * tau) + z / np.sqrt(1 - z * z) * np.sin(wd * tau)))
+    assert np.max(np.abs(states[after, 5] - expected)) < 0.01 * abs(gain) * 100.0
+
+
+def test_a_footprint_averages_the_road_over_its_length():
+    """The contact road is the point road's moving average over L / v in time."""
+    dt, speed, length = 2.5e-4, 10.0, 0.3
+    point = truth.iso8608_road(0.0, 8.0, dt, speed, 2, 3, fade_s=0.0)
+    contact = truth.iso8608_road(0.0, 8.0, dt, speed, 2, 3, fade_s=0.0, contact_length=length)
+    half = int(round(length / speed / dt / 2))
+    c = np.cumsum(np.concatenate([[0.0], 0.5 * (point.q[1:] + point.q[:-1]) * dt]))
+    inner = np.arange(half, point.q.size - half)
+    average = (c[inner + half] - c[inner - half]) / (2 * half * dt)
+    assert rms(contact.q[inner] - average) < 0.01 * rms(point.q)
+    assert rms(contact.qd) < 0.8 * rms(point.qd)  # the footprint removes the short waves
+
+
 # ---------------------------------------------------------------------------- sensors and the road
 
 @pytest.mark.parametrize("order, cutoff", [(2, 250.0), (4, 100.0), (3, 500.0)])
@@ -323,7 +402,7 @@ def test_cases_are_well_formed():
     for c in truth.CASES:
         for seed in (1, 2):
             r = truth.resolve(c, seed)
-            truth.Model({**r.system, **r.truth}, top_mount=r.top_mount)  # a valid parameter set
+            truth.Model({**r.system, **r.truth}, top_mount=r.top_mount, outside=r.outside)  # valid
             assert set(r.baseline) <= set(truth.DEFAULTS)
             for channel in ("road_height", *r.channels):
                 aa = r.sensor.filter_of(channel)
