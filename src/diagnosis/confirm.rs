@@ -19,6 +19,12 @@
 //! those that pass is kept; the rounds stop when none passes. A candidate whose refit did not
 //! even lower the estimation BIC is not tried again. The validation data only measure each
 //! finding's gain afterwards.
+//!
+//! A named effect must also beat the unnamed: before a round's best candidate is kept, the
+//! generic correction ([`super::correct`]) is fitted from the same start as its rival; if its
+//! selection cost is lower, the residual is not that effect's signature (a digressive damper
+//! curve is not strut friction although friction takes up part of it), nothing more is named
+//! and the correction stage decides what remains.
 
 use crate::model::Params;
 
@@ -227,6 +233,10 @@ fn effective(data: &Data, c: &Comparison, indices: &[usize]) -> f64 {
     indices.len() as f64 / autocorrelation_time(&x)
 }
 
+/// The unnamed rival of a round's best named candidate: the generic correction's trial fitted
+/// from a state (None where it does not apply: a residual at the noise, no term supported).
+pub type Rival<'r> = &'r (dyn Fn(&State, usize) -> Option<Trial> + Sync);
+
 /// Runs the greedy confirmation from `start` (calibrated on the estimation blocks).
 pub fn confirm(
     data: &Data,
@@ -234,6 +244,7 @@ pub fn confirm(
     ranking: &[Ranked],
     ctx: &Context,
     start: State,
+    rival: Rival,
 ) -> Outcome {
     let rec = data.rec;
     let estimation = data.split.indices(Part::Estimation);
@@ -299,10 +310,35 @@ pub fn confirm(
                 best = Some((v1, r));
             }
         }
-        let Some((_, r)) = best else {
+        let Some((v1, r)) = best else {
             break;
         };
         let chosen = remaining[r.index].effect;
+        if let Some(mut unnamed) = rival(&current, round) {
+            let v_rival = unnamed.selection_cost[1];
+            let beaten = v_rival < v1;
+            unnamed.accepted = false;
+            unnamed.verdict = format!(
+                "rival of {}: selection cost {:.4} against its {:.4}{}",
+                library[chosen].name(),
+                v_rival,
+                v1,
+                if beaten {
+                    " (the unnamed model explains more: nothing named)"
+                } else {
+                    ""
+                }
+            );
+            trials.push(unnamed);
+            if beaten {
+                if let Some(t) = trials.iter_mut().rev().find(|t| {
+                    t.round == round && t.effect == library[chosen].name() && t.verdict == "passes"
+                }) {
+                    t.verdict = "passed, but the generic correction explains more".into();
+                }
+                break;
+            }
+        }
         let hopeless: Vec<usize> = trials
             .iter()
             .filter(|t| t.round == round && (t.delta_bic.is_nan() || t.delta_bic >= 0.0))

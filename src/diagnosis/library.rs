@@ -142,6 +142,45 @@ impl Effect for StrutFriction {
             value(values, "friction.force")
         )
     }
+    /// Coulomb friction is one force level both ways (a seal's friction does not know the
+    /// stroke's direction); a step in the residual that differs by side is a damper curve whose
+    /// compression and rebound valves differ from the model's, not friction.
+    fn implausible(&self, _values: &[(&'static str, f64)], ctx: &Context) -> Option<String> {
+        let (compression, rebound) = friction_by_side(ctx)?;
+        let (lo, hi) = (compression.min(rebound), compression.max(rebound));
+        if lo <= 0.0 || hi > FRICTION_MAX_ASYMMETRY * lo {
+            return Some(format!(
+                "the step in the residual force differs by side ({compression:.0} N in compression, {rebound:.0} N in rebound): a damper curve, not Coulomb friction"
+            ));
+        }
+        None
+    }
+}
+
+/// Most a friction's two sides may differ (ratio of the larger step to the smaller).
+pub const FRICTION_MAX_ASYMMETRY: f64 = 2.0;
+
+/// The residual suspension force's step at zero velocity, fitted separately for compression and
+/// rebound (`tanh(sdot / v_eps)` on each side), beside terms in `sdot` and `sdot |sdot|` that
+/// take up a smooth change of the damper curve: (compression step, rebound step) [N], each
+/// positive for a force against the motion.
+pub fn friction_by_side(ctx: &Context) -> Option<(f64, f64)> {
+    let v_eps = ctx.params.friction_v_eps;
+    let v = |k: usize| ctx.sim.compression_rate[k];
+    let step = |k: usize| (v(k) / v_eps).tanh();
+    let side =
+        |k: usize, compression: bool, x: f64| if (v(k) > 0.0) == compression { x } else { 0.0 };
+    let columns = vec![
+        ctx.over(|k| side(k, true, step(k))),
+        ctx.over(|k| side(k, false, step(k))),
+        ctx.over(|k| side(k, true, v(k))),
+        ctx.over(|k| side(k, false, v(k))),
+        ctx.over(|k| side(k, true, v(k) * v(k))),
+        ctx.over(|k| side(k, false, -v(k) * v(k))),
+    ];
+    let (beta, _, _) =
+        super::rank::least_squares(&ctx.susp_residual, &columns, ctx.range.len() as f64)?;
+    Some((beta[0], beta[1]))
 }
 
 /// Compression bump stop `kb max(0, d - gap)`.

@@ -255,7 +255,11 @@ pub fn diagnose(
         sensors: s,
         fixed: vec![],
     };
-    let mut outcome = confirm::confirm(&data, &lib, &ranked, &ctx, start);
+    let rival = |state: &State, round: usize| {
+        let c = context(rec, &state.comparison, &data.split);
+        correct::correct(&data, &c, state, round).map(|(trial, _)| trial)
+    };
+    let mut outcome = confirm::confirm(&data, &lib, &ranked, &ctx, start, &rival);
     // What the named effects leave, if structured, gets the generic correction.
     let last_ctx = context(rec, &outcome.last.comparison, &data.split);
     let round = outcome.trials.iter().map(|t| t.round).max().unwrap_or(0) + 1;
