@@ -9,9 +9,13 @@ case with drawn values is another car or rig per seed), runs
 
 on each (the options the case's engineer would give, from truth.json), and scores the diagnosis
 against the truth, on data that decided nothing:
-- named: the set of library effects found equals the truth's (cases without missing physics:
-  none; the out-of-library cases: no library effect, and `unexplained` or a finding outside the
-  library);
+- named: the set of library effects found equals the truth's; a control (nothing missing): no
+  finding and `unexplained` false (an unexplained control is a false alarm); a case with physics
+  outside the tool's model: named in kind (a library effect the case lists as modelling that
+  physics, as a top mount models a lagging damper) or flagged `unexplained` with a located band,
+  region or time window, and never a wrong library name with a validation gain above 0.1;
+- where a generic correction is fitted: the validation error against the true motion at most 0.6
+  times that of the wear-and-calibration fit without it;
 - main parameter of each found effect (as diagnosis.md names it) within 20 % of the truth;
 - every calibration estimate the case scores (wear, payload, actuator gain and lag, the
   `--calibrate` parameters, sensor gains and delays) within 10 % of its truth, or within an
@@ -62,6 +66,8 @@ ESTIMATE_TOLERANCE = 0.10    # a calibration estimate within 10 %
 NRMSE_RATIO_TARGET = 0.5     # validation error at least halved
 SECOND_FILE_TARGET = 1.2     # on a second recording, within 1.2 times the true model's NRMSE
 RUNTIME_TARGET_S = 30.0      # for a 120 s recording at 200 Hz
+WRONG_NAME_GAIN = 0.1        # a wrong library name is a misattribution above this validation gain
+CORRECTION_TARGET = 0.6      # a generic correction: validation error at most 0.6 times the wear-only fit's
 README_BEGIN = "<!-- bench_diagnosis table: begin -->"
 README_END = "<!-- bench_diagnosis table: end -->"
 
@@ -196,16 +202,33 @@ def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, er
     unexplained = bool(diag.get("unexplained"))
     row.update(found=found, unexplained=unexplained)
     if kind == "control":
-        row["named"] = not found
-        row["verdict"] = "clean" if not found else "false positive: " + ", ".join(found)
-    elif kind == "outside":
-        row["named"] = not library_found and (unexplained or bool(other_found))
-        if library_found:
-            row["verdict"] = "misattributed to " + ", ".join(sorted(library_found))
-        elif row["named"]:
-            row["verdict"] = "flagged" + (" (" + ", ".join(other_found) + ")" if other_found else " unexplained")
+        row["named"] = not found and not unexplained
+        if found:
+            row["verdict"] = "false positive: " + ", ".join(found)
+        elif unexplained:
+            row["verdict"] = "false alarm: unexplained"
         else:
-            row["verdict"] = "missed"
+            row["verdict"] = "clean"
+    elif kind == "outside":
+        # named in kind (a library effect that models the physics, e.g. a top mount for a lagging
+        # damper), or flagged unexplained with where; never a wrong library name that gains > 0.1
+        acceptable = set(out_of_library.get("acceptable") or [])
+        wrong = sorted({f["effect"] for f in findings if f.get("effect") in truth.LIBRARY
+                        and f["effect"] not in acceptable and (f.get("validation_gain") or 0.0) > WRONG_NAME_GAIN})
+        in_kind = sorted({e for e in found if e in acceptable})
+        mismatch = diag.get("mismatch") or {}
+        located = any(mismatch.get(k) for k in ("frequency_bands_hz", "state_regions", "time_windows_s"))
+        flagged = unexplained and located
+        row["named"] = not wrong and (flagged or bool(in_kind))
+        row["wrong_names"] = wrong
+        if wrong:
+            row["verdict"] = "misattributed to " + ", ".join(wrong)
+        elif in_kind:
+            row["verdict"] = "named in kind (" + ", ".join(in_kind) + ")" + (" + unexplained" if unexplained else "")
+        elif flagged:
+            row["verdict"] = "flagged unexplained" + (" (" + ", ".join(other_found) + ")" if other_found else "")
+        else:
+            row["verdict"] = "missed" + (" (unexplained but not located)" if unexplained else "")
     else:
         row["named"] = library_found == expected
         missing, extra = expected - library_found, library_found - expected
@@ -255,6 +278,9 @@ def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, er
         finals = (diag.get("improved") or {}).get("validation_nrmse") or {}
         row["second_file_ratio"] = max(finals[c] / second[c] for c in second if c in finals)
     row.update(model_error(case_dir, body))
+    if truth.GENERIC in found and row.get("model_error_calibrated"):
+        # the generic correction against the wear-and-calibration fit without it
+        row["correction_ratio"] = row["model_error_improved"] / row["model_error_calibrated"]
     return row
 
 
@@ -313,6 +339,9 @@ def missed_targets(rows):
                               f"(target <= {NRMSE_RATIO_TARGET})")
         if r["kind"] == "outside" and not r["named"]:
             missed.append(f"{label}: out-of-library effect {r['verdict']}")
+        if r.get("correction_ratio") is not None and r["correction_ratio"] > CORRECTION_TARGET:
+            missed.append(f"{label}: generic correction, validation error {r['correction_ratio']:.2f} times the "
+                          f"wear-only fit's (target <= {CORRECTION_TARGET})")
         for e in r["estimates"]:
             if not e["ok"]:
                 est = "none" if e["estimate"] is None else f"{e['estimate']:.4g}"
@@ -397,6 +426,9 @@ def readme_table(rows):
             worst_est += f" ({missing} not estimated)"
         ratios = [r.get("model_error_ratio") for r in rs if r.get("model_error_ratio") is not None]
         ratio = f"{max(ratios):.2f}" if ratios else "–"
+        corrections = [r["correction_ratio"] for r in rs if r.get("correction_ratio") is not None]
+        if corrections:
+            ratio += f"; generic correction {max(corrections):.2f} × the wear-only fit's"
         second = [r["second_file_ratio"] for r in rs if r.get("second_file_ratio") is not None]
         if second:
             ratio += f"; second recording {max(second):.2f} × the true model's NRMSE"

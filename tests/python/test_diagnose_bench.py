@@ -3,7 +3,8 @@ benchmark scores them (scripts/bench_diagnosis.py): a car behind imperfect senso
 body stays clean with its sensors and body calibrated, a concealed strut friction is found, the
 laboratory rig (the manual off by up to 3 times, an actuator of unknown gain and lag, position
 encoders only) is calibrated to its truth and validated on its second recording, and the model's
-own error against the true motion falls. The full benchmark (every case, three seeds, 120 s) is
+own error against the true motion falls; a body-only control stays clean (no finding, not
+unexplained) and a damper curve outside the model is never given a wrong library name. The full benchmark (every case, three seeds, 120 s) is
 scripts/bench_diagnosis.py; this is its smoke test in the test command.
 """
 
@@ -73,3 +74,22 @@ def test_the_rig_is_calibrated_to_its_truth_and_validated_on_its_second_recordin
     assert any(n.startswith("payload.mass with") for n in diag["calibration"]["not_identifiable"])
     assert diag["split"]["validation_file"].endswith("validation.csv")
     assert row["second_file_ratio"] <= bench_diagnosis.SECOND_FILE_TARGET, row
+
+
+def test_a_body_acceleration_alone_on_a_worn_car_is_clean(tmp_path, qcar):
+    """Controls score `unexplained` too: a false alarm fails as a false finding does."""
+    tr, diag, row = diagnose("body_only_control", tmp_path, qcar)
+    assert diag["recording"]["channels"] == ["body_accel"]
+    assert row["verdict"] == "clean", (diag["findings"], diag["unexplained"])
+
+
+def test_a_damper_curve_outside_the_model_is_never_called_friction(tmp_path, qcar):
+    """A measured, lagging damper curve (truth.py's outside physics): named in kind (a series
+    compliance, a top mount) or flagged unexplained, never a wrong library name that gains more
+    than 0.1 on the validation data; a fitted generic correction improves the true motion."""
+    tr, diag, row = diagnose("damper_curve", tmp_path, qcar)
+    assert row["kind"] == "outside"
+    assert not row["wrong_names"], diag["findings"]
+    assert row["named"], row["verdict"]
+    if "correction_ratio" in row:
+        assert row["model_error_improved"] < row["model_error_calibrated"], row
