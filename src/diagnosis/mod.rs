@@ -491,6 +491,29 @@ mod tests {
     }
 
     #[test]
+    fn a_damper_whose_valves_differ_from_the_baseline_is_not_called_friction() {
+        // Compression softer, rebound firmer and more digressive than the baseline's damper: a
+        // damper curve the wear factor k2 cannot scale into; friction would take up part of it.
+        let truth = Params {
+            x2: 1000.0,
+            x3: 3800.0,
+            x4: -500.0,
+            ..Params::plausible()
+        };
+        let mut setup = Setup::car(truth, 30.0, 200.0, 0.02, 13);
+        setup.road_rms = 0.012;
+        let rec = setup.record();
+        let d = diagnose(&rec, None, &baseline(), &Options::default()).unwrap();
+        let s = summary(&d);
+        assert!(
+            d.findings()
+                .iter()
+                .all(|f| f.effect != "strut_friction" || f.validation_gain <= 0.1),
+            "{s}"
+        );
+    }
+
+    #[test]
     fn a_spring_law_outside_the_library_is_unexplained_and_corrected() {
         // A strongly progressive spring (cubic term 500 times the baseline's): no named effect,
         // and the wear factor scales c1 and c2 together, so it cannot absorb it.
