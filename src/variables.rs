@@ -551,28 +551,40 @@ impl Variable {
     /// modelDescriptions): finite, and `min <= x <= max` where declared. The one range check of
     /// the project: the FMI setters, [`Params::validate`], [`check_inputs`] and the FMU state's
     /// deserialization all call it. The message names the variable, the value and the bound.
+    #[inline]
     pub fn check_range(&self, x: f64) -> Result<(), String> {
+        // This runs at every simulation step: the message is made only when the check fails.
+        let below = self.min.is_some_and(|min| x < min);
+        let above = self.max.is_some_and(|max| x > max);
+        if x.is_finite() && !below && !above {
+            Ok(())
+        } else {
+            Err(self.range_message(x))
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn range_message(&self, x: f64) -> String {
         let unit = self.unit.map(|u| format!(" {u}")).unwrap_or_default();
         if !x.is_finite() {
-            return Err(format!("{} = {x} is not finite", self.name));
+            return format!("{} = {x} is not finite", self.name);
         }
-        if let Some(min) = self.min.filter(|min| x < *min) {
-            return Err(format!(
+        match (self.min, self.max) {
+            (Some(min), _) if x < min => format!(
                 "{} = {}{unit} is below its declared minimum {}{unit}",
                 self.name,
                 show(x),
                 show(min)
-            ));
-        }
-        if let Some(max) = self.max.filter(|max| x > *max) {
-            return Err(format!(
+            ),
+            (_, Some(max)) => format!(
                 "{} = {}{unit} is above its declared maximum {}{unit}",
                 self.name,
                 show(x),
                 show(max)
-            ));
+            ),
+            _ => unreachable!("range_message is called for a value out of range"),
         }
-        Ok(())
     }
 }
 
@@ -605,8 +617,13 @@ pub fn input_value(u: &Inputs, input: Input) -> f64 {
 
 /// Checks every input against its declared range ([`Variable::check_range`]).
 pub fn check_inputs(u: &Inputs) -> Result<(), String> {
-    for input in [Input::RoadHeight, Input::RoadVelocity, Input::ActuatorForce] {
-        input_variable(input).check_range(input_value(u, input))?;
+    const INPUTS: [Input; 3] = [Input::RoadHeight, Input::RoadVelocity, Input::ActuatorForce];
+    // Looked up once: the core checks the inputs at every communication step.
+    static VARIABLES_OF_INPUTS: std::sync::OnceLock<[&'static Variable; 3]> =
+        std::sync::OnceLock::new();
+    let variables = VARIABLES_OF_INPUTS.get_or_init(|| INPUTS.map(input_variable));
+    for (input, variable) in INPUTS.into_iter().zip(variables) {
+        variable.check_range(input_value(u, input))?;
     }
     Ok(())
 }

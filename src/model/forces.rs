@@ -101,6 +101,7 @@ pub struct Evaluation<T = f64> {
 /// `tanh(x)` for values and dual numbers alike, written through `exp(-2|x|)`: a dual number's own
 /// tanh (sinh / cosh) overflows to NaN beyond |x| of about 710, where tanh is plainly +-1 with a
 /// zero derivative (friction at a fast suspension stroke).
+#[inline(always)]
 pub fn tanh<T: Scalar>(x: T) -> T {
     let e = if x.re() >= 0.0 {
         (-x * 2.0).exp()
@@ -116,11 +117,168 @@ pub fn tanh<T: Scalar>(x: T) -> T {
 }
 
 /// `T(u)` of eq. 5 in the selected mode.
+#[inline(always)]
 fn position_shape<T: Scalar>(u: T, mode: TanhMode) -> T {
     match mode {
         TanhMode::Exact => tanh(u),
         TanhMode::Cubic => u - u * u * u / 3.0,
     }
+}
+
+/// A parameter set and its static equilibrium made ready for evaluation: the reciprocals the
+/// equations divide by and which optional effects are on, computed once per simulation (or per
+/// parameter change) rather than at every evaluation. [`evaluate_prepared`] is the one set of
+/// equations; [`evaluate`] prepares and calls it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prepared {
+    params: Params,
+    equilibrium: Equilibrium,
+    inv_m1: f64,
+    inv_sprung_mass: f64,
+    inv_three_sigma: f64,
+    inv_friction_v_eps: f64,
+    inv_actuator_lag: f64,
+    has_friction: bool,
+    has_bump_stop: bool,
+    has_lag: bool,
+    has_mount: bool,
+    has_correction: bool,
+    has_tire_damping: bool,
+    /// Every optional effect off and the exact tanh: the default case, which runs as
+    /// [`BaseModel`].
+    base_model: bool,
+}
+
+impl Prepared {
+    pub fn new(params: Params, equilibrium: Equilibrium) -> Self {
+        let has_friction = params.friction_force != 0.0;
+        let has_lag = params.actuator_lag > 0.0;
+        // The reciprocals of effects that are off are never read.
+        let recip_if = |on: bool, x: f64| if on { 1.0 / x } else { 0.0 };
+        let has_bump_stop = params.bump_stop_stiffness != 0.0;
+        let has_mount = params.top_mount_stiffness > 0.0;
+        let has_correction = !params.correction.is_zero();
+        let has_tire_damping = params.tire_damping != 0.0;
+        let base_model = !(has_friction
+            || has_bump_stop
+            || has_lag
+            || has_mount
+            || has_correction
+            || has_tire_damping
+            || params.tire_lift_off)
+            && params.tanh_mode == TanhMode::Exact;
+        Self {
+            inv_m1: 1.0 / params.m1,
+            inv_sprung_mass: 1.0 / params.sprung_mass(),
+            inv_three_sigma: 1.0 / (3.0 * params.sigma_dz),
+            inv_friction_v_eps: recip_if(has_friction, params.friction_v_eps),
+            inv_actuator_lag: recip_if(has_lag, params.actuator_lag),
+            has_friction,
+            has_bump_stop,
+            has_lag,
+            has_mount,
+            has_correction,
+            has_tire_damping,
+            base_model,
+            params,
+            equilibrium,
+        }
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    pub fn equilibrium(&self) -> &Equilibrium {
+        &self.equilibrium
+    }
+
+    /// Whether the set is the base model only (see [`BaseModel`]).
+    pub fn is_base_model(&self) -> bool {
+        self.base_model
+    }
+}
+
+/// Which optional effects an evaluation includes, as a type the equations are monomorphized
+/// for: [`AnyEffects`] reads the prepared flags at run time; [`BaseModel`] is the base model
+/// alone, where the compiler drops the code of every optional effect. Both run the same
+/// equations ([`evaluate_with`]); callers pick [`BaseModel`] only when
+/// [`Prepared::is_base_model`] holds, so both give the same numbers.
+pub trait Effects {
+    fn friction(k: &Prepared) -> bool;
+    fn bump_stop(k: &Prepared) -> bool;
+    fn lag(k: &Prepared) -> bool;
+    fn mount(k: &Prepared) -> bool;
+    fn correction(k: &Prepared) -> bool;
+    fn tire_damping(k: &Prepared) -> bool;
+    fn lift_off(k: &Prepared) -> bool;
+    fn tanh_mode(k: &Prepared) -> TanhMode;
+    /// How many states (from the first) can change: the actuator and mount states are constant
+    /// in the base model.
+    const MOVING_STATES: usize;
+}
+
+/// Every effect as the parameters say.
+pub struct AnyEffects;
+
+/// The base model: no friction, bump stop, actuator lag, top mount, correction, tire damping or
+/// lift-off; exact tanh.
+pub struct BaseModel;
+
+impl Effects for AnyEffects {
+    fn friction(k: &Prepared) -> bool {
+        k.has_friction
+    }
+    fn bump_stop(k: &Prepared) -> bool {
+        k.has_bump_stop
+    }
+    fn lag(k: &Prepared) -> bool {
+        k.has_lag
+    }
+    fn mount(k: &Prepared) -> bool {
+        k.has_mount
+    }
+    fn correction(k: &Prepared) -> bool {
+        k.has_correction
+    }
+    fn tire_damping(k: &Prepared) -> bool {
+        k.has_tire_damping
+    }
+    fn lift_off(k: &Prepared) -> bool {
+        k.params.tire_lift_off
+    }
+    fn tanh_mode(k: &Prepared) -> TanhMode {
+        k.params.tanh_mode
+    }
+    const MOVING_STATES: usize = N_STATES;
+}
+
+impl Effects for BaseModel {
+    fn friction(_: &Prepared) -> bool {
+        false
+    }
+    fn bump_stop(_: &Prepared) -> bool {
+        false
+    }
+    fn lag(_: &Prepared) -> bool {
+        false
+    }
+    fn mount(_: &Prepared) -> bool {
+        false
+    }
+    fn correction(_: &Prepared) -> bool {
+        false
+    }
+    fn tire_damping(_: &Prepared) -> bool {
+        false
+    }
+    fn lift_off(_: &Prepared) -> bool {
+        false
+    }
+    fn tanh_mode(_: &Prepared) -> TanhMode {
+        TanhMode::Exact
+    }
+    const MOVING_STATES: usize = 4;
 }
 
 /// Evaluates all forces and both accelerations for state `x` and inputs `u`.
@@ -130,69 +288,144 @@ pub fn evaluate<T: Scalar>(
     x: &State<T>,
     u: &Inputs<T>,
 ) -> Evaluation<T> {
-    let [z1, v1, z2, v2, lagged, mount] = *x;
+    evaluate_prepared(&Prepared::new(p.clone(), *eq), x, u)
+}
+
+/// [`evaluate`] on prepared parameters.
+#[inline]
+pub fn evaluate_prepared<T: Scalar>(k: &Prepared, x: &State<T>, u: &Inputs<T>) -> Evaluation<T> {
+    if k.base_model {
+        evaluate_with::<T, BaseModel>(k, x, u)
+    } else {
+        evaluate_with::<T, AnyEffects>(k, x, u)
+    }
+}
+
+/// The equations of model.md, for values and dual numbers, with the optional effects `E` may
+/// include. An effect that is off contributes exactly 0 and is skipped.
+// Inlined into each RK4 stage, where the fields a stage does not read are never computed.
+#[inline(always)]
+pub fn evaluate_with<T: Scalar, E: Effects>(
+    k: &Prepared,
+    x: &State<T>,
+    u: &Inputs<T>,
+) -> Evaluation<T> {
+    evaluate_from::<T, E>(k, x, u, &strut_forces::<T, E>(k, x))
+}
+
+/// The suspension forces that depend on the state alone (spring, damper, friction, bump stop,
+/// the correction's suspension part): the part of an evaluation that the outputs after a step
+/// and the first RK4 stage of the next step share (same state, other road input).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StrutForces<T = f64> {
+    spring: T,
+    damper: T,
+    mount_rate: T,
+    friction: T,
+    bump_stop: T,
+    correction: T,
+    tanh_argument: T,
+}
+
+/// [`StrutForces`] at state `x`.
+#[inline(always)]
+pub fn strut_forces<T: Scalar, E: Effects>(k: &Prepared, x: &State<T>) -> StrutForces<T> {
+    let (p, eq) = (&k.params, &k.equilibrium);
+    let [z1, v1, z2, v2, _, mount] = *x;
     let d = z1 - z2;
     let s = d + eq.s0;
     let sdot = v1 - v2;
 
     let spring = (s * p.c1 + s * s * s * p.c2) * p.k1;
 
-    let tanh_argument = d / (3.0 * p.sigma_dz);
-    let (damper, mount_rate) = if p.top_mount_stiffness > 0.0 {
-        through_mount(p, d, sdot, mount)
+    let tanh_argument = d * k.inv_three_sigma;
+    let (damper, mount_rate) = if E::mount(k) {
+        through_mount(k, tanh_argument, sdot, mount)
     } else {
         let linear = if sdot.re() >= 0.0 { p.x2 } else { p.x3 };
         let force = (sdot * linear + sdot * sdot.abs() * p.x4 + p.x1)
-            * (position_shape(tanh_argument, p.tanh_mode) * p.x6 + p.x5)
+            * (position_shape(tanh_argument, E::tanh_mode(k)) * p.x6 + p.x5)
             * p.k2;
         (force, T::zero())
     };
 
     // Skipped when off: a tanh per evaluation is a third of the base model's cost.
-    let friction = if p.friction_force != 0.0 {
-        tanh(sdot / p.friction_v_eps) * p.friction_force
+    let friction = if E::friction(k) {
+        tanh(sdot * k.inv_friction_v_eps) * p.friction_force
     } else {
         T::zero()
     };
     let excess = d - p.bump_stop_gap;
-    let bump_stop = if excess.re() > 0.0 {
+    let bump_stop = if E::bump_stop(k) && excess.re() > 0.0 {
         excess * p.bump_stop_stiffness
     } else {
         T::zero()
     };
-    let actuator = if p.actuator_lag > 0.0 {
+    let correction = if E::correction(k) {
+        let c = &p.correction;
+        d * d * (d * c.susp_d3 + c.susp_d2)
+            + sdot * sdot.abs() * c.susp_v2
+            + sdot * sdot * sdot * c.susp_v3
+            + d * sdot * c.susp_dv
+    } else {
+        T::zero()
+    };
+    StrutForces {
+        spring,
+        damper,
+        mount_rate,
+        friction,
+        bump_stop,
+        correction,
+        tanh_argument,
+    }
+}
+
+/// The evaluation at state `x` and inputs `u`, `strut` being [`strut_forces`] at `x`.
+#[inline(always)]
+pub fn evaluate_from<T: Scalar, E: Effects>(
+    k: &Prepared,
+    x: &State<T>,
+    u: &Inputs<T>,
+    strut: &StrutForces<T>,
+) -> Evaluation<T> {
+    let (p, eq) = (&k.params, &k.equilibrium);
+    let [z1, v1, _, _, lagged, _] = *x;
+    let StrutForces {
+        spring,
+        damper,
+        mount_rate,
+        friction,
+        bump_stop,
+        correction: susp_correction,
+        tanh_argument,
+    } = *strut;
+    let actuator = if E::lag(k) {
         lagged
     } else {
         u.actuator_force * p.actuator_gain
     };
     let deflection = u.road_height - z1;
-    let (susp_correction, tire_correction) = if p.correction.is_zero() {
-        (T::zero(), T::zero())
-    } else {
+    let tire_correction = if E::correction(k) {
         let c = &p.correction;
-        (
-            d * d * (d * c.susp_d3 + c.susp_d2)
-                + sdot * sdot.abs() * c.susp_v2
-                + sdot * sdot * sdot * c.susp_v3
-                + d * sdot * c.susp_dv,
-            deflection * deflection * (deflection * c.tire_d3 + c.tire_d2),
-        )
+        deflection * deflection * (deflection * c.tire_d3 + c.tire_d2)
+    } else {
+        T::zero()
     };
     let suspension = spring + damper + friction + bump_stop + actuator + susp_correction;
 
     let tire_compression = deflection + eq.d0;
     let dd = tire_compression;
-    let tire_rate = u.road_velocity - v1;
-    let mut tire = (dd * p.c3 + dd * dd * p.c4 + dd * dd * dd * p.c5) * p.k3
-        + tire_rate * p.tire_damping
-        + tire_correction;
-    if p.tire_lift_off && tire.re() < 0.0 {
+    let mut tire = (dd * p.c3 + dd * dd * p.c4 + dd * dd * dd * p.c5) * p.k3 + tire_correction;
+    if E::tire_damping(k) {
+        tire += (u.road_velocity - v1) * p.tire_damping;
+    }
+    if E::lift_off(k) && tire.re() < 0.0 {
         tire = T::zero();
     }
 
-    let sprung = p.sprung_mass();
-    let body_accel = suspension / sprung - p.gravity;
-    let wheel_accel = (tire - suspension) / p.m1 - p.gravity;
+    let body_accel = suspension * k.inv_sprung_mass - p.gravity;
+    let wheel_accel = (tire - suspension) * k.inv_m1 - p.gravity;
     Evaluation {
         spring,
         damper,
@@ -210,15 +443,49 @@ pub fn evaluate<T: Scalar>(
     }
 }
 
-/// The state derivative `[v1, z1'', v2, z2'', Fa']` with `lag Fa' = gain u - Fa` (0 without lag).
+/// The state derivative `[v1, z1'', v2, z2'', Fa', u']` with `lag Fa' = gain u - Fa` (0 without
+/// lag).
 pub fn derivatives<T: Scalar>(
     p: &Params,
     eq: &Equilibrium,
     x: &State<T>,
     u: &Inputs<T>,
 ) -> State<T> {
-    let e = evaluate(p, eq, x, u);
-    state_derivative(p, x, u, &e)
+    let k = Prepared::new(p.clone(), *eq);
+    derivatives_prepared(&k, x, u)
+}
+
+/// [`derivatives`] on prepared parameters.
+#[inline]
+pub fn derivatives_prepared<T: Scalar>(k: &Prepared, x: &State<T>, u: &Inputs<T>) -> State<T> {
+    if k.base_model {
+        derivatives_with::<T, BaseModel>(k, x, u)
+    } else {
+        derivatives_with::<T, AnyEffects>(k, x, u)
+    }
+}
+
+/// [`derivatives`] with the optional effects `E` may include.
+#[inline(always)]
+pub fn derivatives_with<T: Scalar, E: Effects>(
+    k: &Prepared,
+    x: &State<T>,
+    u: &Inputs<T>,
+) -> State<T> {
+    derivatives_from::<T, E>(k, x, u, &strut_forces::<T, E>(k, x))
+}
+
+/// [`derivatives_with`], `strut` being [`strut_forces`] at `x`.
+#[inline(always)]
+pub fn derivatives_from<T: Scalar, E: Effects>(
+    k: &Prepared,
+    x: &State<T>,
+    u: &Inputs<T>,
+    strut: &StrutForces<T>,
+) -> State<T> {
+    let e = evaluate_from::<T, E>(k, x, u, strut);
+    let lag = E::lag(k).then_some(k.inv_actuator_lag);
+    derivative_of(k.params.actuator_gain, lag, x, u, &e)
 }
 
 /// The state derivative from an evaluation already made at `x`, `u`.
@@ -228,10 +495,34 @@ pub fn state_derivative<T: Scalar>(
     u: &Inputs<T>,
     e: &Evaluation<T>,
 ) -> State<T> {
-    let actuator_rate = if p.actuator_lag > 0.0 {
-        (u.actuator_force * p.actuator_gain - x[ACTUATOR_FORCE]) / p.actuator_lag
-    } else {
-        T::zero()
+    let lag = (p.actuator_lag > 0.0).then(|| 1.0 / p.actuator_lag);
+    derivative_of(p.actuator_gain, lag, x, u, e)
+}
+
+/// [`state_derivative`] on prepared parameters.
+#[inline(always)]
+pub fn state_derivative_prepared<T: Scalar>(
+    k: &Prepared,
+    x: &State<T>,
+    u: &Inputs<T>,
+    e: &Evaluation<T>,
+) -> State<T> {
+    let lag = k.has_lag.then_some(k.inv_actuator_lag);
+    derivative_of(k.params.actuator_gain, lag, x, u, e)
+}
+
+/// The state derivative, `inv_lag` the reciprocal of `actuator.lag` when the lag is on.
+#[inline]
+fn derivative_of<T: Scalar>(
+    gain: f64,
+    inv_lag: Option<f64>,
+    x: &State<T>,
+    u: &Inputs<T>,
+    e: &Evaluation<T>,
+) -> State<T> {
+    let actuator_rate = match inv_lag {
+        Some(inv_lag) => (u.actuator_force * gain - x[ACTUATOR_FORCE]) * inv_lag,
+        None => T::zero(),
     };
     [
         x[WHEEL_VEL],
@@ -251,9 +542,10 @@ pub fn state_derivative<T: Scalar>(
 /// `Fd(v_d) + cm v_d = km u + cm sdot`: eq. 5 plus `cm v_d` is quadratic in `|v_d|` on each side
 /// of zero, and inverted in closed form (the cancellation-free root `2R / (B + sqrt(B^2 + 4 A R))`;
 /// beyond the peak of a degressive curve the discriminant is held at 0).
-fn through_mount<T: Scalar>(p: &Params, d: T, sdot: T, mount: T) -> (T, T) {
+fn through_mount<T: Scalar>(k: &Prepared, tanh_argument: T, sdot: T, mount: T) -> (T, T) {
+    let p = &k.params;
     let (km, cm) = (p.top_mount_stiffness, p.top_mount_damping);
-    let scale = (position_shape(d / (3.0 * p.sigma_dz), p.tanh_mode) * p.x6 + p.x5) * p.k2;
+    let scale = (position_shape(tanh_argument, p.tanh_mode) * p.x6 + p.x5) * p.k2;
     let target = mount * km + sdot * cm;
     let r = target - scale * p.x1;
     let rebound = r.re() < 0.0;

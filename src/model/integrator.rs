@@ -2,7 +2,8 @@
 //! "Numerics").
 
 use super::forces::{
-    derivatives, Equilibrium, Inputs, State, ACTUATOR_FORCE, BODY_POS, BODY_VEL, MOUNT_DEFLECTION,
+    derivatives_from, derivatives_with, strut_forces, AnyEffects, BaseModel, Effects, Equilibrium,
+    Inputs, Prepared, State, StrutForces, ACTUATOR_FORCE, BODY_POS, BODY_VEL, MOUNT_DEFLECTION,
     WHEEL_POS, WHEEL_VEL,
 };
 use super::params::Params;
@@ -33,7 +34,6 @@ pub fn substep_count(h: f64, solver_step: f64) -> usize {
 }
 
 /// One classical RK4 step of length `dt` from `(t, x)`, inputs evaluated at the stage times.
-#[inline]
 pub fn rk4_step(
     p: &Params,
     eq: &Equilibrium,
@@ -42,21 +42,82 @@ pub fn rk4_step(
     dt: f64,
     input: &impl Fn(f64) -> Inputs,
 ) -> State {
-    let add = |a: &State, k: &State, s: f64| -> State { std::array::from_fn(|i| a[i] + s * k[i]) };
+    rk4_step_prepared(&Prepared::new(p.clone(), *eq), x, t, dt, input)
+}
+
+/// [`rk4_step`] on prepared parameters.
+#[inline]
+pub fn rk4_step_prepared(
+    k: &Prepared,
+    x: &State,
+    t: f64,
+    dt: f64,
+    input: &impl Fn(f64) -> Inputs,
+) -> State {
+    if k.is_base_model() {
+        rk4_step_with::<BaseModel>(k, x, &strut_forces::<f64, BaseModel>(k, x), t, dt, input)
+    } else {
+        rk4_step_with::<AnyEffects>(k, x, &strut_forces::<f64, AnyEffects>(k, x), t, dt, input)
+    }
+}
+
+/// One RK4 step with the optional effects `E` may include, `strut` being the [`StrutForces`] at
+/// `x`; the states `E` keeps constant are carried over unchanged (their derivative is 0).
+#[inline(always)]
+fn rk4_step_with<E: Effects>(
+    k: &Prepared,
+    x: &State,
+    strut: &StrutForces,
+    t: f64,
+    dt: f64,
+    input: &impl Fn(f64) -> Inputs,
+) -> State {
+    let moving = E::MOVING_STATES;
+    let add = |a: &State, k: &State, s: f64| -> State {
+        std::array::from_fn(|i| if i < moving { a[i] + s * k[i] } else { a[i] })
+    };
+    let half = 0.5 * dt;
     let u0 = input(t);
-    let um = input(t + 0.5 * dt);
+    let um = input(t + half);
     let u1 = input(t + dt);
-    let k1 = derivatives(p, eq, x, &u0);
-    let k2 = derivatives(p, eq, &add(x, &k1, 0.5 * dt), &um);
-    let k3 = derivatives(p, eq, &add(x, &k2, 0.5 * dt), &um);
-    let k4 = derivatives(p, eq, &add(x, &k3, dt), &u1);
-    std::array::from_fn(|i| x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    let k1 = derivatives_from::<f64, E>(k, x, &u0, strut);
+    let k2 = derivatives_with::<f64, E>(k, &add(x, &k1, half), &um);
+    let k3 = derivatives_with::<f64, E>(k, &add(x, &k2, half), &um);
+    let k4 = derivatives_with::<f64, E>(k, &add(x, &k3, dt), &u1);
+    let sixth = dt / 6.0;
+    std::array::from_fn(|i| {
+        if i < moving {
+            x[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        } else {
+            x[i]
+        }
+    })
 }
 
 /// Checks a state for divergence: non-finite, a displacement beyond [`MAX_DISPLACEMENT`] from the
 /// road, a speed beyond [`MAX_VELOCITY`], or an applied actuator force beyond
 /// [`MAX_APPLIED_FORCE`].
+#[inline]
 pub fn check_state(x: &State, t: f64, road_height: f64) -> Result<(), ModelError> {
+    // One test on the way of every substep; the message only when it fails.
+    let within = x.iter().all(|v| v.is_finite())
+        && (x[WHEEL_POS] - road_height).abs() <= MAX_DISPLACEMENT
+        && (x[BODY_POS] - road_height).abs() <= MAX_DISPLACEMENT
+        && x[WHEEL_VEL].abs() <= MAX_VELOCITY
+        && x[BODY_VEL].abs() <= MAX_VELOCITY
+        && x[MOUNT_DEFLECTION].abs() <= MAX_DISPLACEMENT
+        && x[ACTUATOR_FORCE].abs() <= MAX_APPLIED_FORCE;
+    if within {
+        Ok(())
+    } else {
+        divergence(x, t, road_height)
+    }
+}
+
+/// The error [`check_state`] reports (also `Ok` if nothing is wrong).
+#[cold]
+#[inline(never)]
+fn divergence(x: &State, t: f64, road_height: f64) -> Result<(), ModelError> {
     if x.iter().any(|v| !v.is_finite()) {
         return Err(ModelError::Diverged(format!(
             "the state became non-finite at t = {t} s: {x:?}"
@@ -106,15 +167,35 @@ pub fn check_state(x: &State, t: f64, road_height: f64) -> Result<(), ModelError
 /// substep whose state diverges. `on_substep` sees each accepted substep's end state (used for the
 /// one-time tanh range warning) and may be a no-op.
 pub fn advance(
-    p: &Params,
-    eq: &Equilibrium,
+    k: &Prepared,
     x: &State,
     t: f64,
     h: f64,
     input: &impl Fn(f64) -> Inputs,
-    mut on_substep: impl FnMut(&State),
+    on_substep: impl FnMut(&State),
 ) -> Result<State, ModelError> {
-    let n = substep_count(h, p.solver_step);
+    // Which equations run is decided once per step, not at every stage.
+    if k.is_base_model() {
+        advance_as::<BaseModel>(k, x, None, t, h, input, on_substep).map(|(x, _)| x)
+    } else {
+        advance_as::<AnyEffects>(k, x, None, t, h, input, on_substep).map(|(x, _)| x)
+    }
+}
+
+/// [`advance`] with the optional effects `E` may include ([`BaseModel`] only when
+/// [`Prepared::is_base_model`] holds), `strut` the [`StrutForces`] at `x` if the caller has them.
+/// Returns the end state and its [`StrutForces`].
+#[inline(always)]
+pub fn advance_as<E: Effects>(
+    k: &Prepared,
+    x: &State,
+    strut: Option<&StrutForces>,
+    t: f64,
+    h: f64,
+    input: &impl Fn(f64) -> Inputs,
+    mut on_substep: impl FnMut(&State),
+) -> Result<(State, StrutForces), ModelError> {
+    let n = substep_count(h, k.params().solver_step);
     let node = |i: usize| {
         if i == n {
             t + h
@@ -123,13 +204,18 @@ pub fn advance(
         }
     };
     let mut state = *x;
+    let mut forces = match strut {
+        Some(f) => *f,
+        None => strut_forces::<f64, E>(k, x),
+    };
     for i in 0..n {
         let (t_start, t_end) = (node(i), node(i + 1));
-        state = rk4_step(p, eq, &state, t_start, t_end - t_start, input);
+        state = rk4_step_with::<E>(k, &state, &forces, t_start, t_end - t_start, input);
         check_state(&state, t_end, input(t_end).road_height)?;
+        forces = strut_forces::<f64, E>(k, &state);
         on_substep(&state);
     }
-    Ok(state)
+    Ok((state, forces))
 }
 
 #[cfg(test)]

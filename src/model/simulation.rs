@@ -3,10 +3,11 @@
 
 use super::equilibrium::static_equilibrium;
 use super::forces::{
-    evaluate, output_values, state_derivative, static_mount_deflection, Equilibrium, Evaluation,
-    Inputs, State, ACTUATOR_FORCE, MOUNT_DEFLECTION,
+    evaluate_from, evaluate_prepared, output_values, state_derivative_prepared,
+    static_mount_deflection, strut_forces, AnyEffects, BaseModel, Effects, Equilibrium, Evaluation,
+    Inputs, Prepared, State, StrutForces, ACTUATOR_FORCE, MOUNT_DEFLECTION,
 };
-use super::integrator::{advance, check_state};
+use super::integrator::{advance_as, check_state};
 use super::params::{Params, TanhMode};
 use super::ModelError;
 
@@ -84,8 +85,8 @@ impl Outputs {
 /// The quarter car after initialization: what an FMU instance simulates.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Model {
-    params: Params,
-    equilibrium: Equilibrium,
+    /// The parameters and the equilibrium, with what the equations need of them precomputed.
+    prepared: Prepared,
     state: State,
     inputs: Inputs,
     time: f64,
@@ -105,8 +106,7 @@ impl Model {
         let applied = params.actuator_gain * inputs.actuator_force;
         let mount = static_mount_deflection(&params);
         Ok(Self {
-            params,
-            equilibrium,
+            prepared: Prepared::new(params, equilibrium),
             state: [q, 0.0, q, 0.0, applied, mount],
             inputs,
             time: t0,
@@ -128,8 +128,7 @@ impl Model {
         check_inputs(&inputs)?;
         check_state(&state, time, inputs.road_height)?;
         Ok(Self {
-            params,
-            equilibrium,
+            prepared: Prepared::new(params, equilibrium),
             state,
             inputs,
             time,
@@ -139,7 +138,7 @@ impl Model {
     }
 
     pub fn params(&self) -> &Params {
-        &self.params
+        self.prepared.params()
     }
 
     /// Replaces the parameters mid-run (tunable parameters). `s0`, `D0` are kept: the body sags
@@ -148,18 +147,21 @@ impl Model {
     /// mount is switched on, its compression starts where it carries the damper's force so far.
     pub fn set_params(&mut self, params: Params) -> Result<(), ModelError> {
         params.validate()?;
-        if self.params.actuator_lag == 0.0 && params.actuator_lag > 0.0 {
-            self.state[ACTUATOR_FORCE] = self.params.actuator_gain * self.inputs.actuator_force;
+        let old = self.params();
+        let (old_lag, old_gain, old_mount) =
+            (old.actuator_lag, old.actuator_gain, old.top_mount_stiffness);
+        if old_lag == 0.0 && params.actuator_lag > 0.0 {
+            self.state[ACTUATOR_FORCE] = old_gain * self.inputs.actuator_force;
         }
-        if self.params.top_mount_stiffness == 0.0 && params.top_mount_stiffness > 0.0 {
+        if old_mount == 0.0 && params.top_mount_stiffness > 0.0 {
             self.state[MOUNT_DEFLECTION] = self.evaluation().damper / params.top_mount_stiffness;
         }
-        self.params = params;
+        self.prepared = Prepared::new(params, *self.equilibrium());
         Ok(())
     }
 
     pub fn equilibrium(&self) -> &Equilibrium {
-        &self.equilibrium
+        self.prepared.equilibrium()
     }
 
     pub fn state(&self) -> &State {
@@ -206,17 +208,19 @@ impl Model {
     }
 
     /// All forces at the current state and held inputs.
+    #[inline]
     pub fn evaluation(&self) -> Evaluation {
-        evaluate(&self.params, &self.equilibrium, &self.state, &self.inputs)
+        evaluate_prepared(&self.prepared, &self.state, &self.inputs)
     }
 
     /// The state derivative at the current state and held inputs (Model Exchange).
     pub fn derivatives(&self) -> State {
         let e = self.evaluation();
-        state_derivative(&self.params, &self.state, &self.inputs, &e)
+        state_derivative_prepared(&self.prepared, &self.state, &self.inputs, &e)
     }
 
     /// The outputs at the current state and held inputs.
+    #[inline]
     pub fn outputs(&self) -> Outputs {
         Outputs::from_evaluation(&self.state, &self.evaluation())
     }
@@ -245,29 +249,51 @@ impl Model {
         &mut self,
         h: f64,
         input: &impl Fn(f64) -> Inputs,
-        mut observe: impl FnMut(&State),
+        observe: impl FnMut(&State),
     ) -> Result<(), ModelError> {
+        // Which equations run is decided once per step, not at every stage.
+        if self.prepared.is_base_model() {
+            self.advance_observed_as::<BaseModel>(h, None, input, observe)?;
+        } else {
+            self.advance_observed_as::<AnyEffects>(h, None, input, observe)?;
+        }
+        Ok(())
+    }
+
+    /// [`Model::advance_observed`] with the optional effects `E` may include
+    /// ([`BaseModel`] only when [`Prepared::is_base_model`] holds), `strut` the [`StrutForces`]
+    /// at the current state if the caller has them. Returns those at the new state.
+    #[inline(always)]
+    fn advance_observed_as<E: Effects>(
+        &mut self,
+        h: f64,
+        strut: Option<&StrutForces>,
+        input: &impl Fn(f64) -> Inputs,
+        mut observe: impl FnMut(&State),
+    ) -> Result<StrutForces, ModelError> {
         if !(h > 0.0 && h.is_finite()) {
             return Err(ModelError::BadInput(format!(
                 "communication step size {h} must be finite and > 0"
             )));
         }
-        let (p, eq) = (&self.params, &self.equilibrium);
-        let watch_cubic = !self.cubic_range_warned;
+        let prepared = &self.prepared;
+        let p = prepared.params();
+        let watch_cubic = !self.cubic_range_warned && p.tanh_mode == TanhMode::Cubic;
         let mut out_of_range = None;
-        let next = advance(p, eq, &self.state, self.time, h, input, |x| {
-            if watch_cubic && out_of_range.is_none() {
-                out_of_range = cubic_range_excess(p, x);
-            }
-            observe(x);
-        })?;
+        let (next, strut) =
+            advance_as::<E>(prepared, &self.state, strut, self.time, h, input, |x| {
+                if watch_cubic && out_of_range.is_none() {
+                    out_of_range = cubic_range_excess(p, x);
+                }
+                observe(x);
+            })?;
         if let Some(u) = out_of_range {
             self.raise_cubic_warning(u, self.time + h);
         }
         self.state = next;
         self.time += h;
         self.inputs = input(self.time);
-        Ok(())
+        Ok(strut)
     }
 }
 
@@ -286,7 +312,7 @@ impl Model {
             )));
         }
         if !self.cubic_range_warned {
-            if let Some(u) = cubic_range_excess(&self.params, &self.state) {
+            if let Some(u) = cubic_range_excess(self.params(), &self.state) {
                 self.raise_cubic_warning(u, self.time);
             }
         }
@@ -347,12 +373,37 @@ pub fn simulate(params: &Params, series: &InputSeries) -> Result<Trajectory, Mod
     };
     out.time.push(time[0]);
     out.outputs.push(model.outputs());
+    if model.prepared.is_base_model() {
+        simulate_as::<BaseModel>(&mut model, series, &mut out)?;
+    } else {
+        simulate_as::<AnyEffects>(&mut model, series, &mut out)?;
+    }
+    Ok(out)
+}
+
+/// The loop of [`simulate`] with the optional effects `E` may include, chosen once per run.
+fn simulate_as<E: Effects>(
+    model: &mut Model,
+    series: &InputSeries,
+    out: &mut Trajectory,
+) -> Result<(), ModelError> {
+    let (time, inputs) = (&series.time, &series.inputs);
+    // The strut forces at the state after a step serve both its outputs and the next step's
+    // first stage: they depend on the state alone.
+    let mut strut = strut_forces::<f64, E>(&model.prepared, &model.state);
     for k in 0..time.len() - 1 {
         model.set_inputs(inputs[k])?;
         model.set_time(time[k]);
-        model.do_step(time[k + 1] - time[k])?;
+        let held = inputs[k];
+        strut = model.advance_observed_as::<E>(
+            time[k + 1] - time[k],
+            Some(&strut),
+            &|_| held,
+            |_| {},
+        )?;
+        let e = evaluate_from::<f64, E>(&model.prepared, &model.state, &model.inputs, &strut);
         out.time.push(time[k + 1]);
-        out.outputs.push(model.outputs());
+        out.outputs.push(Outputs::from_evaluation(&model.state, &e));
     }
-    Ok(out)
+    Ok(())
 }
