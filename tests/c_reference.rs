@@ -1,15 +1,14 @@
 //! The benchmark's C loop computes the same thing as the core: without this the speed ratio
 //! would compare different work.
 
-use qcar::model::integrator::rk4_step;
-use qcar::model::{static_equilibrium, Inputs, Params};
+use qcar::model::{simulate, static_equilibrium, InputSeries, Inputs, Outputs, Params};
 
 #[path = "../benches/c-loop/from_qcar.rs"]
 mod from_qcar;
 use from_qcar::c_params;
 
 #[test]
-fn c_reference_step_equals_the_core_step() {
+fn c_reference_simulation_equals_the_core_simulation() {
     for p in [
         Params::plausible(),
         Params {
@@ -17,23 +16,35 @@ fn c_reference_step_equals_the_core_step() {
             k2: 0.83,
             k3: 0.7,
             c5: 1e6,
+            payload_mass: 40.0,
             ..Params::plausible()
         },
     ] {
-        let eq = static_equilibrium(&p).unwrap();
-        let cp = c_params(&p, &eq);
-        let mut x = [0.0; 6];
-        let mut y = [0.0; 4];
-        for k in 0..2000 {
-            let q = 0.02 * (k as f64 * 0.011).sin();
-            x = rk4_step(&p, &eq, &x, 0.0, 1e-3, &|_| Inputs::road(q));
-            qcar_cref::rk4_step(&cp, &mut y, q, 1e-3);
-        }
-        for i in 0..4 {
+        let n = 2000;
+        let road: Vec<f64> = (0..n).map(|k| 0.02 * (k as f64 * 0.011).sin()).collect();
+        let series = InputSeries {
+            time: (0..n).map(|k| k as f64 * 1e-3).collect(),
+            inputs: road.iter().map(|&q| Inputs::road(q)).collect(),
+        };
+        let rust = simulate(&p, &series).unwrap();
+        let prepared = c_params(&p, &static_equilibrium(&p).unwrap()).prepare();
+        let mut x = [road[0], 0.0, road[0], 0.0];
+        let mut c = vec![0.0; qcar_cref::OUTPUTS * n];
+        qcar_cref::simulate(&prepared, &mut x, &road, 1e-3, &mut c);
+        for (name, i) in Outputs::NAMES.iter().zip(0..) {
+            let r: Vec<f64> = rust.outputs.iter().map(|o| o.values()[i]).collect();
+            let scale = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             assert!(
-                (x[i] - y[i]).abs() <= 1e-12 * x[i].abs().max(1e-3),
-                "{x:?} {y:?}"
+                scale > 0.0,
+                "{name} is zero throughout: the comparison would be empty"
             );
+            for (k, rk) in r.iter().enumerate() {
+                let ck = c[qcar_cref::OUTPUTS * k + i];
+                assert!(
+                    (rk - ck).abs() <= 1e-11 * scale,
+                    "{name} at row {k}: Rust {rk}, C {ck}"
+                );
+            }
         }
     }
 }

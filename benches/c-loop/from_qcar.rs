@@ -7,7 +7,7 @@ use qcar::model::{Equilibrium, Params};
 pub fn c_params(p: &Params, eq: &Equilibrium) -> qcar_cref::CParams {
     qcar_cref::CParams {
         m1: p.m1,
-        m2: p.m2,
+        m2: p.sprung_mass(),
         c1: p.c1,
         c2: p.c2,
         c3: p.c3,
