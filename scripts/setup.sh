@@ -3,7 +3,9 @@
 # and the Python venv in .venv with tests/python/requirements.txt (pip, only if changed).
 # Sourced, not run: the caller defines ROOT and a `stage NAME` function that announces a stage.
 # Environment: PYTHON (default python3) makes the venv; QCAR_SKIP_SETUP=1 skips apt and pip.
-# After it: VPY is the venv's python.
+# After it: VPY is the venv's python, and `install_python_module` builds the `qcar` Python module
+# (python/, the sweep's native engine) into the venv (call it after `cargo build --release`: it
+# reuses that build).
 
 # The Rust toolchain may be installed for this user only.
 if ! command -v cargo >/dev/null 2>&1 && [ -f "$HOME/.cargo/env" ]; then
@@ -96,3 +98,11 @@ else
 fi
 "$VPY" -c 'import fmpy, numpy, scipy, pytest; print("fmpy", fmpy.__version__, "numpy", numpy.__version__, "scipy", scipy.__version__, "pytest", pytest.__version__)'
 
+
+# The `qcar` Python module (python/, PyO3) built by maturin and installed into the venv; after a
+# release build of the workspace only the module's own crate is linked again (seconds).
+install_python_module() {
+    VIRTUAL_ENV="$VENV" "$VENV/bin/maturin" develop --release --quiet \
+        --manifest-path "$ROOT/python/Cargo.toml"
+    "$VPY" -c 'import qcar; print("qcar module:", qcar.__file__)'
+}

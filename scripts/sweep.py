@@ -14,7 +14,11 @@ or uniform on [1 - spread, 1 + spread]. The three elements are drawn independent
 whose rate would take a factor to 0 or below before --max-km is simulated up to there and its
 later runs are recorded as `worn_out`.
 
-Each run's ride metrics come from `qcar metrics` (the project's Rust numerics). Results: one JSON
+Two engines run each vehicle. `--engine fmu` (default): the FMU, stepped by fmpy, then `qcar metrics`
+on the run's CSV. `--engine native`: the Python module `qcar` (python/, built with maturin), the same
+Rust simulator and ride metrics in the worker's process, without the FMU's per-step calls, the CSV
+or the subprocess; the results are the same to rounding (tests/python/test_sweep.py holds them to
+1e-9). Each run's ride metrics come from the project's Rust numerics. Results: one JSON
 file per run under OUT/runs (written as each run finishes, atomically, so --resume skips it;
 a run made by another build of the FMU or qcar, told by their sha256, is redone),
 then OUT/results.csv (and .parquet if pyarrow is there), percentiles.csv (10/50/90 % across the
@@ -24,6 +28,7 @@ cross each limit), plots (OUT/plots/<scenario>.png) and summary.md.
     python scripts/sweep.py --vehicles 20 --max-km 300000 --step-km 25000 --scenario A:30 --scenario C:20
     python scripts/sweep.py ... --scheduler tcp://host:8786     # an existing Dask cluster
     python scripts/sweep.py ... --resume                        # continue an interrupted sweep
+    python scripts/sweep.py ... --engine native                 # the in-process Rust engine
 """
 
 import argparse
@@ -185,6 +190,8 @@ def simulate_run(task):
                       "or damping left at this wear rate; not simulated", metrics={})
         return _finish(record, start)
     road = scenario_road(task["qcar"], task["inputs"]["road"])
+    if task.get("engine", "fmu") == "native":
+        return _run_native(task, record, road, start)
     outputs = ["body_accel", "susp_travel", "tire_force"]
     rows, failure, _ = fmu_runner.run_fmu(road, task["inputs"]["params"], outputs=outputs,
                                           fmu_path=task["fmu"], instance_name=task["run_id"])
@@ -205,7 +212,24 @@ def simulate_run(task):
         record.update(status="failed", message="qcar metrics: " + proc.stderr.strip().splitlines()[-1]
                       if proc.stderr.strip() else f"qcar metrics exit {proc.returncode}", metrics={})
         return _finish(record, start)
-    raw = json.loads(proc.stdout)
+    return _record_metrics(record, json.loads(proc.stdout), len(rows), start)
+
+
+def _run_native(task, record, road, start):
+    """The run through the `qcar` module: the same core and metrics in this process."""
+    import qcar as native  # the extension module (python/), not this folder's files
+    result = native.run_metrics(task["inputs"]["params"], road["time"].tolist(),
+                                road["road_height"].tolist(), road["road_velocity"].tolist())
+    record["model_seconds"] = result["model_seconds"]
+    if result["status"] != "ok":
+        record.update(status=result["status"], message=result["message"], samples=result["samples"],
+                      metrics={})
+        return _finish(record, start)
+    return _record_metrics(record, result["metrics"], result["samples"], start)
+
+
+def _record_metrics(record, raw, samples, start):
+    """The record of a run that has metrics (`raw`: the JSON of `qcar metrics`)."""
     metrics = {name: raw[name] for name in LIMITABLE}
     metrics["crest_factor"] = raw["crest_factor"]
     freqs, zetas = raw["mode_frequencies_hz"], raw["mode_damping_ratios"]
@@ -214,7 +238,7 @@ def simulate_run(task):
     metrics["wheel_hop_hz"] = freqs[1] if len(freqs) > 1 else None
     metrics["body_damping_ratio"] = zetas[0] if len(zetas) > 0 else None
     metrics["wheel_hop_damping_ratio"] = zetas[1] if len(zetas) > 1 else None
-    record.update(status="ok", message="", samples=len(rows), metrics=metrics, comfort=raw["comfort"])
+    record.update(status="ok", message="", samples=samples, metrics=metrics, comfort=raw["comfort"])
     return _finish(record, start)
 
 
@@ -275,16 +299,31 @@ def write_atomically(path, text):
     os.replace(tmp, path)
 
 
-def tool_fingerprint(fmu, qcar):
-    """sha256 of the FMU and of the qcar binary a result is made with: after a rebuild, --resume
-    redoes the runs the old build made instead of mixing two builds in one sweep."""
+def tool_fingerprint(fmu, qcar, engine="fmu"):
+    """sha256 of the FMU and of the qcar binary a result is made with (and of the `qcar` module
+    for the native engine): after a rebuild, --resume redoes the runs the old build made instead of
+    mixing two builds in one sweep."""
     def sha256(path):
         h = hashlib.sha256()
         with open(path, "rb") as f:
             for block in iter(lambda: f.read(1 << 20), b""):
                 h.update(block)
         return h.hexdigest()
-    return {"fmu_sha256": sha256(fmu), "qcar_sha256": sha256(qcar)}
+    tools = {"fmu_sha256": sha256(fmu), "qcar_sha256": sha256(qcar)}
+    if engine == "native":
+        tools["engine"] = "native"
+        tools["module_sha256"] = sha256(native_module_path())
+    return tools
+
+
+def native_module_path():
+    """The file of the `qcar` extension module; a one-line error if it is not installed."""
+    try:
+        import qcar as native
+    except ImportError as e:
+        raise UsageError(f"--engine native needs the qcar module ({e}): build it with "
+                         "`.venv/bin/pip install ./python` (scripts/setup.sh does)") from None
+    return native.__file__
 
 
 def existing_result(out, run, tools=None):
@@ -448,7 +487,8 @@ def summary_markdown(args, rows, percentile_rows, crossings, stats):
              f"{args.step_km:g} km) x {len(args.scenarios)} scenario(s) = {len(rows)} runs; "
              f"{stats['ran']} run now, {stats['reused']} reused from earlier (--resume), "
              f"{stats['seconds']:.1f} s on {stats['cluster']}.",
-             f"- Parameter set `{args.params}`; record {args.duration:g} s at {args.rate:g} Hz; seed {args.seed}.",
+             f"- Parameter set `{args.params}`; record {args.duration:g} s at {args.rate:g} Hz; seed {args.seed}; "
+             f"engine `{args.engine}`.",
              f"- Wear (the paper's L): k_i(tau) = 1 - m_i (1 - k_i,group2) tau / 200 000 km, one multiplier "
              f"m_i per element and vehicle, {args.wear_distribution} with spread {args.spread:g}"
              + (" (median 1, log standard deviation)." if args.wear_distribution == "lognormal"
@@ -532,6 +572,9 @@ def parse_args(argv):
     parser.add_argument("--retries", type=int, default=2, help="Dask retries of a task that raised (default 2)")
     parser.add_argument("--resume", action="store_true", help="keep finished runs in OUT/runs and do only the rest")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--engine", choices=["fmu", "native"], default="fmu",
+                        help="fmu: the FMI 3 FMU in fmpy, then `qcar metrics` (default); native: the qcar "
+                             "Python module, the same Rust core and metrics in-process")
     parser.add_argument("--fmu", default=fmu_runner.FMU, help="the FMI 3 FMU (path as the workers see it)")
     parser.add_argument("--qcar", default=fmu_runner.QCAR, help="the qcar binary (path as the workers see it)")
     parser.add_argument("--inject-worker-crash", metavar="MARKER", help=argparse.SUPPRESS)
@@ -628,24 +671,43 @@ def connect(args):
     return client, cluster, f"a LocalCluster of {args.workers} worker(s)"
 
 
+def simulate_batch(tasks):
+    """Several runs in one Dask task (the native engine: a run takes milliseconds, about what
+    Dask spends on a task)."""
+    return [simulate_run(task) for task in tasks]
+
+
+def batches(tasks, workers):
+    """`tasks` in batches: one run per task for the FMU engine; for the native engine about four
+    batches per worker (at most 32 runs each), so the workers stay evenly loaded to the end."""
+    if not tasks or tasks[0].get("engine", "fmu") != "native":
+        return [[task] for task in tasks]
+    size = max(1, min(32, -(-len(tasks) // (4 * max(1, workers)))))
+    return [tasks[i:i + size] for i in range(0, len(tasks), size)]
+
+
 def run_tasks(client, tasks, on_result, progress=True, retries=2):
-    """Submits `tasks` (simulate_run), hands each record to `on_result` as soon as it finishes.
-    A worker that dies takes its running task with it; the scheduler reschedules it on another
-    worker (up to distributed.scheduler.allowed-failures times), and `retries` covers a task that
-    raised."""
+    """Submits `tasks` (simulate_run, in batches for the native engine), hands each record to
+    `on_result` as soon as its task finishes. A worker that dies takes its running task with it;
+    the scheduler reschedules it on another worker (up to distributed.scheduler.allowed-failures
+    times), and `retries` covers a task that raised."""
     from dask.distributed import as_completed
-    futures = [client.submit(simulate_run, task, key=f"run-{task['run_id']}", retries=retries, pure=False)
-               for task in tasks]
+    workers = max(1, sum(client.nthreads().values()))
+    futures = [client.submit(simulate_batch, batch, key=f"runs-{batch[0]['run_id']}-{len(batch)}",
+                             retries=retries, pure=False)
+               for batch in batches(tasks, workers)]
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=len(futures), unit="run", file=sys.stderr, mininterval=0.5, smoothing=0.1)
+        bar = tqdm(total=len(tasks), unit="run", file=sys.stderr, mininterval=0.5, smoothing=0.1)
     try:
         for future in as_completed(futures):
-            on_result(future.result())
+            records = future.result()
+            for record in records:
+                on_result(record)
             future.release()
             if bar is not None:
-                bar.update(1)
+                bar.update(len(records))
     finally:
         if bar is not None:
             bar.close()
@@ -661,7 +723,7 @@ def main(argv=None):
     if os.path.isdir(runs_dir) and os.listdir(runs_dir) and not args.resume:
         raise UsageError(f"{out} already holds a sweep: pass --resume to continue it, or use another --out")
     records = {}
-    tools = tool_fingerprint(args.fmu, args.qcar)
+    tools = tool_fingerprint(args.fmu, args.qcar, args.engine)
     rebuilt = 0
     if args.resume and os.path.isdir(runs_dir):
         for run in plan:
@@ -684,7 +746,7 @@ def main(argv=None):
         client, cluster, cluster_name = connect(args)
         try:
             tasks = [{"run_id": run["run_id"], "inputs": run_inputs(run), "fmu": args.fmu, "qcar": args.qcar,
-                      "crash_marker": args.inject_worker_crash}
+                      "engine": args.engine, "crash_marker": args.inject_worker_crash}
                      for run in todo]
 
             def store(record):

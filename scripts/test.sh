@@ -6,14 +6,15 @@
 #
 # Stages: system packages, Python venv, cargo fmt, cargo clippy, cargo test, release build,
 # fmu-build (the QuarterCar and SkyhookController FMUs, the co-simulation .ssp archives),
-# pytest (tests/python: fmpy, ecospy, libcosimpy, fmucontainer, the co-simulations).
+# the `qcar` Python module (python/, maturin, into .venv), pytest (tests/python: fmpy, ecospy,
+# libcosimpy, fmucontainer, the co-simulations, the sweep's two engines).
 # Environment: PYTHON (default python3) makes the venv; QCAR_SKIP_SETUP=1 skips apt and pip.
 set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 ROOT=$(pwd)
 
-STAGES=(packages venv fmt clippy test build fmu pytest)
+STAGES=(packages venv fmt clippy test build fmu module pytest)
 STAGE_INDEX=0
 CURRENT_STAGE=setup
 START=$SECONDS
@@ -59,6 +60,10 @@ cargo run --release -p fmu-build
 FMU_DIR="${CARGO_TARGET_DIR:-target}/fmu"
 ls -l "$FMU_DIR"/QuarterCar-fmi{2,3}.fmu "$FMU_DIR"/SkyhookController-fmi{2,3}.fmu \
     "$FMU_DIR"/QuarterCarSkyhook-fmi{2,3}.ssp
+
+# The sweep's native engine; reuses the release build above.
+stage module
+install_python_module
 
 # ---------------------------------------------------------------- Python tests
 stage pytest

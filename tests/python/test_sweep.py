@@ -173,6 +173,70 @@ def test_sweep_metrics_match_the_native_simulator(small_sweep, tmp_path):
     assert all(f < first * 0.97 for f in changed)
 
 
+METRIC_COLUMNS = ["weighted_rms_body_accel", "vdv", "crest_factor", "rms_susp_travel", "rms_dynamic_tire_load",
+                  "relative_dynamic_tire_load", "lift_off_share", "body_mode_hz", "wheel_hop_hz",
+                  "body_damping_ratio", "wheel_hop_damping_ratio"]
+
+
+def assert_same_metrics(fmu, native, what):
+    """Every metric of the native engine within 1e-9 relative of the FMU engine's."""
+    for name in METRIC_COLUMNS:
+        a, b = (math.nan if v in (None, "") else float(v) for v in (fmu[name], native[name]))
+        if math.isnan(a):  # an overdamped mode has no frequency: then neither engine has one
+            assert math.isnan(b), f"{what} {name}: fmu none, native {b!r}"
+            continue
+        assert b == pytest.approx(a, rel=1e-9, abs=0.0 if name != "lift_off_share" else 1e-15), \
+            f"{what} {name}: fmu {a!r}, native {b!r}"
+
+
+def test_native_engine_equals_the_fmu_engine_in_a_sweep(small_sweep, tmp_path):
+    out = tmp_path / "native"
+    proc = sweep(out, "--engine", "native")
+    assert proc.returncode == 0, proc.stderr
+    fmu_rows, native_rows = results(small_sweep), results(out)
+    assert [r["run_id"] for r in native_rows] == [r["run_id"] for r in fmu_rows]
+    assert {r["status"] for r in native_rows} == {"ok"}
+    for fmu, native in zip(fmu_rows, native_rows):
+        assert float(fmu["weighted_rms_body_accel"]) > 0.1 and float(fmu["rms_susp_travel"]) > 1e-4
+        assert_same_metrics(fmu, native, fmu["run_id"])
+    assert "engine `native`" in (out / "summary.md").read_text()
+    record = json.loads(next(iter(run_files(out))).read_text())
+    assert record["tools"]["engine"] == "native" and 0 < record["model_seconds"] < record["seconds"]
+
+
+def test_native_engine_equals_the_fmu_engine_with_optional_physics(fmu3_path, qcar_bin):
+    """Runs outside the base model (friction, bump stop, tire damping, a payload, the paper's
+    cubic tanh) through both engines' task function, and a run that cannot start."""
+    sys.path.insert(0, str(REPO / "scripts"))
+    import fmu_runner
+    import sweep as sweep_module
+    road = {"class": "D", "speed_mps": 25.0, "duration_s": 5.12, "rate_hz": 100.0, "seed": 11}
+    base = fmu_runner.parameter_set("plausible", str(fmu3_path))
+    cases = {
+        "friction_bump_stop_tire_damping": {"friction.force": 60.0, "bump_stop.gap": 0.004,
+                                            "bump_stop.stiffness": 2e5, "tire.damping": 150.0,
+                                            "payload.mass": 35.0},
+        "paper_table1": fmu_runner.parameter_set("paper-table1", str(fmu3_path)),
+        "worn": {"degradation.k1": 0.9, "degradation.k2": 0.7, "degradation.k3": 0.5},
+    }
+    for name, changes in cases.items():
+        params = {**base, "degradation.k1": 1.0, "degradation.k2": 1.0, "degradation.k3": 1.0, **changes}
+        records = {}
+        for engine in ("fmu", "native"):
+            task = {"run_id": f"{name}-{engine}", "inputs": {"schema": sweep_module.SCHEMA, "road": road,
+                                                            "params": params},
+                    "fmu": str(fmu3_path), "qcar": str(qcar_bin), "engine": engine, "crash_marker": None}
+            records[engine] = sweep_module.simulate_run(task)
+        fmu, native = records["fmu"], records["native"]
+        assert native["status"] == fmu["status"], (fmu.get("message"), native.get("message"))
+        assert native["samples"] == fmu["samples"]
+        if name != "paper_table1":  # the undamped set may diverge; then both stop at the same sample
+            assert fmu["status"] == "ok" and fmu["samples"] == 512, fmu.get("message")
+        if fmu["status"] == "ok":
+            assert_same_metrics(fmu["metrics"], native["metrics"], name)
+            assert fmu["comfort"] == native["comfort"]
+
+
 def test_sweep_outputs_percentiles_crossings_plots_summary(small_sweep):
     with open(small_sweep / "percentiles.csv", newline="") as f:
         pct = list(csv.DictReader(f))
