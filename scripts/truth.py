@@ -12,14 +12,17 @@ What is simulated
 - model.md in its up-positive frame: static equilibrium s0, D0 by root finding, eqs. 4 to 6 with the
   wear factors k1..k3, and all five optional effects of model.md (strut friction Fc*tanh(sdot/v_eps),
   bump stop kb*max(0, d - gap), tire lift-off clamp, tire damping ct*Ddot, payload mass).
-- One effect outside the project's library: an elastic damper top mount (a rubber mount of stiffness
-  km in series between the damper rod and the body; the spring keeps its own seat on the body, as in a
-  dual-path mount). The mount node is massless, so the damper force equals the mount force km*u and
-  the mount deflection u is a fifth state: udot = sdot - Vd(km*u), where Vd inverts eq. 5 in the
-  damper velocity (closed form: eq. 5 is quadratic in the velocity on each side of zero). Its
-  signature is a damper force that lags the velocity above km/(2 pi c) (30 to 50 Hz for 400 kN/m):
-  less damping of the wheel hop and a stiffer wheel-to-body path at high frequency, which no
-  library term reproduces.
+- A massless elastic damper top mount (a rubber mount of stiffness km in series between the damper
+  rod and the body; the spring keeps its own seat on the body, as in a dual-path mount): the
+  damper force equals the mount force km*u and the mount deflection u is a state: udot = sdot -
+  Vd(km*u), where Vd inverts eq. 5 in the damper velocity (closed form: eq. 5 is quadratic in the
+  velocity on each side of zero). The tool's library has this effect (`top_mount`) since issue 10.
+- Physics outside the tool's model (OUTSIDE_DEFAULTS), written here only: a top mount whose node
+  has a mass of its own (and the mount a damping), a third mode; a damper that follows a measured
+  curve from a table (piecewise linear, digressive, no eq. 5) and lags it by a first-order
+  compliance (hysteresis loops); a second-order resonant actuator instead of model.md's lag; a tire
+  footprint that averages the road over a contact length (the road the tire sees, built from the
+  same lines times sinc(n L); the recorded road stays the point road).
 - The road: an ISO 8608 random-phase multisine synthesized here from the class formula
   Gd(n) = 16e-6 * 4^i m^3 * (n / n0)^-2, n0 = 0.1 cycles/m, 0.025 to 3 cycles/m, at speed v, plus
   optional humps and potholes (h sin^4 in space). Height, velocity and acceleration are summed
@@ -27,8 +30,9 @@ What is simulated
   so the integrator sees a C2 function of time and the tire-damping term gets the true road velocity.
 - A pre-roll of 3 s (road faded in from flat) before the recording starts, so the recording starts
   mid-drive as a real one does, and the anti-alias filters have settled.
-- Sensors (the DAQ): per channel a gain error, a constant bias on the accelerations, a causal analog
-  Butterworth anti-alias filter (2nd or 4th order, 100 to 500 Hz) integrated together with the
+- Sensors (the DAQ): per channel a gain error, a delay, a constant bias on the accelerations, a causal
+  analog Butterworth anti-alias filter (2nd or 4th order, 100 to 500 Hz, the same for every channel
+  or each channel its own) integrated together with the
   plant, sampling at the recording rate, and white noise of a set fraction of the channel's rms.
   The road sensor goes through the same chain (the same DAQ filter, its own noise), so the road the
   tool sees is imperfect too.
