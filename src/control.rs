@@ -106,14 +106,8 @@ pub fn simulate(
             "--control-substeps must be >= 1".into(),
         ));
     }
+    series.check()?;
     let (time, inputs) = (&series.time, &series.inputs);
-    if time.is_empty() || time.len() != inputs.len() {
-        return Err(ModelError::BadInput(format!(
-            "input series needs at least one sample and as many times as inputs ({} times, {} inputs)",
-            time.len(),
-            inputs.len()
-        )));
-    }
     if let Some(k) = inputs.iter().position(|u| u.actuator_force != 0.0) {
         return Err(ModelError::BadInput(format!(
             "the road gives actuator_force = {} at t = {}: with --controller the controller sets it",

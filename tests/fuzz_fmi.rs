@@ -1198,18 +1198,7 @@ fn the_fuzzer_reaches_every_mode_and_every_outcome() {
             total.failed += c.failed;
             total.forbidden += c.forbidden;
         }
-        let modes: Vec<String> = [
-            Mode::Instantiated,
-            Mode::InitializationMode,
-            Mode::EventMode,
-            Mode::ContinuousTimeMode,
-            Mode::StepMode,
-            Mode::Terminated,
-            Mode::Error,
-        ]
-        .iter()
-        .map(|m| format!("{m:?}"))
-        .collect();
+        let modes: Vec<String> = Mode::ALL.iter().map(|m| format!("{m:?}")).collect();
         for m in &modes {
             assert!(
                 total.modes.contains(m),

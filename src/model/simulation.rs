@@ -347,6 +347,20 @@ pub struct InputSeries {
     pub inputs: Vec<Inputs>,
 }
 
+impl InputSeries {
+    /// At least one sample, and as many times as inputs.
+    pub fn check(&self) -> Result<(), ModelError> {
+        if self.time.is_empty() || self.time.len() != self.inputs.len() {
+            return Err(ModelError::BadInput(format!(
+                "input series needs at least one sample and as many times as inputs ({} times, {} inputs)",
+                self.time.len(),
+                self.inputs.len()
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// The result of [`simulate`]: one row per input sample.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Trajectory {
@@ -358,14 +372,8 @@ pub struct Trajectory {
 /// per sample interval with that sample held. Row k holds the state at `time[k]` and the input held
 /// over the step that reached it (row 0: the initial input), as outputs read after a step.
 pub fn simulate(params: &Params, series: &InputSeries) -> Result<Trajectory, ModelError> {
+    series.check()?;
     let (time, inputs) = (&series.time, &series.inputs);
-    if time.is_empty() || time.len() != inputs.len() {
-        return Err(ModelError::BadInput(format!(
-            "input series needs at least one sample and as many times as inputs ({} times, {} inputs)",
-            time.len(),
-            inputs.len()
-        )));
-    }
     let mut model = Model::initialize(params.clone(), time[0], inputs[0])?;
     let mut out = Trajectory {
         time: Vec::with_capacity(time.len()),
