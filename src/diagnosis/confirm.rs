@@ -29,6 +29,7 @@
 use crate::model::Params;
 
 use super::compare::{Comparison, Data, Sensors};
+use super::correct::Kept;
 use super::fit::Spec;
 use super::library::{Context, Effect};
 use super::rank::{autocorrelation_time, Ranked};
@@ -85,6 +86,10 @@ pub struct Outcome {
     pub findings: Vec<Finding>,
     pub trials: Vec<Trial>,
     pub last: State,
+    /// Set when the generic correction, as a rival, ended the search: its verdict from `last`
+    /// (the correction to keep, if it passed), already among the trials, so the correction
+    /// stage need not fit it again.
+    pub correction_at_last: Option<Option<Kept>>,
 }
 
 /// Upper 0.1 % point of chi-square with `p` degrees of freedom (p = 1..=8).
@@ -233,9 +238,10 @@ fn effective(data: &Data, c: &Comparison, indices: &[usize]) -> f64 {
     indices.len() as f64 / autocorrelation_time(&x)
 }
 
-/// The unnamed rival of a round's best named candidate: the generic correction's trial fitted
-/// from a state (None where it does not apply: a residual at the noise, no term supported).
-pub type Rival<'r> = &'r (dyn Fn(&State, usize) -> Option<Trial> + Sync);
+/// The unnamed rival of a round's best named candidate: the generic correction fitted from a
+/// state, its trial and what it keeps if it passes (None where it does not apply: a residual at
+/// the noise, no term supported).
+pub type Rival<'r> = &'r (dyn Fn(&State, usize) -> Option<(Trial, Option<Kept>)> + Sync);
 
 /// Runs the greedy confirmation from `start` (calibrated on the estimation blocks).
 pub fn confirm(
@@ -253,6 +259,7 @@ pub fn confirm(
     let mut findings = Vec::new();
     let mut trials = Vec::new();
     let mut remaining: Vec<&Ranked> = ranking.iter().collect();
+    let mut correction_at_last = None;
     for round in 1..=library.len() {
         if remaining.is_empty() {
             break;
@@ -314,23 +321,29 @@ pub fn confirm(
             break;
         };
         let chosen = remaining[r.index].effect;
-        if let Some(mut unnamed) = rival(&current, round) {
+        if let Some((mut unnamed, kept)) = rival(&current, round) {
             let v_rival = unnamed.selection_cost[1];
             let beaten = v_rival < v1;
-            unnamed.accepted = false;
-            unnamed.verdict = format!(
-                "rival of {}: selection cost {:.4} against its {:.4}{}",
+            let rivalry = format!(
+                "rival of {}: selection cost {:.4} against its {:.4}",
                 library[chosen].name(),
                 v_rival,
-                v1,
-                if beaten {
-                    " (the unnamed model explains more: nothing named)"
-                } else {
-                    ""
-                }
+                v1
             );
+            if beaten {
+                // It is the correction stage's own verdict from this state: kept or not.
+                unnamed.accepted = kept.is_some();
+                unnamed.verdict = format!(
+                    "{rivalry} (the unnamed model explains more: nothing named); {}",
+                    unnamed.verdict
+                );
+            } else {
+                unnamed.accepted = false;
+                unnamed.verdict = rivalry;
+            }
             trials.push(unnamed);
             if beaten {
+                correction_at_last = Some(kept);
                 if let Some(t) = trials.iter_mut().rev().find(|t| {
                     t.round == round && t.effect == library[chosen].name() && t.verdict == "passes"
                 }) {
@@ -368,5 +381,6 @@ pub fn confirm(
         findings,
         trials,
         last: current,
+        correction_at_last,
     }
 }

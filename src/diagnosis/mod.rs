@@ -255,31 +255,36 @@ pub fn diagnose(
         sensors: s,
         fixed: vec![],
     };
-    let rival = |state: &State, round: usize| {
+    let unnamed = |state: &State, round: usize| {
         let c = context(rec, &state.comparison, &data.split);
-        correct::correct(&data, &c, state, round).map(|(trial, _)| trial)
+        correct::correct(&data, &c, state, round)
     };
-    let mut outcome = confirm::confirm(&data, &lib, &ranked, &ctx, start, &rival);
-    // What the named effects leave, if structured, gets the generic correction.
-    let last_ctx = context(rec, &outcome.last.comparison, &data.split);
-    let round = outcome.trials.iter().map(|t| t.round).max().unwrap_or(0) + 1;
-    let mut corrected = false;
-    if let Some((trial, kept)) = correct::correct(&data, &last_ctx, &outcome.last, round) {
-        outcome.trials.push(trial);
-        if let Some(kept) = kept {
-            let gain = 1.0
-                - kept.state.comparison.body_validation_nrmse()
-                    / outcome.last.comparison.body_validation_nrmse();
-            outcome.findings.push(Finding {
-                effect: correct::NAME,
-                index: usize::MAX,
-                parameters: kept.parameters,
-                evidence: kept.evidence,
-                validation_gain: gain,
-            });
-            outcome.last = kept.state;
-            corrected = true;
+    let mut outcome = confirm::confirm(&data, &lib, &ranked, &ctx, start, &unnamed);
+    // What the named effects leave, if structured, gets the generic correction (already fitted
+    // from there if it ended the search as a rival).
+    let kept = match outcome.correction_at_last.take() {
+        Some(kept) => kept,
+        None => {
+            let round = outcome.trials.iter().map(|t| t.round).max().unwrap_or(0) + 1;
+            unnamed(&outcome.last, round).and_then(|(trial, kept)| {
+                outcome.trials.push(trial);
+                kept
+            })
         }
+    };
+    let corrected = kept.is_some();
+    if let Some(kept) = kept {
+        let gain = 1.0
+            - kept.state.comparison.body_validation_nrmse()
+                / outcome.last.comparison.body_validation_nrmse();
+        outcome.findings.push(Finding {
+            effect: correct::NAME,
+            index: usize::MAX,
+            parameters: kept.parameters,
+            evidence: kept.evidence,
+            validation_gain: gain,
+        });
+        outcome.last = kept.state;
     }
     // The final model: everything refitted together on the whole fit data.
     let (improved, improved_estimates) = if outcome.findings.is_empty() {
