@@ -146,6 +146,9 @@
     <Float64 name="correction.susp_dv" valueReference="135" description="Generic suspension-force correction: coefficient of d*sdot" causality="parameter" variability="tunable" unit="N.s/m2" start="0"/>
     <Float64 name="correction.tire_d2" valueReference="136" description="Generic tire-force correction: coefficient of (q - z1)^2" causality="parameter" variability="tunable" unit="N/m2" start="0"/>
     <Float64 name="correction.tire_d3" valueReference="137" description="Generic tire-force correction: coefficient of (q - z1)^3" causality="parameter" variability="tunable" unit="N/m3" start="0"/>
+    <Float64 name="correction.susp_vc" valueReference="138" description="Generic suspension-force correction: coefficient of max(sdot, 0), the compression side's slope" causality="parameter" variability="tunable" unit="N.s/m" start="0"/>
+    <Float64 name="correction.susp_kc" valueReference="139" description="Generic suspension-force correction: coefficient of tanh(max(sdot, 0) / 0.1 m/s), a compression-side valve knee" causality="parameter" variability="tunable" unit="N" start="0"/>
+    <Float64 name="correction.susp_kr" valueReference="140" description="Generic suspension-force correction: coefficient of tanh(min(sdot, 0) / 0.1 m/s), a rebound-side valve knee" causality="parameter" variability="tunable" unit="N" start="0"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="1"/>

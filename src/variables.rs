@@ -100,6 +100,9 @@ pub enum Param {
     CorrectionSuspDv,
     CorrectionTireD2,
     CorrectionTireD3,
+    CorrectionSuspVc,
+    CorrectionSuspKc,
+    CorrectionSuspKr,
 }
 
 impl Param {
@@ -144,6 +147,9 @@ impl Param {
             Param::CorrectionSuspDv => p.correction.susp_dv,
             Param::CorrectionTireD2 => p.correction.tire_d2,
             Param::CorrectionTireD3 => p.correction.tire_d3,
+            Param::CorrectionSuspVc => p.correction.susp_vc,
+            Param::CorrectionSuspKc => p.correction.susp_kc,
+            Param::CorrectionSuspKr => p.correction.susp_kr,
         }
     }
 
@@ -203,6 +209,9 @@ impl Param {
             Param::CorrectionSuspDv => &mut p.correction.susp_dv,
             Param::CorrectionTireD2 => &mut p.correction.tire_d2,
             Param::CorrectionTireD3 => &mut p.correction.tire_d3,
+            Param::CorrectionSuspVc => &mut p.correction.susp_vc,
+            Param::CorrectionSuspKc => &mut p.correction.susp_kc,
+            Param::CorrectionSuspKr => &mut p.correction.susp_kr,
         };
         *slot = v;
         Ok(())
@@ -534,6 +543,9 @@ pub const VARIABLES: &[Variable] = &[
     param("correction.susp_dv", 135, Param::CorrectionSuspDv, Tunable, Some("N.s/m2"), None, "Generic suspension-force correction: coefficient of d*sdot"),
     param("correction.tire_d2", 136, Param::CorrectionTireD2, Tunable, Some("N/m2"), None, "Generic tire-force correction: coefficient of (q - z1)^2"),
     param("correction.tire_d3", 137, Param::CorrectionTireD3, Tunable, Some("N/m3"), None, "Generic tire-force correction: coefficient of (q - z1)^3"),
+    param("correction.susp_vc", 138, Param::CorrectionSuspVc, Tunable, Some("N.s/m"), None, "Generic suspension-force correction: coefficient of max(sdot, 0), the compression side's slope"),
+    param("correction.susp_kc", 139, Param::CorrectionSuspKc, Tunable, Some("N"), None, "Generic suspension-force correction: coefficient of tanh(max(sdot, 0) / 0.1 m/s), a compression-side valve knee"),
+    param("correction.susp_kr", 140, Param::CorrectionSuspKr, Tunable, Some("N"), None, "Generic suspension-force correction: coefficient of tanh(min(sdot, 0) / 0.1 m/s), a rebound-side valve knee"),
 ];
 
 /// The variable with value reference `vr`.
@@ -698,6 +710,6 @@ mod tests {
             assert_eq!(param.get(&p), value, "{}", v.name);
         }
         assert_eq!(p, Params::paper_table1());
-        assert_eq!(parameters().count(), 38);
+        assert_eq!(parameters().count(), 41);
     }
 }

@@ -721,6 +721,9 @@ fn the_generic_correction_adds_its_polynomial_and_keeps_the_equilibrium() {
         susp_v2: 400.0,
         susp_v3: -90.0,
         susp_dv: 1500.0,
+        susp_vc: 700.0,
+        susp_kc: -60.0,
+        susp_kr: 45.0,
         tire_d2: 4.0e5,
         tire_d3: -2.0e7,
     };
@@ -745,8 +748,25 @@ fn the_generic_correction_adds_its_polynomial_and_keeps_the_equilibrium() {
         + c.susp_d3 * d.powi(3)
         + c.susp_v2 * v * v.abs()
         + c.susp_v3 * v.powi(3)
-        + c.susp_dv * d * v;
+        + c.susp_dv * d * v
+        + c.susp_vc * v.max(0.0)
+        + c.susp_kc * (v.max(0.0) / qcar::model::KNEE_VELOCITY).tanh()
+        + c.susp_kr * (v.min(0.0) / qcar::model::KNEE_VELOCITY).tanh();
     let tire = c.tire_d2 * dq * dq + c.tire_d3 * dq.powi(3);
     assert!((e.suspension - e0.suspension - susp).abs() < 1e-9 * susp.abs().max(1.0));
     assert!((e.tire - e0.tire - tire).abs() < 1e-9 * tire.abs().max(1.0));
+    // The valve terms act on their own side only: in rebound, the rebound knee alone.
+    let rebound = [0.012, -0.25, -0.004, 0.06, 0.0, 0.0];
+    model.set_state(rebound).unwrap();
+    plain.set_state(rebound).unwrap();
+    let v = rebound[1] - rebound[3];
+    let d = rebound[0] - rebound[2];
+    let valves = c.susp_kr * (v / qcar::model::KNEE_VELOCITY).tanh();
+    let poly = c.susp_d2 * d * d
+        + c.susp_d3 * d.powi(3)
+        + c.susp_v2 * v * v.abs()
+        + c.susp_v3 * v.powi(3)
+        + c.susp_dv * d * v;
+    let (e, e0) = (model.evaluation(), plain.evaluation());
+    assert!((e.suspension - e0.suspension - poly - valves).abs() < 1e-9);
 }

@@ -1,7 +1,9 @@
 //! Modelling what the library cannot name (a generic correction). When, after the named
 //! findings, the model's residual on the selection blocks of the fit segment is still more than
-//! [`super::locate::RESIDUAL_OVER_NOISE_LIMIT`] times the recording's noise, a small polynomial
-//! correction of the suspension force (in `d^2`, `d^3`, `sdot |sdot|`, `sdot^3`, `d sdot`) and of
+//! [`super::locate::RESIDUAL_OVER_NOISE_LIMIT`] times the recording's noise, a small
+//! correction of the suspension force (in `d^2`, `d^3`, `sdot |sdot|`, `sdot^3`, `d sdot`, and a
+//! damper valve's shape: a compression-side slope `max(sdot, 0)` and a knee on each side,
+//! `tanh(max(sdot, 0) / 0.1 m/s)` and `tanh(min(sdot, 0) / 0.1 m/s)`) and of
 //! the tire force (in `Δ^2`, `Δ^3`, Δ the dynamic tire compression) is fitted: the terms are
 //! chosen by sparse regression of the residual forces (t statistic at least
 //! [`super::rank::T_MIN`]), refitted with the whole calibration on the estimation blocks and kept
@@ -16,6 +18,7 @@ use super::fit::{Spec, Target, Transform};
 use super::library::Context;
 use super::rank::{autocorrelation_time, least_squares, T_MIN};
 use super::split::Part;
+use crate::model::KNEE_VELOCITY;
 
 /// The effect name of the generic correction in diagnosis.json.
 pub const NAME: &str = "generic_correction";
@@ -28,7 +31,7 @@ struct CorrectionTerm {
     value: fn(d: f64, v: f64, dq: f64) -> f64,
 }
 
-const TERMS: [CorrectionTerm; 7] = [
+const TERMS: [CorrectionTerm; 10] = [
     CorrectionTerm {
         name: "correction.susp_d2",
         suspension: true,
@@ -58,6 +61,24 @@ const TERMS: [CorrectionTerm; 7] = [
         suspension: true,
         label: "d sdot",
         value: |d, v, _| d * v,
+    },
+    CorrectionTerm {
+        name: "correction.susp_vc",
+        suspension: true,
+        label: "max(sdot, 0)",
+        value: |_, v, _| v.max(0.0),
+    },
+    CorrectionTerm {
+        name: "correction.susp_kc",
+        suspension: true,
+        label: "tanh(max(sdot, 0) / 0.1 m/s)",
+        value: |_, v, _| (v.max(0.0) / KNEE_VELOCITY).tanh(),
+    },
+    CorrectionTerm {
+        name: "correction.susp_kr",
+        suspension: true,
+        label: "tanh(min(sdot, 0) / 0.1 m/s)",
+        value: |_, v, _| (v.min(0.0) / KNEE_VELOCITY).tanh(),
     },
     CorrectionTerm {
         name: "correction.tire_d2",
@@ -180,7 +201,7 @@ fn evidence(terms: &[(usize, f64)]) -> String {
         parts.push(format!("the tire force in {}", tire.join(", ")));
     }
     format!(
-        "no named effect explains the remaining mismatch; a polynomial correction of {} (d = z1 - z2, sdot its rate, Δ = q - z1) reproduces it on data the fit did not see: physics the library does not name acts there (check: the damper's and the tire's measured curves)",
+        "no named effect explains the remaining mismatch; a correction of {} (d = z1 - z2, sdot its rate, Δ = q - z1) reproduces it on data the fit did not see: physics the library does not name acts there (check: the damper's and the tire's measured curves)",
         parts.join(" and of ")
     )
 }

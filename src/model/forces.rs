@@ -6,7 +6,7 @@
 
 use num_dual::DualNum;
 
-use super::params::{Params, TanhMode};
+use super::params::{Correction, Params, TanhMode, KNEE_VELOCITY};
 
 /// Scalars the equations are written over: `f64` and dual numbers.
 pub trait Scalar: DualNum<Primitive = f64> + Copy {}
@@ -113,6 +113,20 @@ pub fn tanh<T: Scalar>(x: T) -> T {
         magnitude
     } else {
         -magnitude
+    }
+}
+
+/// The generic correction's valve terms: a compression-side slope and a knee on each side
+/// (digressive valves that blow off near [`KNEE_VELOCITY`]), each 0 on the side it does not act.
+#[inline(always)]
+fn valve_terms<T: Scalar>(sdot: T, c: &Correction) -> T {
+    if c.susp_vc == 0.0 && c.susp_kc == 0.0 && c.susp_kr == 0.0 {
+        return T::zero();
+    }
+    if sdot.re() >= 0.0 {
+        sdot * c.susp_vc + tanh(sdot * (1.0 / KNEE_VELOCITY)) * c.susp_kc
+    } else {
+        tanh(sdot * (1.0 / KNEE_VELOCITY)) * c.susp_kr
     }
 }
 
@@ -367,6 +381,7 @@ pub fn strut_forces<T: Scalar, E: Effects>(k: &Prepared, x: &State<T>) -> StrutF
             + sdot * sdot.abs() * c.susp_v2
             + sdot * sdot * sdot * c.susp_v3
             + d * sdot * c.susp_dv
+            + valve_terms(sdot, c)
     } else {
         T::zero()
     };

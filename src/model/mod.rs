@@ -10,7 +10,7 @@ pub mod simulation;
 
 pub use equilibrium::static_equilibrium;
 pub use forces::{Equilibrium, Evaluation, Inputs, State};
-pub use params::{wear_factors, Correction, Params, TanhMode};
+pub use params::{wear_factors, Correction, Params, TanhMode, KNEE_VELOCITY};
 pub use simulation::{simulate, InputSeries, Model, Outputs, Trajectory};
 
 /// Why the model refused a request. Values, never panics; the FMI layers log the message and

@@ -67,10 +67,15 @@ pub struct Params {
     pub top_mount_stiffness: f64,
     pub top_mount_damping: f64,
     /// A generic correction of the suspension force [N]: coefficients of d^2, d^3, sdot |sdot|,
-    /// sdot^3 and d sdot (d = z1 - z2, sdot its rate), and of the tire force: of Δ^2 and Δ^3
-    /// (Δ = q - z1, the dynamic tire compression). All 0 by default.
+    /// sdot^3, d sdot, max(sdot, 0) and the two knees tanh(max(sdot, 0) / v_k) and
+    /// tanh(min(sdot, 0) / v_k) (d = z1 - z2, sdot its rate, v_k = [`KNEE_VELOCITY`]), and of the
+    /// tire force: of Δ^2 and Δ^3 (Δ = q - z1, the dynamic tire compression). All 0 by default.
     pub correction: Correction,
 }
+
+/// The velocity [m/s] of the generic correction's knee terms: where a damper's valves typically
+/// blow off (0.05 to 0.3 m/s), so a tanh with it bends the force curve as a digressive valve does.
+pub const KNEE_VELOCITY: f64 = 0.1;
 
 /// The generic correction's coefficients (see [`Params::correction`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -80,19 +85,25 @@ pub struct Correction {
     pub susp_v2: f64,
     pub susp_v3: f64,
     pub susp_dv: f64,
+    pub susp_vc: f64,
+    pub susp_kc: f64,
+    pub susp_kr: f64,
     pub tire_d2: f64,
     pub tire_d3: f64,
 }
 
 impl Correction {
     /// The coefficients with their FMI names, in variable-table order.
-    pub fn named(&self) -> [(&'static str, f64); 7] {
+    pub fn named(&self) -> [(&'static str, f64); 10] {
         [
             ("correction.susp_d2", self.susp_d2),
             ("correction.susp_d3", self.susp_d3),
             ("correction.susp_v2", self.susp_v2),
             ("correction.susp_v3", self.susp_v3),
             ("correction.susp_dv", self.susp_dv),
+            ("correction.susp_vc", self.susp_vc),
+            ("correction.susp_kc", self.susp_kc),
+            ("correction.susp_kr", self.susp_kr),
             ("correction.tire_d2", self.tire_d2),
             ("correction.tire_d3", self.tire_d3),
         ]

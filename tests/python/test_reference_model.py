@@ -11,6 +11,10 @@ from scipy.optimize import brentq
 
 from conftest import DT, OUTPUTS, PLAUSIBLE, make_road, rms, road_signal
 
+# The generic correction's knee velocity [m/s], as the modelDescription's descriptions of
+# correction.susp_kc and .susp_kr state it.
+KNEE_VELOCITY = 0.1
+
 DEFAULTS = {
     **PLAUSIBLE,
     "damper.tanh_mode": 0,
@@ -29,7 +33,8 @@ DEFAULTS = {
     "actuator.lag": 0.0,
     "top_mount.stiffness": 0.0,
     "top_mount.damping": 0.0,
-    **{f"correction.{k}": 0.0 for k in ("susp_d2", "susp_d3", "susp_v2", "susp_v3", "susp_dv", "tire_d2", "tire_d3")},
+    **{f"correction.{k}": 0.0 for k in ("susp_d2", "susp_d3", "susp_v2", "susp_v3", "susp_dv", "susp_vc", "susp_kc", "susp_kr",
+                                             "tire_d2", "tire_d3")},
 }
 PAPER = {
     "tire.c3": 5000.0, "tire.c4": 500000.0, "tire.c5": 500000.0,
@@ -116,7 +121,9 @@ class Reference:
         fb = p["bump_stop.stiffness"] * max(0.0, d - p["bump_stop.gap"])
         c = {k[11:]: v for k, v in p.items() if k.startswith("correction.")}
         fc = (c["susp_d2"] * d**2 + c["susp_d3"] * d**3 + c["susp_v2"] * sdot * abs(sdot) + c["susp_v3"] * sdot**3
-              + c["susp_dv"] * d * sdot)
+              + c["susp_dv"] * d * sdot + c["susp_vc"] * max(sdot, 0.0)
+              + c["susp_kc"] * math.tanh(max(sdot, 0.0) / KNEE_VELOCITY)
+              + c["susp_kr"] * math.tanh(min(sdot, 0.0) / KNEE_VELOCITY))
         fsusp = fs + fd + ff + fb + fa + fc
         D = self.D0 + q - z1
         ft = (self.tire_poly(D) + p["tire.damping"] * (qdot - v1) + c["tire_d2"] * (q - z1) ** 2
@@ -183,6 +190,7 @@ CASES = {
         {"top_mount.stiffness": 3e5, "top_mount.damping": 250.0, "damper.x1": 12.0,
          "correction.susp_d2": 2e5, "correction.susp_d3": -3e6, "correction.susp_v2": 400.0,
          "correction.susp_v3": -90.0, "correction.susp_dv": 1500.0, "correction.tire_d2": 4e5,
+         "correction.susp_vc": 700.0, "correction.susp_kc": -60.0, "correction.susp_kr": 45.0,
          "correction.tire_d3": -2e7},
         dict(rms=0.01),
     ),

@@ -18,7 +18,7 @@ TUNABLE = [
     "tire.lift_off", "tire.damping", "payload.mass", "actuator.gain", "actuator.lag",
     "top_mount.stiffness", "top_mount.damping", "correction.susp_d2", "correction.susp_d3",
     "correction.susp_v2", "correction.susp_v3", "correction.susp_dv", "correction.tire_d2",
-    "correction.tire_d3",
+    "correction.tire_d3", "correction.susp_vc", "correction.susp_kc", "correction.susp_kr",
 ]
 FIXED = ["m1", "m2", "gravity", "damper.tanh_mode", "solver.step"]
 INPUTS = ["road_height", "road_velocity", "actuator_force"]
