@@ -8,7 +8,7 @@
 //! force is interpolated linearly; the model takes one communication step per sample interval with
 //! `solver.step` substeps.
 
-use crate::model::forces::{derivatives, evaluate, output_values, N_STATES};
+use crate::model::forces::{derivatives_prepared, evaluate, output_values, Prepared, N_STATES};
 use crate::model::integrator::substep_count;
 use crate::model::{Equilibrium, Inputs, Model, ModelError, Params, State};
 use crate::spectral::welch::Complex64;
@@ -118,6 +118,8 @@ pub fn simulate(p: &Params, rec: &Recording, end: usize) -> Result<SimRun, Model
     };
     let mut model = Model::initialize(p.clone(), t[0], first)?;
     let mut run = SimRun::new(&model);
+    // Prepared once: the rates at every substep node use the same parameters.
+    let prepared = Prepared::new(p.clone(), run.equilibrium);
     run.substeps = substep_count(rec.dt(), p.solver_step);
     let n = run.substeps;
     run.states.reserve((end - 1) * n + 1);
@@ -140,14 +142,12 @@ pub fn simulate(p: &Params, rec: &Recording, end: usize) -> Result<SimRun, Model
         };
         model.set_time(tk);
         let mut node = 0;
-        let (params, eq) = (p, run.equilibrium);
         let (states, rates) = (&mut run.states, &mut run.rates);
         model.advance_observed(h, &input, |x| {
             node += 1;
             states.push(*x);
-            rates.push(derivatives(
-                params,
-                &eq,
+            rates.push(derivatives_prepared(
+                &prepared,
                 x,
                 &input(tk + h * node as f64 / n as f64),
             ));
