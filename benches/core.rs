@@ -105,12 +105,14 @@ fn bench_simulation(c: &mut Criterion) {
 }
 
 /// Per-step times of both simulations, as medians over interleaved rounds (the machine's load
-/// changes alike for both), and their ratio.
+/// changes alike for both), and their ratio. The Rust simulation solves the static equilibrium
+/// once per run (the C loop is given it): its share is timed on its own in the same rounds.
 fn print_ratio() {
     let mut pair = Pair::new();
     let (rounds, calls) = (41, 100);
     let mut rust = Vec::with_capacity(rounds);
     let mut c = Vec::with_capacity(rounds);
+    let mut equilibrium = Vec::with_capacity(rounds);
     let per_step = |start: Instant| start.elapsed().as_secs_f64() * 1e9 / (calls * STEPS) as f64;
     for _ in 0..rounds {
         let start = Instant::now();
@@ -123,16 +125,27 @@ fn print_ratio() {
             black_box(pair.c());
         }
         c.push(per_step(start));
+        let start = Instant::now();
+        for _ in 0..calls {
+            black_box(static_equilibrium(black_box(&pair.params)).unwrap());
+        }
+        equilibrium.push(per_step(start));
     }
     let median = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    let (r, cc) = (median(&mut rust), median(&mut c));
+    let (r, cc, eq) = (median(&mut rust), median(&mut c), median(&mut equilibrium));
     println!(
         "simulate per step (every output, median of {rounds} interleaved rounds of {calls} runs \
          of {STEPS} steps): Rust {r:.1} ns, C {cc:.1} ns, ratio Rust / C = {:.3}",
         r / cc
+    );
+    println!(
+        "of which the Rust run's static equilibrium: {eq:.1} ns per step ({:.2} us per run); \
+         without it, ratio Rust / C = {:.3}",
+        eq * STEPS as f64 * 1e-3,
+        (r - eq) / cc
     );
 }
 

@@ -100,13 +100,14 @@ fn rk4_step_with<E: Effects>(
 #[inline]
 pub fn check_state(x: &State, t: f64, road_height: f64) -> Result<(), ModelError> {
     // One test on the way of every substep; the message only when it fails.
-    let within = x.iter().all(|v| v.is_finite())
-        && (x[WHEEL_POS] - road_height).abs() <= MAX_DISPLACEMENT
-        && (x[BODY_POS] - road_height).abs() <= MAX_DISPLACEMENT
-        && x[WHEEL_VEL].abs() <= MAX_VELOCITY
-        && x[BODY_VEL].abs() <= MAX_VELOCITY
-        && x[MOUNT_DEFLECTION].abs() <= MAX_DISPLACEMENT
-        && x[ACTUATOR_FORCE].abs() <= MAX_APPLIED_FORCE;
+    // Every state has a bound, and a comparison with NaN or an infinity fails: the bounds alone
+    // refuse a non-finite state. `&`, not `&&`: one branch, not seven.
+    let within = ((x[WHEEL_POS] - road_height).abs() <= MAX_DISPLACEMENT)
+        & ((x[BODY_POS] - road_height).abs() <= MAX_DISPLACEMENT)
+        & (x[WHEEL_VEL].abs() <= MAX_VELOCITY)
+        & (x[BODY_VEL].abs() <= MAX_VELOCITY)
+        & (x[MOUNT_DEFLECTION].abs() <= MAX_DISPLACEMENT)
+        & (x[ACTUATOR_FORCE].abs() <= MAX_APPLIED_FORCE);
     if within {
         Ok(())
     } else {
@@ -193,21 +194,56 @@ pub fn advance_as<E: Effects>(
     t: f64,
     h: f64,
     input: &impl Fn(f64) -> Inputs,
+    on_substep: impl FnMut(&State),
+) -> Result<(State, StrutForces), ModelError> {
+    let strut = match strut {
+        Some(f) => *f,
+        None => strut_forces::<f64, E>(k, x),
+    };
+    let step = Interval {
+        start: t,
+        length: h,
+        substeps: substep_count(h, k.params().solver_step),
+    };
+    advance_in::<E>(k, x, &strut, step, input, on_substep)
+}
+
+/// A communication step: from `start`, of length `length`, in `substeps` equal RK4 substeps
+/// ([`substep_count`] of the length; a caller stepping many intervals of one length counts once).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interval {
+    pub start: f64,
+    pub length: f64,
+    pub substeps: usize,
+}
+
+/// [`advance_as`] over `step`, `strut` being the [`StrutForces`] at `x`.
+#[inline(always)]
+pub fn advance_in<E: Effects>(
+    k: &Prepared,
+    x: &State,
+    strut: &StrutForces,
+    step: Interval,
+    input: &impl Fn(f64) -> Inputs,
     mut on_substep: impl FnMut(&State),
 ) -> Result<(State, StrutForces), ModelError> {
-    let n = substep_count(h, k.params().solver_step);
+    let Interval {
+        start: t,
+        length: h,
+        substeps: n,
+    } = step;
+    // The first and last nodes without the division: one substep (the common case) has none.
     let node = |i: usize| {
-        if i == n {
+        if i == 0 {
+            t
+        } else if i == n {
             t + h
         } else {
             t + h * (i as f64) / (n as f64)
         }
     };
     let mut state = *x;
-    let mut forces = match strut {
-        Some(f) => *f,
-        None => strut_forces::<f64, E>(k, x),
-    };
+    let mut forces = *strut;
     for i in 0..n {
         let (t_start, t_end) = (node(i), node(i + 1));
         state = rk4_step_with::<E>(k, &state, &forces, t_start, t_end - t_start, input);

@@ -5,11 +5,12 @@ use super::equilibrium::static_equilibrium;
 use super::forces::{
     evaluate_from, evaluate_prepared, output_values, state_derivative_prepared,
     static_mount_deflection, strut_forces, AnyEffects, BaseModel, Effects, Equilibrium, Evaluation,
-    Inputs, Prepared, State, StrutForces, ACTUATOR_FORCE, MOUNT_DEFLECTION,
+    Inputs, Prepared, State, ACTUATOR_FORCE, MOUNT_DEFLECTION,
 };
-use super::integrator::{advance_as, check_state};
+use super::integrator::{advance_as, advance_in, check_state, substep_count, Interval};
 use super::params::{Params, TanhMode};
 use super::ModelError;
+use crate::variables::{input_value, input_variable, Input};
 
 /// Every output of model.md at one instant (SI units).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -253,47 +254,39 @@ impl Model {
     ) -> Result<(), ModelError> {
         // Which equations run is decided once per step, not at every stage.
         if self.prepared.is_base_model() {
-            self.advance_observed_as::<BaseModel>(h, None, input, observe)?;
+            self.advance_observed_as::<BaseModel>(h, input, observe)
         } else {
-            self.advance_observed_as::<AnyEffects>(h, None, input, observe)?;
+            self.advance_observed_as::<AnyEffects>(h, input, observe)
         }
-        Ok(())
     }
 
     /// [`Model::advance_observed`] with the optional effects `E` may include
-    /// ([`BaseModel`] only when [`Prepared::is_base_model`] holds), `strut` the [`StrutForces`]
-    /// at the current state if the caller has them. Returns those at the new state.
+    /// ([`BaseModel`] only when [`Prepared::is_base_model`] holds).
     #[inline(always)]
     fn advance_observed_as<E: Effects>(
         &mut self,
         h: f64,
-        strut: Option<&StrutForces>,
         input: &impl Fn(f64) -> Inputs,
         mut observe: impl FnMut(&State),
-    ) -> Result<StrutForces, ModelError> {
-        if !(h > 0.0 && h.is_finite()) {
-            return Err(ModelError::BadInput(format!(
-                "communication step size {h} must be finite and > 0"
-            )));
-        }
+    ) -> Result<(), ModelError> {
+        check_step_size(h)?;
         let prepared = &self.prepared;
         let p = prepared.params();
         let watch_cubic = !self.cubic_range_warned && p.tanh_mode == TanhMode::Cubic;
         let mut out_of_range = None;
-        let (next, strut) =
-            advance_as::<E>(prepared, &self.state, strut, self.time, h, input, |x| {
-                if watch_cubic && out_of_range.is_none() {
-                    out_of_range = cubic_range_excess(p, x);
-                }
-                observe(x);
-            })?;
+        let (next, _) = advance_as::<E>(prepared, &self.state, None, self.time, h, input, |x| {
+            if watch_cubic && out_of_range.is_none() {
+                out_of_range = cubic_range_excess(p, x);
+            }
+            observe(x);
+        })?;
         if let Some(u) = out_of_range {
             self.raise_cubic_warning(u, self.time + h);
         }
         self.state = next;
         self.time += h;
         self.inputs = input(self.time);
-        Ok(strut)
+        Ok(())
     }
 }
 
@@ -374,7 +367,7 @@ pub struct Trajectory {
 pub fn simulate(params: &Params, series: &InputSeries) -> Result<Trajectory, ModelError> {
     series.check()?;
     let (time, inputs) = (&series.time, &series.inputs);
-    let mut model = Model::initialize(params.clone(), time[0], inputs[0])?;
+    let model = Model::initialize(params.clone(), time[0], inputs[0])?;
     let mut out = Trajectory {
         time: Vec::with_capacity(time.len()),
         outputs: Vec::with_capacity(time.len()),
@@ -382,36 +375,247 @@ pub fn simulate(params: &Params, series: &InputSeries) -> Result<Trajectory, Mod
     out.time.push(time[0]);
     out.outputs.push(model.outputs());
     if model.prepared.is_base_model() {
-        simulate_as::<BaseModel>(&mut model, series, &mut out)?;
+        simulate_as::<BaseModel>(&model, series, &mut out)?;
     } else {
-        simulate_as::<AnyEffects>(&mut model, series, &mut out)?;
+        simulate_as::<AnyEffects>(&model, series, &mut out)?;
     }
     Ok(out)
 }
 
 /// The loop of [`simulate`] with the optional effects `E` may include, chosen once per run.
 fn simulate_as<E: Effects>(
-    model: &mut Model,
+    model: &Model,
     series: &InputSeries,
     out: &mut Trajectory,
 ) -> Result<(), ModelError> {
-    let (time, inputs) = (&series.time, &series.inputs);
+    // The series is checked in one pass before the loop; the steps before the first refused
+    // sample run as before, so a divergence there is still the error reported.
+    let scan = SeriesScan::of(series);
+    let solver_step = model.params().solver_step;
+    // The substep count grows with the interval: if the longest takes one substep, all do (the
+    // common case, a sample interval no longer than solver.step), and that loop knows n = 1.
+    if substep_count(scan.longest_step, solver_step) == 1 {
+        step_series::<E>(model, series, scan.steps, |_| 1, out)?;
+    } else {
+        // Counted again only when the interval changes.
+        let mut counted = (f64::NAN, 1);
+        let substeps = |length: f64| {
+            if length != counted.0 {
+                counted = (length, substep_count(length, solver_step));
+            }
+            counted.1
+        };
+        step_series::<E>(model, series, scan.steps, substeps, out)?;
+    }
+    if let Some(e) = scan.refused {
+        return Err(e);
+    }
+    out.time.extend_from_slice(&series.time[1..]);
+    Ok(())
+}
+
+/// The first `steps` communication steps of `series` from the model's state, one output row
+/// each, `substeps` the substep count of an interval's length.
+#[inline(always)]
+fn step_series<E: Effects>(
+    model: &Model,
+    series: &InputSeries,
+    steps: usize,
+    mut substeps: impl FnMut(f64) -> usize,
+    out: &mut Trajectory,
+) -> Result<(), ModelError> {
+    let prepared = &model.prepared;
+    // The cubic tanh's range warning is not watched: `simulate` returns no warnings.
+    let mut state = model.state;
     // The strut forces at the state after a step serve both its outputs and the next step's
     // first stage: they depend on the state alone.
-    let mut strut = strut_forces::<f64, E>(&model.prepared, &model.state);
-    for k in 0..time.len() - 1 {
-        model.set_inputs(inputs[k])?;
-        model.set_time(time[k]);
-        let held = inputs[k];
-        strut = model.advance_observed_as::<E>(
-            time[k + 1] - time[k],
-            Some(&strut),
-            &|_| held,
-            |_| {},
-        )?;
-        let e = evaluate_from::<f64, E>(&model.prepared, &model.state, &model.inputs, &strut);
-        out.time.push(time[k + 1]);
-        out.outputs.push(Outputs::from_evaluation(&model.state, &e));
+    let mut strut = strut_forces::<f64, E>(prepared, &state);
+    for (interval, &held) in series.time.windows(2).zip(&series.inputs).take(steps) {
+        let length = interval[1] - interval[0];
+        let step = Interval {
+            start: interval[0],
+            length,
+            substeps: substeps(length),
+        };
+        (state, strut) = advance_in::<E>(prepared, &state, &strut, step, &|_| held, |_| {})?;
+        let e = evaluate_from::<f64, E>(prepared, &state, &held, &strut);
+        out.outputs.push(Outputs::from_evaluation(&state, &e));
     }
     Ok(())
+}
+
+/// One pass over an input series before it is simulated.
+struct SeriesScan {
+    /// The steps that run: up to the first refused one.
+    steps: usize,
+    /// Why that step is refused (its held input out of range, or its size not finite and > 0).
+    refused: Option<ModelError>,
+    /// The longest sample interval among the steps that run (0 if none).
+    longest_step: f64,
+}
+
+impl SeriesScan {
+    fn of(series: &InputSeries) -> Self {
+        let (time, inputs) = (&series.time, &series.inputs);
+        let ranges = InputRanges::from_table();
+        let mut longest_step = 0.0_f64;
+        for (k, (interval, held)) in time.windows(2).zip(inputs).enumerate() {
+            let length = interval[1] - interval[0];
+            // The errors' messages only for a sample that fails the quick test.
+            if !(ranges.admit(held) && length > 0.0 && length.is_finite()) {
+                if let Err(e) = check_inputs(held).and_then(|()| check_step_size(length)) {
+                    return Self {
+                        steps: k,
+                        refused: Some(e),
+                        longest_step,
+                    };
+                }
+            }
+            longest_step = longest_step.max(length);
+        }
+        Self {
+            steps: time.len() - 1,
+            refused: None,
+            longest_step,
+        }
+    }
+}
+
+/// The inputs' declared ranges, read from the variable table once per series so that a sample's
+/// test is a few comparisons; a refused sample gets [`check_inputs`]'s message.
+struct InputRanges {
+    low: [f64; 3],
+    high: [f64; 3],
+}
+
+impl InputRanges {
+    const INPUTS: [Input; 3] = [Input::RoadHeight, Input::RoadVelocity, Input::ActuatorForce];
+
+    fn from_table() -> Self {
+        let variables = Self::INPUTS.map(input_variable);
+        Self {
+            low: variables.map(|v| v.min.unwrap_or(f64::NEG_INFINITY)),
+            high: variables.map(|v| v.max.unwrap_or(f64::INFINITY)),
+        }
+    }
+
+    /// What [`check_inputs`] accepts: finite and within the declared range.
+    #[inline(always)]
+    fn admit(&self, u: &Inputs) -> bool {
+        (0..3).all(|i| {
+            let x = input_value(u, Self::INPUTS[i]);
+            x.is_finite() && x >= self.low[i] && x <= self.high[i]
+        })
+    }
+}
+
+/// A communication step's length must be finite and > 0.
+fn check_step_size(h: f64) -> Result<(), ModelError> {
+    if h > 0.0 && h.is_finite() {
+        Ok(())
+    } else {
+        Err(ModelError::BadInput(format!(
+            "communication step size {h} must be finite and > 0"
+        )))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `simulate` as an importer drives the model: hold a sample, step to the next time, read
+    /// the outputs. The fast loop of `simulate` must give the same rows and the same error.
+    fn stepped(params: &Params, series: &InputSeries) -> Result<Trajectory, ModelError> {
+        let (time, inputs) = (&series.time, &series.inputs);
+        let mut model = Model::initialize(params.clone(), time[0], inputs[0])?;
+        let mut out = Trajectory {
+            time: vec![time[0]],
+            outputs: vec![model.outputs()],
+        };
+        for k in 0..time.len() - 1 {
+            model.set_inputs(inputs[k])?;
+            model.set_time(time[k]);
+            model.do_step(time[k + 1] - time[k])?;
+            out.time.push(time[k + 1]);
+            out.outputs.push(model.outputs());
+        }
+        Ok(out)
+    }
+
+    fn road_series(time: Vec<f64>) -> InputSeries {
+        let inputs = time
+            .iter()
+            .map(|&t| Inputs::road(0.02 * (7.0 * t).sin() * (2.3 * t).cos()))
+            .collect();
+        InputSeries { time, inputs }
+    }
+
+    #[test]
+    fn simulate_gives_the_rows_and_errors_of_a_step_by_step_run() {
+        let uniform = road_series((0..400).map(|k| k as f64 * 1e-3).collect());
+        // Intervals of 1 to 4 solver steps: the loop that counts substeps.
+        let uneven = road_series(
+            (0..200)
+                .map(|k| (k * k % 7) as f64 * 1e-4 + k as f64 * 2.5e-3)
+                .collect(),
+        );
+        let mut bad_input = uniform.clone();
+        bad_input.inputs[150].road_velocity = f64::NAN;
+        let mut bad_time = uneven.clone();
+        bad_time.time[120] = bad_time.time[119];
+        // A 1 MN actuator lifts the body off the road: diverged before the refused sample.
+        let mut diverging = uniform.clone();
+        for u in &mut diverging.inputs {
+            u.actuator_force = 1e6;
+        }
+        diverging.inputs[390].road_height = f64::INFINITY;
+        let mut friction = Params::plausible();
+        friction.friction_force = 40.0;
+        for params in [Params::plausible(), friction] {
+            for series in [&uniform, &uneven, &bad_input, &bad_time, &diverging] {
+                assert_eq!(simulate(&params, series), stepped(&params, series));
+            }
+        }
+        assert!(simulate(&Params::plausible(), &uniform).is_ok());
+        let errors = [&bad_input, &bad_time, &diverging]
+            .map(|s| simulate(&Params::plausible(), s).unwrap_err().to_string());
+        assert!(errors[0].contains("road_velocity"), "{}", errors[0]);
+        assert!(errors[1].contains("step size 0"), "{}", errors[1]);
+        assert!(errors[2].contains("diverged"), "{}", errors[2]);
+    }
+
+    #[test]
+    fn input_ranges_admit_what_check_inputs_accepts() {
+        let ranges = InputRanges::from_table();
+        for (i, input) in InputRanges::INPUTS.into_iter().enumerate() {
+            let v = input_variable(input);
+            let mut values = vec![
+                0.0,
+                f64::NAN,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                1e300,
+                -1e300,
+            ];
+            for bound in [v.min, v.max].into_iter().flatten() {
+                values.extend([bound, bound.next_up(), bound.next_down()]);
+            }
+            for x in values {
+                let mut u = [0.0; 3];
+                u[i] = x;
+                let u = Inputs {
+                    road_height: u[0],
+                    road_velocity: u[1],
+                    actuator_force: u[2],
+                };
+                assert_eq!(
+                    ranges.admit(&u),
+                    check_inputs(&u).is_ok(),
+                    "{} = {x}",
+                    v.name
+                );
+            }
+        }
+    }
 }
