@@ -390,11 +390,10 @@ fn simulate_as<E: Effects>(
 ) -> Result<(), ModelError> {
     // The series is checked in one pass before the loop; the steps before the first refused
     // sample run as before, so a divergence there is still the error reported.
-    let scan = SeriesScan::of(series);
     let solver_step = model.params().solver_step;
-    // The substep count grows with the interval: if the longest takes one substep, all do (the
-    // common case, a sample interval no longer than solver.step), and that loop knows n = 1.
-    if substep_count(scan.longest_step, solver_step) == 1 {
+    let scan = SeriesScan::of(series, solver_step);
+    // The common case, sample intervals no longer than solver.step, runs a loop that knows n = 1.
+    if scan.one_substep {
         step_series::<E>(model, series, scan.steps, |_| 1, out)?;
     } else {
         // Counted again only when the interval changes.
@@ -450,33 +449,45 @@ struct SeriesScan {
     steps: usize,
     /// Why that step is refused (its held input out of range, or its size not finite and > 0).
     refused: Option<ModelError>,
-    /// The longest sample interval among the steps that run (0 if none).
-    longest_step: f64,
+    /// Every interval takes one RK4 substep.
+    one_substep: bool,
 }
 
 impl SeriesScan {
-    fn of(series: &InputSeries) -> Self {
+    fn of(series: &InputSeries, solver_step: f64) -> Self {
         let (time, inputs) = (&series.time, &series.inputs);
         let ranges = InputRanges::from_table();
-        let mut longest_step = 0.0_f64;
-        for (k, (interval, held)) in time.windows(2).zip(inputs).enumerate() {
-            let length = interval[1] - interval[0];
-            // The errors' messages only for a sample that fails the quick test.
-            if !(ranges.admit(held) && length > 0.0 && length.is_finite()) {
+        let samples = || {
+            time.iter()
+                .zip(&time[1..])
+                .map(|(t0, t1)| t1 - t0)
+                .zip(inputs)
+        };
+        // Below this an interval is one substep: h / solver_step - 1e-6 stays below 1 with a
+        // margin of half the tolerance over the rounding ([`substep_count`]).
+        let one_substep_limit = solver_step * (1.0 + 0.5e-6);
+        // The quick tests are `&`-ed booleans with no early exit: straight-line code, no chain
+        // through a floating-point maximum. The messages only if some sample fails.
+        let (mut all_admitted, mut one_substep) = (true, true);
+        for (length, held) in samples() {
+            all_admitted &= ranges.admit(held) & (length > 0.0) & (length <= f64::MAX);
+            one_substep &= length <= one_substep_limit;
+        }
+        if !all_admitted {
+            for (k, (length, held)) in samples().enumerate() {
                 if let Err(e) = check_inputs(held).and_then(|()| check_step_size(length)) {
                     return Self {
                         steps: k,
                         refused: Some(e),
-                        longest_step,
+                        one_substep,
                     };
                 }
             }
-            longest_step = longest_step.max(length);
         }
         Self {
             steps: time.len() - 1,
             refused: None,
-            longest_step,
+            one_substep,
         }
     }
 }
@@ -493,19 +504,23 @@ impl InputRanges {
 
     fn from_table() -> Self {
         let variables = Self::INPUTS.map(input_variable);
+        // Finite bounds where none is declared: the two comparisons then also refuse NaN and
+        // the infinities.
         Self {
-            low: variables.map(|v| v.min.unwrap_or(f64::NEG_INFINITY)),
-            high: variables.map(|v| v.max.unwrap_or(f64::INFINITY)),
+            low: variables.map(|v| v.min.unwrap_or(f64::MIN)),
+            high: variables.map(|v| v.max.unwrap_or(f64::MAX)),
         }
     }
 
     /// What [`check_inputs`] accepts: finite and within the declared range.
     #[inline(always)]
     fn admit(&self, u: &Inputs) -> bool {
-        (0..3).all(|i| {
-            let x = input_value(u, Self::INPUTS[i]);
-            x.is_finite() && x >= self.low[i] && x <= self.high[i]
-        })
+        let mut admitted = true;
+        for (i, input) in Self::INPUTS.into_iter().enumerate() {
+            let x = input_value(u, input);
+            admitted &= (x >= self.low[i]) & (x <= self.high[i]);
+        }
+        admitted
     }
 }
 
