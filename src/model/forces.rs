@@ -343,9 +343,10 @@ pub fn strut_forces<T: Scalar, E: Effects>(k: &Prepared, x: &State<T>) -> StrutF
         through_mount(k, tanh_argument, sdot, mount)
     } else {
         let linear = if sdot.re() >= 0.0 { p.x2 } else { p.x3 };
+        // k2 scales the shape's two coefficients rather than the product: one multiplication
+        // less after the tanh, on the longest chain of an RK4 stage.
         let force = (sdot * linear + sdot * sdot.abs() * p.x4 + p.x1)
-            * (position_shape(tanh_argument, E::tanh_mode(k)) * p.x6 + p.x5)
-            * p.k2;
+            * (position_shape(tanh_argument, E::tanh_mode(k)) * (p.x6 * p.k2) + p.x5 * p.k2);
         (force, T::zero())
     };
 
@@ -412,11 +413,26 @@ pub fn evaluate_from<T: Scalar, E: Effects>(
     } else {
         T::zero()
     };
-    let suspension = spring + damper + friction + bump_stop + actuator + susp_correction;
+    // An effect that is off is not added at all: to the compiler `x + 0.0` is no identity (it
+    // turns -0.0 into 0.0), so each zero would stay, one more add on the stage's critical path.
+    let mut suspension = spring + damper;
+    if E::friction(k) {
+        suspension += friction;
+    }
+    if E::bump_stop(k) {
+        suspension += bump_stop;
+    }
+    suspension += actuator;
+    if E::correction(k) {
+        suspension += susp_correction;
+    }
 
     let tire_compression = deflection + eq.d0;
     let dd = tire_compression;
-    let mut tire = (dd * p.c3 + dd * dd * p.c4 + dd * dd * dd * p.c5) * p.k3 + tire_correction;
+    let mut tire = (dd * p.c3 + dd * dd * p.c4 + dd * dd * dd * p.c5) * p.k3;
+    if E::correction(k) {
+        tire += tire_correction;
+    }
     if E::tire_damping(k) {
         tire += (u.road_velocity - v1) * p.tire_damping;
     }
