@@ -112,8 +112,11 @@ def main():
         for workers in (1, 2):
             rates, cpu, records = measure(workers, tasks, args.repeats)
             best[engine, workers] = max(rates)
+            # A measurement of well under a second is mostly Dask's fixed latencies: shown, so
+            # that a 2-worker figure of fast runs is read with its length.
             line = (f"  {engine}: {workers} worker(s): " + ", ".join(f"{r:.2f}" for r in rates)
-                    + " runs/s; worker CPU per run " + ", ".join(f"{c * 1000:.1f}" for c in cpu) + " ms")
+                    + " runs/s (" + ", ".join(f"{len(tasks) / r:.2f}" for r in rates) + " s)"
+                    + "; worker CPU per run " + ", ".join(f"{c * 1000:.1f}" for c in cpu) + " ms")
             if engine == "native":
                 model = sum(r["model_seconds"] for r in records)
                 task = sum(r["seconds"] for r in records)
