@@ -218,14 +218,25 @@ def simulate_run(task):
 def _run_native(task, record, road, start):
     """The run through the `qcar` module: the same core and metrics in this process."""
     import qcar as native  # the extension module (python/), not this folder's files
-    result = native.run_metrics(task["inputs"]["params"], road["time"].tolist(),
-                                road["road_height"].tolist(), road["road_velocity"].tolist())
+    result = native.run_metrics(task["inputs"]["params"], *_road_columns(task["inputs"]["road"], road))
     record["model_seconds"] = result["model_seconds"]
     if result["status"] != "ok":
         record.update(status=result["status"], message=result["message"], samples=result["samples"],
                       metrics={})
         return _finish(record, start)
     return _record_metrics(record, result["metrics"], result["samples"], start)
+
+
+_ROAD_COLUMNS = {}
+
+
+def _road_columns(spec, road):
+    """The road's time, height and velocity as the lists the module takes, converted once per
+    process and road (every run of a scenario has the same road)."""
+    key = json.dumps(spec, sort_keys=True)
+    if key not in _ROAD_COLUMNS:
+        _ROAD_COLUMNS[key] = tuple(road[c].tolist() for c in ("time", "road_height", "road_velocity"))
+    return _ROAD_COLUMNS[key]
 
 
 def _record_metrics(record, raw, samples, start):
