@@ -231,6 +231,83 @@ fn refit(
     })
 }
 
+/// A round's best named candidate refitted on top of the generic correction that beat it.
+struct OnTop {
+    trial: Trial,
+    /// Its finding and the model with both, if it passes there as well.
+    kept: Option<(Finding, State)>,
+}
+
+/// The candidate `ranked` (beaten by the correction `k` as a rival) refitted from the corrected
+/// model and judged against it by the same rule: named as well if it still explains significantly
+/// more there. A correction can follow a curve's shape but not what a state of its own does (a
+/// lag through a compliant mount), so the two together can be the better model; a name the
+/// correction makes redundant (a friction that was the curve's low-speed shape) fails here.
+fn on_top_of_correction(
+    data: &Data,
+    library: &[Box<dyn Effect>],
+    ranked: &Ranked,
+    ctx: &Context,
+    k: &Kept,
+    round: usize,
+) -> OnTop {
+    let effect = library[ranked.effect].as_ref();
+    let base = &k.state.comparison;
+    let Some(r) = refit(data, effect, ranked, &k.state, ranked.effect) else {
+        return OnTop {
+            trial: Trial {
+                round,
+                effect: effect.name(),
+                parameters: vec![],
+                fit_cost: [f64::NAN; 2],
+                delta_bic: f64::NAN,
+                selection_cost: [f64::NAN; 2],
+                body_nrmse: [f64::NAN; 2],
+                likelihood_ratio: f64::NAN,
+                accepted: false,
+                verdict: "on top of the generic correction: the refit could not be simulated"
+                    .into(),
+            },
+            kept: None,
+        };
+    };
+    let (_, floor) = super::noise::selection_noise(data, base);
+    let mut trial = judge(
+        data,
+        round,
+        base,
+        floor,
+        Candidate {
+            effect: effect.name(),
+            parameters: r.values.clone(),
+            comparison: &r.state.comparison,
+            free: r.free,
+        },
+    );
+    if trial.accepted {
+        if let Some(why) = effect.implausible(&r.values, ctx) {
+            trial.accepted = false;
+            trial.verdict = why;
+        }
+    }
+    trial.verdict = format!("on top of the generic correction: {}", trial.verdict);
+    if !trial.accepted {
+        return OnTop { trial, kept: None };
+    }
+    let finding = Finding {
+        effect: effect.name(),
+        index: ranked.effect,
+        evidence: effect.evidence(&r.values, ctx),
+        parameters: r.values,
+        validation_gain: 1.0
+            - r.state.comparison.body_validation_nrmse() / base.body_validation_nrmse(),
+    };
+    OnTop {
+        trial,
+        kept: Some((finding, r.state)),
+    }
+}
+
 /// Effective number of independent samples of the body-channel residual over `indices`.
 fn effective(data: &Data, c: &Comparison, indices: &[usize]) -> f64 {
     let r = c.residual(data.rec, c.body);
@@ -343,12 +420,22 @@ pub fn confirm(
             }
             trials.push(unnamed);
             if beaten {
-                correction_at_last = Some(kept);
                 if let Some(t) = trials.iter_mut().rev().find(|t| {
                     t.round == round && t.effect == library[chosen].name() && t.verdict == "passes"
                 }) {
                     t.verdict = "passed, but the generic correction explains more".into();
                 }
+                let mut kept = kept;
+                if let Some(k) = kept.as_mut() {
+                    let ranked = remaining[r.index];
+                    let on_top = on_top_of_correction(data, library, ranked, ctx, k, round);
+                    trials.push(on_top.trial);
+                    if let Some((finding, state)) = on_top.kept {
+                        k.on_top = Some(finding);
+                        k.state = state;
+                    }
+                }
+                correction_at_last = Some(kept);
                 break;
             }
         }

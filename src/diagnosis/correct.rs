@@ -210,6 +210,12 @@ fn evidence(terms: &[(usize, f64)]) -> String {
 pub struct Kept {
     pub parameters: Vec<(&'static str, f64)>,
     pub evidence: String,
+    /// The body channel's validation NRMSE of the model with the correction.
+    pub validation_nrmse: f64,
+    /// A named effect the correction beat as a rival that still passes on top of it
+    /// (`confirm`), found after the correction.
+    pub on_top: Option<super::confirm::Finding>,
+    /// The model with the correction (and `on_top`, if any).
     pub state: State,
 }
 
@@ -313,6 +319,8 @@ pub fn correct(
         Some(Kept {
             parameters: values,
             evidence: evidence(&terms),
+            validation_nrmse: state.comparison.body_validation_nrmse(),
+            on_top: None,
             state,
         }),
     ))

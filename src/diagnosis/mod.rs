@@ -274,9 +274,7 @@ pub fn diagnose(
     };
     let corrected = kept.is_some();
     if let Some(kept) = kept {
-        let gain = 1.0
-            - kept.state.comparison.body_validation_nrmse()
-                / outcome.last.comparison.body_validation_nrmse();
+        let gain = 1.0 - kept.validation_nrmse / outcome.last.comparison.body_validation_nrmse();
         outcome.findings.push(Finding {
             effect: correct::NAME,
             index: usize::MAX,
@@ -284,6 +282,7 @@ pub fn diagnose(
             evidence: kept.evidence,
             validation_gain: gain,
         });
+        outcome.findings.extend(kept.on_top);
         outcome.last = kept.state;
     }
     // The final model: everything refitted together on the whole fit data.

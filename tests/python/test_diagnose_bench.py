@@ -32,8 +32,8 @@ def qcar():
     return QCAR_BIN
 
 
-def diagnose(case, tmp_path, qcar, seed=5):
-    tr = truth.generate(case, tmp_path, seed=seed, duration=DURATION, rate=RATE, reference=False)
+def diagnose(case, tmp_path, qcar, seed=5, duration=DURATION, rate=RATE):
+    tr = truth.generate(case, tmp_path, seed=seed, duration=duration, rate=rate, reference=False)
     out = tmp_path / "diagnosis"
     options = [str(tmp_path / o) if o.endswith(".csv") else o for o in tr["diagnose_options"]]
     cmd = [str(qcar), "diagnose", str(tmp_path / "recording.csv"), "--baseline",
@@ -93,3 +93,14 @@ def test_a_damper_curve_outside_the_model_is_never_called_friction(tmp_path, qca
     assert row["named"], row["verdict"]
     if "correction_ratio" in row:
         assert row["model_error_improved"] < row["model_error_calibrated"], row
+
+
+def test_the_generic_correction_follows_a_measured_damper_curve(tmp_path, qcar):
+    """On a longer recording of the damper curve (60 s at 200 Hz) the generic correction is fitted,
+    and the model with it (and whatever is named on top of it) errs against the true motion by at
+    most the benchmark's target fraction of the wear-and-calibration fit's error."""
+    tr, diag, row = diagnose("damper_curve", tmp_path, qcar, duration=60.0, rate=200.0)
+    assert not row["wrong_names"], diag["findings"]
+    assert diag["unexplained"] is True
+    assert "correction_ratio" in row, diag["findings"]
+    assert row["correction_ratio"] <= bench_diagnosis.CORRECTION_TARGET, row
