@@ -71,6 +71,24 @@ pub struct Trial {
     pub verdict: String,
 }
 
+impl Trial {
+    /// A candidate whose refit could not be simulated: no figures after, `verdict` says why.
+    pub fn not_simulated(round: usize, effect: &'static str, verdict: &str) -> Self {
+        Self {
+            round,
+            effect,
+            parameters: vec![],
+            fit_cost: [f64::NAN; 2],
+            delta_bic: f64::NAN,
+            selection_cost: [f64::NAN; 2],
+            body_nrmse: [f64::NAN; 2],
+            likelihood_ratio: f64::NAN,
+            accepted: false,
+            verdict: verdict.into(),
+        }
+    }
+}
+
 /// A model during the greedy search: parameters, sensors, its free variables and fixed values.
 #[derive(Debug, Clone)]
 pub struct State {
@@ -255,19 +273,11 @@ fn on_top_of_correction(
     let base = &k.state.comparison;
     let Some(r) = refit(data, effect, ranked, &k.state, ranked.effect) else {
         return OnTop {
-            trial: Trial {
+            trial: Trial::not_simulated(
                 round,
-                effect: effect.name(),
-                parameters: vec![],
-                fit_cost: [f64::NAN; 2],
-                delta_bic: f64::NAN,
-                selection_cost: [f64::NAN; 2],
-                body_nrmse: [f64::NAN; 2],
-                likelihood_ratio: f64::NAN,
-                accepted: false,
-                verdict: "on top of the generic correction: the refit could not be simulated"
-                    .into(),
-            },
+                effect.name(),
+                "on top of the generic correction: the refit could not be simulated",
+            ),
             kept: None,
         };
     };
@@ -355,16 +365,10 @@ pub fn confirm(
             let effect = library[remaining[i].effect].name();
             let Some(r) = r else {
                 trials.push(Trial {
-                    round,
-                    effect,
-                    parameters: vec![],
                     fit_cost: [j0, f64::NAN],
-                    delta_bic: f64::NAN,
                     selection_cost: [v0, f64::NAN],
                     body_nrmse: [b0, f64::NAN],
-                    likelihood_ratio: f64::NAN,
-                    accepted: false,
-                    verdict: "the refit could not be simulated".into(),
+                    ..Trial::not_simulated(round, effect, "the refit could not be simulated")
                 });
                 continue;
             };

@@ -262,18 +262,7 @@ pub fn correct(
     );
     let Some((params, sensors, result)) = refit else {
         return Some((
-            Trial {
-                round,
-                effect: NAME,
-                parameters: vec![],
-                fit_cost: [f64::NAN; 2],
-                delta_bic: f64::NAN,
-                selection_cost: [f64::NAN; 2],
-                body_nrmse: [f64::NAN; 2],
-                likelihood_ratio: f64::NAN,
-                accepted: false,
-                verdict: "the refit could not be simulated".into(),
-            },
+            Trial::not_simulated(round, NAME, "the refit could not be simulated"),
             None,
         ));
     };
