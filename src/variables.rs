@@ -59,6 +59,11 @@ pub enum Input {
     ActuatorForce,
 }
 
+impl Input {
+    /// Every input, in the variable table's order.
+    pub const ALL: [Input; 3] = [Input::RoadHeight, Input::RoadVelocity, Input::ActuatorForce];
+}
+
 /// Every parameter of model.md.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Param {
@@ -629,12 +634,11 @@ pub fn input_value(u: &Inputs, input: Input) -> f64 {
 
 /// Checks every input against its declared range ([`Variable::check_range`]).
 pub fn check_inputs(u: &Inputs) -> Result<(), String> {
-    const INPUTS: [Input; 3] = [Input::RoadHeight, Input::RoadVelocity, Input::ActuatorForce];
     // Looked up once: the core checks the inputs at every communication step.
     static VARIABLES_OF_INPUTS: std::sync::OnceLock<[&'static Variable; 3]> =
         std::sync::OnceLock::new();
-    let variables = VARIABLES_OF_INPUTS.get_or_init(|| INPUTS.map(input_variable));
-    for (input, variable) in INPUTS.into_iter().zip(variables) {
+    let variables = VARIABLES_OF_INPUTS.get_or_init(|| Input::ALL.map(input_variable));
+    for (input, variable) in Input::ALL.into_iter().zip(variables) {
         variable.check_range(input_value(u, input))?;
     }
     Ok(())

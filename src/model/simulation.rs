@@ -500,10 +500,8 @@ struct InputRanges {
 }
 
 impl InputRanges {
-    const INPUTS: [Input; 3] = [Input::RoadHeight, Input::RoadVelocity, Input::ActuatorForce];
-
     fn from_table() -> Self {
-        let variables = Self::INPUTS.map(input_variable);
+        let variables = Input::ALL.map(input_variable);
         // Finite bounds where none is declared: the two comparisons then also refuse NaN and
         // the infinities.
         Self {
@@ -516,7 +514,7 @@ impl InputRanges {
     #[inline(always)]
     fn admit(&self, u: &Inputs) -> bool {
         let mut admitted = true;
-        for (i, input) in Self::INPUTS.into_iter().enumerate() {
+        for (i, input) in Input::ALL.into_iter().enumerate() {
             let x = input_value(u, input);
             admitted &= (x >= self.low[i]) & (x <= self.high[i]);
         }
@@ -603,7 +601,7 @@ mod tests {
     #[test]
     fn input_ranges_admit_what_check_inputs_accepts() {
         let ranges = InputRanges::from_table();
-        for (i, input) in InputRanges::INPUTS.into_iter().enumerate() {
+        for (i, input) in Input::ALL.into_iter().enumerate() {
             let v = input_variable(input);
             let mut values = vec![
                 0.0,
