@@ -23,8 +23,9 @@
 //! A named effect must also beat the unnamed: before a round's best candidate is kept, the
 //! generic correction ([`super::correct`]) is fitted from the same start as its rival; if its
 //! selection cost is lower, the residual is not that effect's signature (a digressive damper
-//! curve is not strut friction although friction takes up part of it), nothing more is named
-//! and the correction stage decides what remains.
+//! curve is not strut friction although friction takes up part of it) and the search ends with
+//! the correction. The beaten candidate is then refitted once on top of the correction and named
+//! as well only if it passes the same rule against the corrected model.
 
 use crate::model::Params;
 
@@ -249,6 +250,56 @@ fn refit(
     })
 }
 
+/// `r`, a refit of `effect` from the model `base`, judged against it ([`judge`]) and refused if
+/// the effect finds its values implausible.
+fn judge_refit(
+    data: &Data,
+    round: usize,
+    base: &Comparison,
+    floor: f64,
+    effect: &dyn Effect,
+    r: &Refit,
+    ctx: &Context,
+) -> Trial {
+    let mut trial = judge(
+        data,
+        round,
+        base,
+        floor,
+        Candidate {
+            effect: effect.name(),
+            parameters: r.values.clone(),
+            comparison: &r.state.comparison,
+            free: r.free,
+        },
+    );
+    if trial.accepted {
+        if let Some(why) = effect.implausible(&r.values, ctx) {
+            trial.accepted = false;
+            trial.verdict = why;
+        }
+    }
+    trial
+}
+
+/// The finding of `effect` (library index `index`) kept from the refit `r` of the model `base`.
+fn finding(
+    effect: &dyn Effect,
+    index: usize,
+    r: &Refit,
+    base: &Comparison,
+    ctx: &Context,
+) -> Finding {
+    Finding {
+        effect: effect.name(),
+        index,
+        evidence: effect.evidence(&r.values, ctx),
+        parameters: r.values.clone(),
+        validation_gain: 1.0
+            - r.state.comparison.body_validation_nrmse() / base.body_validation_nrmse(),
+    }
+}
+
 /// A round's best named candidate refitted on top of the generic correction that beat it.
 struct OnTop {
     trial: Trial,
@@ -282,36 +333,12 @@ fn on_top_of_correction(
         };
     };
     let (_, floor) = super::noise::selection_noise(data, base);
-    let mut trial = judge(
-        data,
-        round,
-        base,
-        floor,
-        Candidate {
-            effect: effect.name(),
-            parameters: r.values.clone(),
-            comparison: &r.state.comparison,
-            free: r.free,
-        },
-    );
-    if trial.accepted {
-        if let Some(why) = effect.implausible(&r.values, ctx) {
-            trial.accepted = false;
-            trial.verdict = why;
-        }
-    }
+    let mut trial = judge_refit(data, round, base, floor, effect, &r, ctx);
     trial.verdict = format!("on top of the generic correction: {}", trial.verdict);
     if !trial.accepted {
         return OnTop { trial, kept: None };
     }
-    let finding = Finding {
-        effect: effect.name(),
-        index: ranked.effect,
-        evidence: effect.evidence(&r.values, ctx),
-        parameters: r.values,
-        validation_gain: 1.0
-            - r.state.comparison.body_validation_nrmse() / base.body_validation_nrmse(),
-    };
+    let finding = finding(effect, ranked.effect, &r, base, ctx);
     OnTop {
         trial,
         kept: Some((finding, r.state)),
@@ -362,35 +389,17 @@ pub fn confirm(
         let b0 = cur.body_nrmse_over(rec, &selection);
         let mut best: Option<(f64, Refit)> = None;
         for (i, r) in refits.into_iter().enumerate() {
-            let effect = library[remaining[i].effect].name();
+            let effect = library[remaining[i].effect].as_ref();
             let Some(r) = r else {
                 trials.push(Trial {
                     fit_cost: [j0, f64::NAN],
                     selection_cost: [v0, f64::NAN],
                     body_nrmse: [b0, f64::NAN],
-                    ..Trial::not_simulated(round, effect, "the refit could not be simulated")
+                    ..Trial::not_simulated(round, effect.name(), "the refit could not be simulated")
                 });
                 continue;
             };
-            let mut trial = judge(
-                data,
-                round,
-                cur,
-                floor,
-                Candidate {
-                    effect,
-                    parameters: r.values.clone(),
-                    comparison: &r.state.comparison,
-                    free: r.free,
-                },
-            );
-            if trial.accepted {
-                let effect = library[remaining[i].effect].as_ref();
-                if let Some(why) = effect.implausible(&r.values, ctx) {
-                    trial.accepted = false;
-                    trial.verdict = why;
-                }
-            }
+            let mut trial = judge_refit(data, round, cur, floor, effect, &r, ctx);
             let (accepted, v1) = (trial.accepted, trial.selection_cost[1]);
             trial.accepted = false;
             trials.push(trial);
@@ -415,7 +424,7 @@ pub fn confirm(
                 // It is the correction stage's own verdict from this state: kept or not.
                 unnamed.accepted = kept.is_some();
                 unnamed.verdict = format!(
-                    "{rivalry} (the unnamed model explains more: nothing named); {}",
+                    "{rivalry} (the unnamed model explains more); {}",
                     unnamed.verdict
                 );
             } else {
@@ -457,14 +466,7 @@ pub fn confirm(
             t.accepted = true;
             t.verdict = "kept".into();
         }
-        let b1 = r.state.comparison.body_validation_nrmse();
-        findings.push(Finding {
-            effect: effect.name(),
-            index: chosen,
-            evidence: effect.evidence(&r.values, ctx),
-            parameters: r.values.clone(),
-            validation_gain: 1.0 - b1 / current.comparison.body_validation_nrmse(),
-        });
+        findings.push(finding(effect, chosen, &r, &current.comparison, ctx));
         current = r.state;
         remaining.retain(|c| c.effect != chosen && !hopeless.contains(&c.effect));
     }
