@@ -328,8 +328,14 @@ fn jacobian(problem: &Problem, u: &[f64], r: &[f64], sim: &SimRun) -> Option<DMa
     Some(jac)
 }
 
-/// Levenberg-Marquardt on `problem` from its specs' initial values, at most `max_iterations`.
+/// Levenberg-Marquardt on `problem` from its specs' initial values, at most `max_iterations`,
+/// ended by [`STEP_TOLERANCE`] (or a relative cost gain below 1e-9).
 pub fn fit(problem: &Problem, max_iterations: usize) -> Option<FitResult> {
+    fit_to(problem, max_iterations, STEP_TOLERANCE)
+}
+
+/// [`fit`] ended by a step below `step_tolerance` standard errors.
+fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Option<FitResult> {
     let specs = &problem.specs;
     let m = specs.len();
     let lo: Vec<f64> = specs.iter().map(|s| s.to_u(s.lower)).collect();
@@ -350,6 +356,7 @@ pub fn fit(problem: &Problem, max_iterations: usize) -> Option<FitResult> {
     let mut iterations = 0;
     let mut jac = DMatrix::<f64>::zeros(r.len(), m);
     let mut fresh = false;
+    let mut last_step_within_error = false;
     while iterations < max_iterations && m > 0 {
         iterations += 1;
         jac = jacobian(problem, &u, &r, &sim)?;
@@ -367,6 +374,23 @@ pub fn fit(problem: &Problem, max_iterations: usize) -> Option<FitResult> {
             .collect();
         if free.is_empty() {
             break;
+        }
+        // Converged when the undamped Gauss-Newton step, the way to the optimum of the local
+        // quadratic, is within a small share of every standard error: trial steps would only
+        // re-simulate the same fit.
+        let inverse = free_inverse(&jtj, &free);
+        if let Some(inverse) = &inverse {
+            let sigma2 = residual_variance(&r, problem.rec.channels.len(), m);
+            let gauss_newton: Vec<f64> = (0..free.len())
+                .map(|p| {
+                    -(0..free.len())
+                        .map(|q| inverse[(p, q)] * g[free[q]])
+                        .sum::<f64>()
+                })
+                .collect();
+            if within_error(inverse, sigma2, &gauss_newton, step_tolerance) {
+                break;
+            }
         }
         let mut improved = false;
         let mut converged = false;
@@ -402,6 +426,11 @@ pub fn fit(problem: &Problem, max_iterations: usize) -> Option<FitResult> {
                 let cn = cost_of(&rn);
                 if cn < cost {
                     let relative = (cost - cn) / cost.max(1e-300);
+                    let sigma2 = residual_variance(&rn, problem.rec.channels.len(), m);
+                    let taken: Vec<f64> = free.iter().map(|&j| un[j] - u[j]).collect();
+                    let small = inverse.as_ref().is_some_and(|inverse| {
+                        within_error(inverse, sigma2, &taken, step_tolerance)
+                    });
                     u = un;
                     r = rn;
                     sim = sn;
@@ -409,7 +438,8 @@ pub fn fit(problem: &Problem, max_iterations: usize) -> Option<FitResult> {
                     fresh = false;
                     lambda = (lambda / 3.0).max(1e-9);
                     improved = true;
-                    converged = relative < 1e-9 || step < 1e-7;
+                    converged = relative < 1e-9 || step < 1e-7 || small;
+                    last_step_within_error = small;
                     break;
                 }
             }
@@ -419,7 +449,9 @@ pub fn fit(problem: &Problem, max_iterations: usize) -> Option<FitResult> {
             break;
         }
     }
-    if !fresh && m > 0 {
+    // After a step within a small fraction of the standard errors the last Jacobian stands for
+    // the optimum's (it is one such step away): a new one would change no standard error.
+    if !fresh && !last_step_within_error && m > 0 {
         jac = jacobian(problem, &u, &r, &sim)?;
         evaluations += specs.iter().filter(|s| !s.is_sensor()).count();
     }
@@ -436,13 +468,7 @@ pub fn fit(problem: &Problem, max_iterations: usize) -> Option<FitResult> {
             }
         })
         .collect();
-    let n = r.len();
-    let channels = problem.rec.channels.len().max(1);
-    let per_channel = n / channels;
-    // Autocorrelation time of the body channel's residual (the first block of rows).
-    let tau = autocorrelation_time(&r[..per_channel.min(n)]);
-    let dof = n.saturating_sub(m).max(1) as f64;
-    let sigma2 = cost / dof * tau;
+    let sigma2 = residual_variance(&r, problem.rec.channels.len(), m);
     let covariance = covariance(&jac, sigma2);
     let sd = (0..m)
         .map(|j| {
@@ -460,6 +486,42 @@ pub fn fit(problem: &Problem, max_iterations: usize) -> Option<FitResult> {
         at_bound,
         jacobian: jac,
         sigma2,
+    })
+}
+
+/// The covariance's factor of weighted residuals `r` (channel blocks of equal length) after a
+/// fit of `m` variables: the residual variance per degree of freedom times the autocorrelation
+/// time of the body channel's residual (the first block), since neighbouring samples are not
+/// independent.
+fn residual_variance(r: &[f64], channels: usize, m: usize) -> f64 {
+    let n = r.len();
+    let per_channel = n / channels.max(1);
+    let tau = autocorrelation_time(&r[..per_channel.min(n)]);
+    let dof = n.saturating_sub(m).max(1) as f64;
+    cost_of(r) / dof * tau
+}
+
+/// A step smaller than this share of every free variable's standard error ends a fit: it moves
+/// no estimate by a visible share of its uncertainty, nor the cost by a share that any test of
+/// the diagnosis could see. Without it, a fit crawls on for iterations that each gain 1e-7 of
+/// its cost (a Jacobian of forward differences is not exact).
+pub const STEP_TOLERANCE: f64 = 0.05;
+
+/// The inverse of the information matrix `jtj` restricted to the free variables `free`;
+/// `None` when that matrix is singular.
+fn free_inverse(jtj: &DMatrix<f64>, free: &[usize]) -> Option<DMatrix<f64>> {
+    let k = free.len();
+    let information = DMatrix::from_fn(k, k, |p, q| jtj[(free[p], free[q])]);
+    information.cholesky().map(|c| c.inverse())
+}
+
+/// Whether `step` (one value per free variable) moves every free variable by at most
+/// `tolerance` of its standard error, from the inverse information matrix `inverse` of the free
+/// variables and the residual variance `sigma2`.
+fn within_error(inverse: &DMatrix<f64>, sigma2: f64, step: &[f64], tolerance: f64) -> bool {
+    step.iter().enumerate().all(|(p, delta)| {
+        let sd = (inverse[(p, p)].max(0.0) * sigma2).sqrt();
+        sd.is_finite() && delta.abs() <= tolerance * sd
     })
 }
 
@@ -568,6 +630,64 @@ mod tests {
         });
         let c = weakest_direction(&jac, 1e-6).unwrap();
         assert!(c.index < 1.2, "{c:?}");
+    }
+
+    #[test]
+    fn a_fit_ended_within_its_errors_is_the_converged_fit_and_cheaper() {
+        use crate::diagnosis::calibrate::plan;
+        use crate::diagnosis::compare::Sensors;
+        use crate::diagnosis::recording::Channel;
+        use crate::diagnosis::split::{Part, Split};
+        use crate::diagnosis::synthetic::Setup;
+        let truth = Params {
+            k2: 0.8,
+            k3: 0.95,
+            payload_mass: 35.0,
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        let mut setup = Setup::car(truth, 30.0, 100.0, 0.02, 7);
+        setup.channels = vec![
+            (Channel::BodyAccel, 1.04, 0.003, 0.05),
+            (Channel::WheelAccel, 0.97, 0.001, -0.1),
+            (Channel::SuspTravel, 1.0, 0.0, 0.0),
+        ];
+        let rec = setup.record();
+        let split = Split::new(&rec, 0.3).unwrap();
+        let base = Params {
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        let specs = plan(&rec, &base, &[]).unwrap().specs;
+        let problem = Problem::new(
+            &rec,
+            split.indices(Part::Fit),
+            base,
+            Sensors::identity(rec.channels.len()),
+            vec![],
+            specs,
+        );
+        let ended = fit(&problem, 30).unwrap();
+        // The reference runs on until the cost stops moving (a relative gain below 1e-9).
+        let converged = fit_to(&problem, 30, 0.0).unwrap();
+        let names: Vec<String> = problem.specs.iter().map(|s| s.name(&rec)).collect();
+        let summary = format!("{names:?}\n{ended:?}\n{converged:?}");
+        assert!(ended.evaluations < converged.evaluations, "{summary}");
+        for j in 0..names.len() {
+            let (a, b, sd) = (ended.x[j], converged.x[j], converged.sd[j]);
+            assert!(sd.is_finite() && sd > 0.0, "{}: {summary}", names[j]);
+            assert!(
+                (a - b).abs() <= 0.2 * sd,
+                "{}: {a} against {b} (sd {sd})",
+                names[j]
+            );
+            assert!(
+                (ended.sd[j] / sd - 1.0).abs() < 0.05,
+                "{}: {summary}",
+                names[j]
+            );
+        }
+        assert!(ended.cost <= converged.cost * (1.0 + 1e-4), "{summary}");
     }
 
     #[test]
