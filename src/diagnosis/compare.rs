@@ -8,9 +8,12 @@
 //! force is interpolated linearly; the model takes one communication step per sample interval with
 //! `solver.step` substeps.
 
-use crate::model::forces::{derivatives_prepared, evaluate, output_values, Prepared, N_STATES};
-use crate::model::integrator::substep_count;
-use crate::model::{Equilibrium, Inputs, Model, ModelError, Params, State};
+use crate::model::forces::{
+    evaluate_prepared, kinematic_outputs, output_values, AnyEffects, BaseModel, Effects, Prepared,
+    KINEMATIC_OUTPUTS, N_STATES,
+};
+use crate::model::integrator::{advance_continuous, substep_count, Interval, Node};
+use crate::model::{Equilibrium, Inputs, Model, ModelError, Outputs, Params, State};
 use crate::spectral::welch::Complex64;
 use crate::spectral::{estimates, Welch, WelchSettings};
 
@@ -90,9 +93,10 @@ impl SimRun {
         }
     }
 
-    fn push(&mut self, m: &Model) {
-        let o = m.outputs();
-        let x = m.state();
+    /// The outputs at a sample, from its substep node.
+    fn push(&mut self, node: &Node) {
+        let o = Outputs::from_evaluation(&node.state, &node.evaluation);
+        let x = &node.state;
         self.body_accel.push(o.body_accel);
         self.wheel_accel.push(o.wheel_accel);
         self.susp_travel.push(o.susp_travel);
@@ -100,33 +104,76 @@ impl SimRun {
         self.wheel_pos.push(o.wheel_pos);
         self.compression_rate.push(x[1] - x[3]);
         self.tire_compression.push(o.tire_compression);
-        self.tire_rate.push(m.inputs().road_velocity - x[1]);
+        self.tire_rate.push(node.inputs.road_velocity - x[1]);
         self.tire_force.push(o.tire_force);
         self.damper_force.push(o.damper_force);
+    }
+
+    fn reserve(&mut self, samples: usize) {
+        let nodes = (samples - 1) * self.substeps + 1;
+        self.states.reserve(nodes);
+        self.rates.reserve(nodes);
+        for v in [
+            &mut self.body_accel,
+            &mut self.wheel_accel,
+            &mut self.susp_travel,
+            &mut self.body_pos,
+            &mut self.wheel_pos,
+            &mut self.compression_rate,
+            &mut self.tire_compression,
+            &mut self.tire_rate,
+            &mut self.tire_force,
+            &mut self.damper_force,
+        ] {
+            v.reserve(samples);
+        }
     }
 }
 
 /// Simulates `p` over the recording's samples `0..end` with the recorded road.
 pub fn simulate(p: &Params, rec: &Recording, end: usize) -> Result<SimRun, ModelError> {
-    let (t, fa) = (&rec.time, &rec.actuator_force);
     let end = end.min(rec.len()).max(2);
     let road = Road::new(&rec.road_height, rec.dt());
+    let fa = &rec.actuator_force;
     let first = Inputs {
         road_height: rec.road_height[0],
         road_velocity: road.at(0, 0.0).1,
         actuator_force: fa[0],
     };
-    let mut model = Model::initialize(p.clone(), t[0], first)?;
+    let model = Model::initialize(p.clone(), rec.time[0], first)?;
     let mut run = SimRun::new(&model);
-    // Prepared once: the rates at every substep node use the same parameters.
-    let prepared = Prepared::new(p.clone(), run.equilibrium);
     run.substeps = substep_count(rec.dt(), p.solver_step);
+    run.reserve(end);
+    // Which equations run is decided once per simulation.
+    let prepared = model.prepared();
+    if prepared.is_base_model() {
+        simulate_as::<BaseModel>(prepared, model.state(), first, rec, &road, end, &mut run)?;
+    } else {
+        simulate_as::<AnyEffects>(prepared, model.state(), first, rec, &road, end, &mut run)?;
+    }
+    Ok(run)
+}
+
+/// The loop of [`simulate`] with the optional effects `E` may include: one communication step
+/// per sample interval, the road interpolated at the stages. The road and the actuator force are
+/// continuous at the substep nodes, so one evaluation per node serves the recorded outputs and
+/// rates and the next substep's first stage.
+#[allow(clippy::too_many_arguments)]
+fn simulate_as<E: Effects>(
+    prepared: &Prepared,
+    x0: &State,
+    first: Inputs,
+    rec: &Recording,
+    road: &Road,
+    end: usize,
+    run: &mut SimRun,
+) -> Result<(), ModelError> {
+    let (t, fa) = (&rec.time, &rec.actuator_force);
     let n = run.substeps;
-    run.states.reserve((end - 1) * n + 1);
-    run.rates.reserve((end - 1) * n + 1);
-    run.states.push(*model.state());
-    run.rates.push(model.derivatives());
-    run.push(&model);
+    let mut node = Node::at::<E>(prepared, x0, first);
+    run.states.push(node.state);
+    run.rates.push(node.rate);
+    run.push(&node);
     for k in 0..end - 1 {
         let (tk, h) = (t[k], t[k + 1] - t[k]);
         let (fk, df) = (fa[k], fa[k + 1] - fa[k]);
@@ -140,21 +187,19 @@ pub fn simulate(p: &Params, rec: &Recording, end: usize) -> Result<SimRun, Model
                 actuator_force: fk + s * df,
             }
         };
-        model.set_time(tk);
-        let mut node = 0;
+        let step = Interval {
+            start: tk,
+            length: h,
+            substeps: n,
+        };
         let (states, rates) = (&mut run.states, &mut run.rates);
-        model.advance_observed(h, &input, |x| {
-            node += 1;
-            states.push(*x);
-            rates.push(derivatives_prepared(
-                &prepared,
-                x,
-                &input(tk + h * node as f64 / n as f64),
-            ));
+        node = advance_continuous::<E>(prepared, &node, step, &input, |x| {
+            states.push(x.state);
+            rates.push(x.rate);
         })?;
-        run.push(&model);
+        run.push(&node);
     }
-    Ok(run)
+    Ok(())
 }
 
 /// Index of channel `c` in the model's outputs ([`crate::model::Outputs::NAMES`]).
@@ -183,6 +228,7 @@ impl SimRun {
         let index = output_index(c);
         let shift = delay_s * rec.rate_hz;
         let fa = &rec.actuator_force;
+        let prepared = Prepared::new(self.params.clone(), self.equilibrium);
         (0..n)
             .map(|k| {
                 let position = k as f64 - shift;
@@ -213,6 +259,9 @@ impl SimRun {
                 let x: State = std::array::from_fn::<f64, N_STATES, _>(|q| {
                     h00 * x0[q] + h10 * hn * f0[q] + h01 * x1[q] + h11 * hn * f1[q]
                 });
+                if KINEMATIC_OUTPUTS.contains(&index) {
+                    return kinematic_outputs(&x)[index - KINEMATIC_OUTPUTS.start];
+                }
                 let fraction = position - j as f64;
                 let (q, v) = road.at(j, fraction);
                 let u = Inputs {
@@ -220,7 +269,7 @@ impl SimRun {
                     road_velocity: v,
                     actuator_force: fa[j] + fraction * (fa[j + 1] - fa[j]),
                 };
-                let e = evaluate(&self.params, &self.equilibrium, &x, &u);
+                let e = evaluate_prepared(&prepared, &x, &u);
                 output_values(&x, &e)[index]
             })
             .collect()
@@ -628,6 +677,108 @@ pub fn psd(x: &[f64], rate: f64) -> Option<(Vec<f64>, Vec<f64>)> {
 mod tests {
     use super::*;
     use crate::diagnosis::synthetic::Setup;
+    use crate::model::forces::derivatives;
+
+    #[test]
+    fn a_simulation_is_the_model_stepped_sample_by_sample_on_the_interpolated_road() {
+        // The reference: `Model::advance_observed`, one communication step per sample interval
+        // with the road and the actuator force read at every stage, the rates at the substep
+        // nodes evaluated afresh; both the base model and every effect with an actuator lag.
+        let effects = Params {
+            friction_force: 40.0,
+            bump_stop_gap: 0.01,
+            bump_stop_stiffness: 4e5,
+            top_mount_stiffness: 3e5,
+            top_mount_damping: 800.0,
+            actuator_gain: 0.8,
+            actuator_lag: 0.004,
+            tire_damping: 150.0,
+            ..Params::plausible()
+        };
+        for p in [Params::plausible(), effects] {
+            let mut setup = Setup::car(p.clone(), 10.0, 200.0, 0.0, 3);
+            setup.actuator_rms = 150.0;
+            let rec = setup.record();
+            let run = simulate(&p, &rec, rec.len()).unwrap();
+            assert_eq!(run.substeps, 5);
+            let road = Road::new(&rec.road_height, rec.dt());
+            let fa = &rec.actuator_force;
+            let first = Inputs {
+                road_height: rec.road_height[0],
+                road_velocity: road.at(0, 0.0).1,
+                actuator_force: fa[0],
+            };
+            let mut model = Model::initialize(p.clone(), rec.time[0], first).unwrap();
+            let (mut states, mut outputs) = (vec![*model.state()], vec![model.outputs()]);
+            for k in 0..rec.len() - 1 {
+                let (tk, h) = (rec.time[k], rec.time[k + 1] - rec.time[k]);
+                let segment = road.segment(k);
+                let input = |time: f64| {
+                    let s = ((time - tk) / h).clamp(0.0, 1.0);
+                    let (q, v) = segment.at(s);
+                    Inputs {
+                        road_height: q,
+                        road_velocity: v,
+                        actuator_force: fa[k] + s * (fa[k + 1] - fa[k]),
+                    }
+                };
+                model.set_time(tk);
+                model
+                    .advance_observed(h, &input, |x| states.push(*x))
+                    .unwrap();
+                outputs.push(model.outputs());
+            }
+            assert_eq!(run.states.len(), states.len());
+            let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-9 * scale;
+            for (i, (x, y)) in run.states.iter().zip(&states).enumerate() {
+                for q in 0..N_STATES {
+                    assert!(close(x[q], y[q], 1.0 + y[q].abs()), "node {i} state {q}");
+                }
+            }
+            // The rates are the model's derivatives at the nodes and their inputs.
+            let n = run.substeps;
+            for (i, (x, f)) in run.states.iter().zip(&run.rates).enumerate() {
+                let (k, within) = (i / n, (i % n) as f64 / n as f64);
+                let (k, s) = if k == rec.len() - 1 {
+                    (k - 1, 1.0)
+                } else {
+                    (k, within)
+                };
+                let (q, v) = road.at(k, s);
+                let u = Inputs {
+                    road_height: q,
+                    road_velocity: v,
+                    actuator_force: fa[k] + s * (fa[k + 1] - fa[k]),
+                };
+                let expected = derivatives(&p, &run.equilibrium, x, &u);
+                for q in 0..N_STATES {
+                    let scale = 1.0 + expected[q].abs();
+                    assert!(close(f[q], expected[q], scale), "node {i} rate {q}");
+                }
+            }
+            for c in Channel::ALL {
+                let index = output_index(c);
+                for (k, o) in outputs.iter().enumerate() {
+                    let y = o.values()[index];
+                    assert!(
+                        close(run.channel(c)[k], y, 1.0 + y.abs()),
+                        "{} at {k}",
+                        c.name()
+                    );
+                }
+            }
+            let damper: Vec<f64> = outputs.iter().map(|o| o.damper_force).collect();
+            let tire: Vec<f64> = outputs.iter().map(|o| o.tire_force).collect();
+            for (a, b) in run
+                .damper_force
+                .iter()
+                .zip(&damper)
+                .chain(run.tire_force.iter().zip(&tire))
+            {
+                assert!(close(*a, *b, 1.0 + b.abs()));
+            }
+        }
+    }
 
     #[test]
     fn a_delayed_channel_is_the_simulation_read_between_samples() {

@@ -514,9 +514,22 @@ pub fn derivatives_from<T: Scalar, E: Effects>(
     u: &Inputs<T>,
     strut: &StrutForces<T>,
 ) -> State<T> {
+    evaluate_and_derive::<T, E>(k, x, u, strut).1
+}
+
+/// The evaluation at `x`, `u` and the state derivative from it, `strut` being
+/// [`strut_forces`] at `x`: for a caller that needs both at one instant.
+#[inline(always)]
+pub fn evaluate_and_derive<T: Scalar, E: Effects>(
+    k: &Prepared,
+    x: &State<T>,
+    u: &Inputs<T>,
+    strut: &StrutForces<T>,
+) -> (Evaluation<T>, State<T>) {
     let e = evaluate_from::<T, E>(k, x, u, strut);
     let lag = E::lag(k).then_some(k.inv_actuator_lag);
-    derivative_of(k.params.actuator_gain, lag, x, u, &e)
+    let rate = derivative_of(k.params.actuator_gain, lag, x, u, &e);
+    (e, rate)
 }
 
 /// The state derivative from an evaluation already made at `x`, `u`.
@@ -613,18 +626,29 @@ pub fn tire_polynomial(p: &Params, d: f64) -> f64 {
     p.k3 * (p.c3 * d + p.c4 * d * d + p.c5 * d.powi(3))
 }
 
+/// Where the outputs read from the state alone sit in `Outputs::NAMES`.
+pub const KINEMATIC_OUTPUTS: std::ops::Range<usize> = 2..7;
+
+/// The outputs read from the state alone, `Outputs::NAMES[KINEMATIC_OUTPUTS]`: body_pos,
+/// wheel_pos, body_vel, wheel_vel, susp_travel (positive in rebound).
+#[inline(always)]
+pub fn kinematic_outputs<T: Scalar>(x: &State<T>) -> [T; 5] {
+    let [z1, v1, z2, v2, _, _] = *x;
+    [z2, z1, v2, v1, z2 - z1]
+}
+
 /// Every output of model.md, in `Outputs::NAMES` order, for any scalar: the one reading of state
 /// and evaluation that the simulation's outputs, the linearization and the FMI Jacobian share.
 pub fn output_values<T: Scalar>(x: &State<T>, e: &Evaluation<T>) -> [T; 12] {
-    let [z1, v1, z2, v2, _, _] = *x;
+    let [body_pos, wheel_pos, body_vel, wheel_vel, susp_travel] = kinematic_outputs(x);
     [
         e.body_accel,
         e.wheel_accel,
-        z2,
-        z1,
-        v2,
-        v1,
-        z2 - z1,
+        body_pos,
+        wheel_pos,
+        body_vel,
+        wheel_vel,
+        susp_travel,
         e.tire_compression,
         e.spring,
         e.damper,

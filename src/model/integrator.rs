@@ -2,9 +2,9 @@
 //! "Numerics").
 
 use super::forces::{
-    derivatives_from, derivatives_with, strut_forces, AnyEffects, BaseModel, Effects, Equilibrium,
-    Inputs, Prepared, State, StrutForces, ACTUATOR_FORCE, BODY_POS, BODY_VEL, MOUNT_DEFLECTION,
-    WHEEL_POS, WHEEL_VEL,
+    derivatives_from, derivatives_with, evaluate_and_derive, strut_forces, AnyEffects, BaseModel,
+    Effects, Equilibrium, Evaluation, Inputs, Prepared, State, StrutForces, ACTUATOR_FORCE,
+    BODY_POS, BODY_VEL, MOUNT_DEFLECTION, WHEEL_POS, WHEEL_VEL,
 };
 use super::params::Params;
 use super::ModelError;
@@ -72,16 +72,28 @@ fn rk4_step_with<E: Effects>(
     dt: f64,
     input: &impl Fn(f64) -> Inputs,
 ) -> State {
+    let k1 = derivatives_from::<f64, E>(k, x, &input(t), strut);
+    rk4_step_from::<E>(k, x, &k1, t, dt, input)
+}
+
+/// [`rk4_step_with`] whose first stage `k1`, the state derivative at `(t, x)`, the caller has.
+#[inline(always)]
+fn rk4_step_from<E: Effects>(
+    k: &Prepared,
+    x: &State,
+    k1: &State,
+    t: f64,
+    dt: f64,
+    input: &impl Fn(f64) -> Inputs,
+) -> State {
     let moving = E::MOVING_STATES;
     let add = |a: &State, k: &State, s: f64| -> State {
         std::array::from_fn(|i| if i < moving { a[i] + s * k[i] } else { a[i] })
     };
     let half = 0.5 * dt;
-    let u0 = input(t);
     let um = input(t + half);
     let u1 = input(t + dt);
-    let k1 = derivatives_from::<f64, E>(k, x, &u0, strut);
-    let k2 = derivatives_with::<f64, E>(k, &add(x, &k1, half), &um);
+    let k2 = derivatives_with::<f64, E>(k, &add(x, k1, half), &um);
     let k3 = derivatives_with::<f64, E>(k, &add(x, &k2, half), &um);
     let k4 = derivatives_with::<f64, E>(k, &add(x, &k3, dt), &u1);
     let sixth = dt / 6.0;
@@ -252,6 +264,70 @@ pub fn advance_in<E: Effects>(
         on_substep(&state);
     }
     Ok((state, forces))
+}
+
+/// A substep node of [`advance_continuous`]: the state, the inputs, the evaluation there and
+/// the state derivative from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Node {
+    pub state: State,
+    pub inputs: Inputs,
+    pub evaluation: Evaluation,
+    pub rate: State,
+}
+
+impl Node {
+    /// The node at `(x, u)`.
+    #[inline(always)]
+    pub fn at<E: Effects>(k: &Prepared, x: &State, u: Inputs) -> Self {
+        let (evaluation, rate) =
+            evaluate_and_derive::<f64, E>(k, x, &u, &strut_forces::<f64, E>(k, x));
+        Self {
+            state: *x,
+            inputs: u,
+            evaluation,
+            rate,
+        }
+    }
+}
+
+/// [`advance_in`] for inputs that are continuous at the substep nodes (a recorded road
+/// interpolated between its samples): the evaluation at a substep's end node, which `on_node`
+/// is shown (for outputs, or the rates of an interpolation between nodes), is also the next
+/// substep's first stage, so it is made once. `start` is the node the step starts from; returns
+/// the end node.
+#[inline(always)]
+pub fn advance_continuous<E: Effects>(
+    k: &Prepared,
+    start: &Node,
+    step: Interval,
+    input: &impl Fn(f64) -> Inputs,
+    mut on_node: impl FnMut(&Node),
+) -> Result<Node, ModelError> {
+    let Interval {
+        start: t,
+        length: h,
+        substeps: n,
+    } = step;
+    let node_time = |i: usize| {
+        if i == 0 {
+            t
+        } else if i == n {
+            t + h
+        } else {
+            t + h * (i as f64) / (n as f64)
+        }
+    };
+    let mut node = *start;
+    for i in 0..n {
+        let (t_start, t_end) = (node_time(i), node_time(i + 1));
+        let state = rk4_step_from::<E>(k, &node.state, &node.rate, t_start, t_end - t_start, input);
+        let u = input(t_end);
+        check_state(&state, t_end, u.road_height)?;
+        node = Node::at::<E>(k, &state, u);
+        on_node(&node);
+    }
+    Ok(node)
 }
 
 #[cfg(test)]

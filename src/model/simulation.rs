@@ -63,7 +63,8 @@ impl Outputs {
         ]
     }
 
-    fn from_evaluation(x: &State, e: &Evaluation) -> Self {
+    /// The outputs at state `x` from the evaluation `e` there.
+    pub fn from_evaluation(x: &State, e: &Evaluation) -> Self {
         let [body_accel, wheel_accel, body_pos, wheel_pos, body_vel, wheel_vel, susp_travel, tire_compression, spring_force, damper_force, tire_force, susp_force] =
             output_values(x, e);
         Self {
@@ -222,6 +223,11 @@ impl Model {
 
     /// The outputs at the current state and held inputs.
     #[inline]
+    /// The parameters prepared for the equations, with the equilibrium.
+    pub fn prepared(&self) -> &Prepared {
+        &self.prepared
+    }
+
     pub fn outputs(&self) -> Outputs {
         Outputs::from_evaluation(&self.state, &self.evaluation())
     }
