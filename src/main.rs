@@ -273,7 +273,24 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `qcar diagnose` simulates the model hundreds of times, each run into fresh vectors of a few
+/// megabytes. glibc hands such blocks back to the system when they are freed and the next run
+/// faults in zeroed pages again: a tenth of a diagnosis's time. Freed memory stays in the
+/// process instead (blocks up to 32 MiB from the heap, no trimming below 1 GiB free).
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn keep_freed_memory() {
+    // SAFETY: mallopt only sets allocator parameters; it is called before any other thread runs.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn keep_freed_memory() {}
+
 fn main() -> ExitCode {
+    keep_freed_memory();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) if e.use_stderr() => {
