@@ -27,7 +27,8 @@ against the truth, on data that decided nothing:
   hides, and its ratio (target <= 0.5 where a library effect is present);
 - on a second recording (the rig): the improved model's NRMSE within 1.2 times the true model's
   (the noise alone);
-- runtime of `qcar diagnose` per case (target: a 120 s recording at 200 Hz in under 30 s).
+- runtime of `qcar diagnose` per case (targets for the 120 s recordings at 200 Hz: each under
+  30 s, their median under 3 s). The diagnoses run one after another, so each has both cores.
 
 Writes out/bench/diagnosis.md (one row per case and seed, and the missed targets),
 out/bench/diagnosis.json (the raw scores) and out/bench/readme_table.md (one row per case, over the
@@ -66,6 +67,7 @@ ESTIMATE_TOLERANCE = 0.10    # a calibration estimate within 10 %
 NRMSE_RATIO_TARGET = 0.5     # validation error at least halved
 SECOND_FILE_TARGET = 1.2     # on a second recording, within 1.2 times the true model's NRMSE
 RUNTIME_TARGET_S = 30.0      # for a 120 s recording at 200 Hz
+MEDIAN_RUNTIME_TARGET_S = 3.0  # the median over the 120 s recordings at 200 Hz (issue 11)
 WRONG_NAME_GAIN = 0.1        # a wrong library name is a misattribution above this validation gain
 CORRECTION_TARGET = 0.6      # a generic correction: validation error at most 0.6 times the wear-only fit's
 README_BEGIN = "<!-- bench_diagnosis table: begin -->"
@@ -316,8 +318,32 @@ def model_error(case_dir: Path | None, body: str) -> dict:
     return out
 
 
+def timed(rows):
+    """Runtimes [s] of the diagnosed 120 s recordings at 200 Hz (the runtime targets' cases)."""
+    return sorted(r["seconds"] for r in rows
+                  if r["duration"] >= 120 and r["rate"] >= 200 and not r["error"] and r["seconds"] == r["seconds"])
+
+
+def median(values):
+    n = len(values)
+    return float("nan") if n == 0 else (values[n // 2] if n % 2 else 0.5 * (values[n // 2 - 1] + values[n // 2]))
+
+
+def runtime_line(rows):
+    """The runtime over the 120 s recordings at 200 Hz, for the summary."""
+    seconds = timed(rows)
+    if not seconds:
+        return "Runtime: no 120 s recording at 200 Hz was timed."
+    return (f"Runtime over the {len(seconds)} recordings of 120 s at 200 Hz: median {median(seconds):.1f} s "
+            f"(target < {MEDIAN_RUNTIME_TARGET_S:g} s), slowest {seconds[-1]:.1f} s (target < {RUNTIME_TARGET_S:g} s).")
+
+
 def missed_targets(rows):
     missed = []
+    seconds = timed(rows)
+    if seconds and median(seconds) >= MEDIAN_RUNTIME_TARGET_S:
+        missed.append(f"median runtime {median(seconds):.1f} s over {len(seconds)} recordings of 120 s at 200 Hz "
+                      f"(target < {MEDIAN_RUNTIME_TARGET_S:g} s)")
     for r in rows:
         label = f"{r['case']} (seed {r['seed']})"
         if r["error"]:
@@ -510,6 +536,7 @@ def main(argv=None):
     table = markdown(rows, have)
     missed = missed_targets(rows)
     summary = "Missed targets:\n" + "\n".join(f"- {m}" for m in missed) if missed else "All targets met."
+    summary = runtime_line(rows) + "\n\n" + summary
     text = (f"Diagnosis benchmark: {len(rows)} recordings from `scripts/truth.py` (seeds {args.seeds}), "
             f"{args.duration:g} s at {args.rate:g} Hz unless the case has its own (the rigs: 30 s at 500 Hz).\n\n"
             + table + "\n\n" + summary + "\n")
