@@ -673,19 +673,14 @@ mod tests {
         let names: Vec<String> = problem.specs.iter().map(|s| s.name(&rec)).collect();
         let summary = format!("{names:?}\n{ended:?}\n{converged:?}");
         assert!(ended.evaluations < converged.evaluations, "{summary}");
-        for j in 0..names.len() {
+        for (j, name) in names.iter().enumerate() {
             let (a, b, sd) = (ended.x[j], converged.x[j], converged.sd[j]);
-            assert!(sd.is_finite() && sd > 0.0, "{}: {summary}", names[j]);
+            assert!(sd.is_finite() && sd > 0.0, "{name}: {summary}");
             assert!(
                 (a - b).abs() <= 0.2 * sd,
-                "{}: {a} against {b} (sd {sd})",
-                names[j]
+                "{name}: {a} against {b} (sd {sd})"
             );
-            assert!(
-                (ended.sd[j] / sd - 1.0).abs() < 0.05,
-                "{}: {summary}",
-                names[j]
-            );
+            assert!((ended.sd[j] / sd - 1.0).abs() < 0.05, "{name}: {summary}");
         }
         assert!(ended.cost <= converged.cost * (1.0 + 1e-4), "{summary}");
     }

@@ -221,13 +221,13 @@ impl Model {
         state_derivative_prepared(&self.prepared, &self.state, &self.inputs, &e)
     }
 
-    /// The outputs at the current state and held inputs.
-    #[inline]
     /// The parameters prepared for the equations, with the equilibrium.
     pub fn prepared(&self) -> &Prepared {
         &self.prepared
     }
 
+    /// The outputs at the current state and held inputs.
+    #[inline]
     pub fn outputs(&self) -> Outputs {
         Outputs::from_evaluation(&self.state, &self.evaluation())
     }
