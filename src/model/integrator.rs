@@ -229,6 +229,21 @@ pub struct Interval {
     pub substeps: usize,
 }
 
+impl Interval {
+    /// The time of substep node `i` (0 to `substeps`). The first and last nodes are had without
+    /// the division: one substep (the common case) has none.
+    #[inline(always)]
+    fn node_time(&self, i: usize) -> f64 {
+        if i == 0 {
+            self.start
+        } else if i == self.substeps {
+            self.start + self.length
+        } else {
+            self.start + self.length * (i as f64) / (self.substeps as f64)
+        }
+    }
+}
+
 /// [`advance_as`] over `step`, `strut` being the [`StrutForces`] at `x`.
 #[inline(always)]
 pub fn advance_in<E: Effects>(
@@ -239,25 +254,10 @@ pub fn advance_in<E: Effects>(
     input: &impl Fn(f64) -> Inputs,
     mut on_substep: impl FnMut(&State),
 ) -> Result<(State, StrutForces), ModelError> {
-    let Interval {
-        start: t,
-        length: h,
-        substeps: n,
-    } = step;
-    // The first and last nodes without the division: one substep (the common case) has none.
-    let node = |i: usize| {
-        if i == 0 {
-            t
-        } else if i == n {
-            t + h
-        } else {
-            t + h * (i as f64) / (n as f64)
-        }
-    };
     let mut state = *x;
     let mut forces = *strut;
-    for i in 0..n {
-        let (t_start, t_end) = (node(i), node(i + 1));
+    for i in 0..step.substeps {
+        let (t_start, t_end) = (step.node_time(i), step.node_time(i + 1));
         state = rk4_step_with::<E>(k, &state, &forces, t_start, t_end - t_start, input);
         check_state(&state, t_end, input(t_end).road_height)?;
         forces = strut_forces::<f64, E>(k, &state);
@@ -304,23 +304,9 @@ pub fn advance_continuous<E: Effects>(
     input: &impl Fn(f64) -> Inputs,
     mut on_node: impl FnMut(&Node),
 ) -> Result<Node, ModelError> {
-    let Interval {
-        start: t,
-        length: h,
-        substeps: n,
-    } = step;
-    let node_time = |i: usize| {
-        if i == 0 {
-            t
-        } else if i == n {
-            t + h
-        } else {
-            t + h * (i as f64) / (n as f64)
-        }
-    };
     let mut node = *start;
-    for i in 0..n {
-        let (t_start, t_end) = (node_time(i), node_time(i + 1));
+    for i in 0..step.substeps {
+        let (t_start, t_end) = (step.node_time(i), step.node_time(i + 1));
         let state = rk4_step_from::<E>(k, &node.state, &node.rate, t_start, t_end - t_start, input);
         let u = input(t_end);
         check_state(&state, t_end, u.road_height)?;
