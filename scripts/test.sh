@@ -56,7 +56,10 @@ stage build
 cargo build --release --workspace
 
 stage fmu
-cargo run --release -p fmu-build
+# The workspace build's own fmu-build binary: `cargo run -p fmu-build` would resolve the features
+# of fmu-build alone, rebuild qcar and its dependencies that way, and fmu-build's workspace build
+# would then rebuild them back (two release builds for nothing, minutes on two cores).
+"${CARGO_TARGET_DIR:-target}/release/fmu-build"
 FMU_DIR="${CARGO_TARGET_DIR:-target}/fmu"
 ls -l "$FMU_DIR"/QuarterCar-fmi{2,3}.fmu "$FMU_DIR"/SkyhookController-fmi{2,3}.fmu \
     "$FMU_DIR"/QuarterCarSkyhook-fmi{2,3}.ssp
