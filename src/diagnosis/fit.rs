@@ -251,31 +251,12 @@ fn cost_of(r: &[f64]) -> f64 {
     r.iter().map(|v| v * v).sum()
 }
 
-/// Runs closures in at most `available_parallelism` threads, results in order.
-pub fn par_map<T: Send, F: Fn(usize) -> T + Sync>(n: usize, f: F) -> Vec<T> {
-    let threads = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-        .clamp(1, 8)
-        .min(n.max(1));
-    if threads <= 1 {
-        return (0..n).map(&f).collect();
-    }
-    let mut out: Vec<Option<T>> = (0..n).map(|_| None).collect();
-    let size = n.div_ceil(threads);
-    std::thread::scope(|scope| {
-        for (ci, chunk) in out.chunks_mut(size).enumerate() {
-            let f = &f;
-            scope.spawn(move || {
-                for (j, slot) in chunk.iter_mut().enumerate() {
-                    *slot = Some(f(ci * size + j));
-                }
-            });
-        }
-    });
-    out.into_iter()
-        .map(|v| v.expect("every slot filled"))
-        .collect()
+/// `f` over `0..n` on rayon's work-stealing pool, results in order. Nested calls (a candidate's
+/// refit inside the round's parallel refits, its Jacobian columns inside that) share the pool, so
+/// a thread whose own work is done takes columns of a longer fit instead of idling.
+pub fn par_map<T: Send, F: Fn(usize) -> T + Sync + Send>(n: usize, f: F) -> Vec<T> {
+    use rayon::prelude::*;
+    (0..n).into_par_iter().map(f).collect()
 }
 
 /// Step of the forward differences in the transformed variables.

@@ -4,8 +4,7 @@
 //! values and a few seconds of time history; per parameter set its linearization; the road's
 //! PSD against ISO 8608; the mileage sweep.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use rayon::prelude::*;
 
 use super::linear::{linear_model, LinearModel};
 use super::manifest::{MileageEntry, ParamSet, Record, RunEntry, Study};
@@ -307,26 +306,16 @@ fn analyse_mileage(
     })
 }
 
-/// `f` over `items` on up to `threads` threads, results in item order.
+/// `f` over `items` on a pool of `threads` threads (rayon's, work-stealing), results in item
+/// order; in the calling thread if no pool can be started.
 fn par_map<T: Sync, R: Send>(items: &[T], threads: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
-    let next = AtomicUsize::new(0);
-    let slots: Mutex<Vec<Option<R>>> = Mutex::new((0..items.len()).map(|_| None).collect());
-    std::thread::scope(|scope| {
-        for _ in 0..threads.clamp(1, items.len().max(1)) {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(item) = items.get(i) else { break };
-                let r = f(item);
-                slots.lock().expect("no panic while holding the lock")[i] = Some(r);
-            });
-        }
-    });
-    slots
-        .into_inner()
-        .expect("no panic while holding the lock")
-        .into_iter()
-        .map(|r| r.expect("every item was mapped"))
-        .collect()
+    match rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+    {
+        Ok(pool) => pool.install(|| items.par_iter().map(&f).collect()),
+        Err(_) => items.iter().map(f).collect(),
+    }
 }
 
 #[cfg(test)]
