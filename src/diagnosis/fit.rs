@@ -358,14 +358,20 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
         }
         // Converged when the undamped Gauss-Newton step, the way to the optimum of the local
         // quadratic, is within a small share of every standard error: trial steps would only
-        // re-simulate the same fit.
-        let inverse = free_inverse(&jtj, &free);
+        // re-simulate the same fit. A variable the residuals do not depend on here (a bump stop
+        // the travel never reaches) has no step and no error, and is left out of the test.
+        let informed: Vec<usize> = free
+            .iter()
+            .copied()
+            .filter(|&j| jtj[(j, j)] > NO_INFORMATION)
+            .collect();
+        let inverse = free_inverse(&jtj, &informed);
         if let Some(inverse) = &inverse {
             let sigma2 = residual_variance(&r, problem.rec.channels.len(), m);
-            let gauss_newton: Vec<f64> = (0..free.len())
+            let gauss_newton: Vec<f64> = (0..informed.len())
                 .map(|p| {
-                    -(0..free.len())
-                        .map(|q| inverse[(p, q)] * g[free[q]])
+                    -(0..informed.len())
+                        .map(|q| inverse[(p, q)] * g[informed[q]])
                         .sum::<f64>()
                 })
                 .collect();
@@ -384,7 +390,7 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
                 for (q, &j) in free.iter().enumerate() {
                     a[(p, q)] = jtj[(i, j)];
                 }
-                a[(p, p)] += lambda * jtj[(i, i)].max(1e-12);
+                a[(p, p)] += lambda * jtj[(i, i)].max(NO_INFORMATION);
             }
             let Some(delta) = a.cholesky().map(|c| c.solve(&b)) else {
                 lambda *= 10.0;
@@ -408,7 +414,7 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
                 if cn < cost {
                     let relative = (cost - cn) / cost.max(1e-300);
                     let sigma2 = residual_variance(&rn, problem.rec.channels.len(), m);
-                    let taken: Vec<f64> = free.iter().map(|&j| un[j] - u[j]).collect();
+                    let taken: Vec<f64> = informed.iter().map(|&j| un[j] - u[j]).collect();
                     let small = inverse.as_ref().is_some_and(|inverse| {
                         within_error(inverse, sigma2, &taken, step_tolerance)
                     });
@@ -487,6 +493,10 @@ fn residual_variance(r: &[f64], channels: usize, m: usize) -> f64 {
 /// the diagnosis could see. Without it, a fit crawls on for iterations that each gain 1e-7 of
 /// its cost (a Jacobian of forward differences is not exact).
 pub const STEP_TOLERANCE: f64 = 0.05;
+
+/// The information `J^T J` of a variable below which the residuals are taken not to depend on it
+/// (a zero Jacobian column; also the floor of the damping's scale).
+const NO_INFORMATION: f64 = 1e-12;
 
 /// The inverse of the information matrix `jtj` restricted to the free variables `free`;
 /// `None` when that matrix is singular.
@@ -664,6 +674,60 @@ mod tests {
             assert!((ended.sd[j] / sd - 1.0).abs() < 0.05, "{name}: {summary}");
         }
         assert!(ended.cost <= converged.cost * (1.0 + 1e-4), "{summary}");
+    }
+
+    #[test]
+    fn a_variable_the_residuals_do_not_depend_on_neither_moves_nor_keeps_the_fit_going() {
+        use crate::diagnosis::calibrate::plan;
+        use crate::diagnosis::compare::Sensors;
+        use crate::diagnosis::split::{Part, Split};
+        use crate::diagnosis::synthetic::Setup;
+        let truth = Params {
+            k2: 0.85,
+            payload_mass: 20.0,
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        let rec = Setup::car(truth, 30.0, 100.0, 0.02, 11).record();
+        let split = Split::new(&rec, 0.3).unwrap();
+        let base = Params {
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        assert_eq!(
+            base.bump_stop_stiffness, 0.0,
+            "the stop must exert no force"
+        );
+        let specs = plan(&rec, &base, &[]).unwrap().specs;
+        let problem = |specs: Vec<Spec>| {
+            Problem::new(
+                &rec,
+                split.indices(Part::Fit),
+                base.clone(),
+                Sensors::identity(rec.channels.len()),
+                vec![],
+                specs,
+            )
+        };
+        let reference = fit(&problem(specs.clone()), 30).unwrap();
+        // The gap of a stop without stiffness: a Jacobian column of exact zeros.
+        let gap = Spec::param("bump_stop.gap", 0.05, 0.0, 0.3, Transform::Linear(0.002));
+        let mut with_gap = vec![gap];
+        with_gap.extend(specs.iter().cloned());
+        let dead = fit(&problem(with_gap), 30).unwrap();
+        let summary = format!("{reference:?}\n{dead:?}");
+        assert_eq!(dead.x[0], 0.05, "{summary}");
+        // It ends as the fit without it does: the dead variable costs its own Jacobian column
+        // (one simulation per Jacobian), no further iterations or trial steps.
+        assert!(dead.iterations <= reference.iterations, "{summary}");
+        assert!(
+            dead.evaluations <= reference.evaluations + dead.iterations + 1,
+            "{summary}"
+        );
+        for (j, sd) in reference.sd.iter().enumerate() {
+            let (a, b) = (dead.x[j + 1], reference.x[j]);
+            assert!((a - b).abs() <= 0.1 * sd, "{j}: {a} against {b}: {summary}");
+        }
     }
 
     #[test]
