@@ -488,10 +488,11 @@ fn residual_variance(r: &[f64], channels: usize, m: usize) -> f64 {
     cost_of(r) / dof * tau
 }
 
-/// A step smaller than this share of every free variable's standard error ends a fit: it moves
-/// no estimate by a visible share of its uncertainty, nor the cost by a share that any test of
-/// the diagnosis could see. Without it, a fit crawls on for iterations that each gain 1e-7 of
-/// its cost (a Jacobian of forward differences is not exact).
+/// A step smaller than this share of the standard error of every free variable the residuals
+/// depend on (`NO_INFORMATION`) ends a fit: it moves no estimate by a visible share of its
+/// uncertainty, nor the cost by a share that any test of the diagnosis could see. Without it, a
+/// fit crawls on for iterations that each gain 1e-7 of its cost (a Jacobian of forward
+/// differences is not exact).
 pub const STEP_TOLERANCE: f64 = 0.05;
 
 /// The information `J^T J` of a variable below which the residuals are taken not to depend on it
