@@ -2,13 +2,17 @@
 //! recording: Levenberg-Marquardt (Marquardt's diagonal scaling) in transformed variables (the
 //! logarithm for positive physical parameters, a scaled value otherwise), with box bounds by an
 //! active set and projection, forward-difference Jacobians whose model columns are simulated in
-//! parallel threads and whose sensor columns reuse one simulation. Standard errors come from the
+//! parallel threads and whose sensor columns reuse one simulation, and damped steps of which the
+//! one that would follow a rejection is simulated beside the current one on an idle thread (the
+//! fit takes the steps a fit trying them in turn takes). Standard errors come from the
 //! Jacobian at the optimum, inflated for the residuals' autocorrelation; the collinearity
 //! analysis of the same Jacobian names what the data cannot tell apart.
 //!
 //! The residuals are every recorded channel over the chosen fit samples, each channel's offset
 //! profiled out, normalized by the channel's measured rms and the square root of the sample
 //! count, so the cost is the sum over channels of the squared NRMSE.
+
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
@@ -236,7 +240,11 @@ pub struct FitResult {
     /// Sum of squared weighted residuals (sum over channels of the squared NRMSE).
     pub cost: f64,
     pub iterations: usize,
+    /// Simulations of the fit as tried in turn (steps simulated early and not needed are not
+    /// counted).
     pub evaluations: usize,
+    /// Damped steps simulated that did not lower the cost.
+    pub rejected: usize,
     /// Standard errors of `x` (NaN where the information matrix is singular).
     pub sd: Vec<f64>,
     /// The bound each estimate ended at, if any.
@@ -333,6 +341,7 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
     let mut r = problem.residuals_of(&sim, &problem.sensors_at(&to_x(&u)));
     let mut cost = cost_of(&r);
     let mut evaluations = 1;
+    let mut rejected = 0;
     let mut lambda = 1e-3;
     let mut iterations = 0;
     let mut jac = DMatrix::<f64>::zeros(r.len(), m);
@@ -379,58 +388,78 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
                 break;
             }
         }
+        // The damped steps of this iteration, tried in turn until one lowers the cost. The step
+        // after a rejection depends on the damping only, so it is known before the rejection
+        // and simulated beside the current one whenever a thread of the pool is idle: the fit
+        // takes the same steps as one tried strictly in turn.
+        let evaluate = |un: &[f64]| -> Option<(SimRun, Vec<f64>, f64)> {
+            let xn = to_x(un);
+            let sn = problem.simulate(&xn)?;
+            let rn = problem.residuals_of(&sn, &problem.sensors_at(&xn));
+            let cn = cost_of(&rn);
+            (cn < cost).then_some((sn, rn, cn))
+        };
+        let damped = |lambda: f64, attempt: usize| {
+            damped_step(&u, &jtj, &g, &free, (&lo, &hi), lambda, attempt)
+        };
         let mut improved = false;
         let mut converged = false;
-        for _ in 0..10 {
-            let k = free.len();
-            let mut a = DMatrix::<f64>::zeros(k, k);
-            let mut b = DVector::<f64>::zeros(k);
-            for (p, &i) in free.iter().enumerate() {
-                b[p] = -g[i];
-                for (q, &j) in free.iter().enumerate() {
-                    a[(p, q)] = jtj[(i, j)];
-                }
-                a[(p, p)] += lambda * jtj[(i, i)].max(NO_INFORMATION);
-            }
-            let Some(delta) = a.cholesky().map(|c| c.solve(&b)) else {
-                lambda *= 10.0;
-                continue;
-            };
-            let mut un = u.clone();
-            for (p, &i) in free.iter().enumerate() {
-                un[i] += delta[p];
-            }
-            clamp(&mut un);
-            let step = (0..m).map(|i| (un[i] - u[i]).abs()).fold(0.0, f64::max);
-            if step < 1e-10 {
-                converged = true;
-                break;
-            }
-            evaluations += 1;
-            let xn = to_x(&un);
-            if let Some(sn) = problem.simulate(&xn) {
-                let rn = problem.residuals_of(&sn, &problem.sensors_at(&xn));
-                let cn = cost_of(&rn);
-                if cn < cost {
-                    let relative = (cost - cn) / cost.max(1e-300);
-                    let sigma2 = residual_variance(&rn, problem.rec.channels.len(), m);
-                    let taken: Vec<f64> = informed.iter().map(|&j| un[j] - u[j]).collect();
-                    let small = inverse.as_ref().is_some_and(|inverse| {
-                        within_error(inverse, sigma2, &taken, step_tolerance)
-                    });
-                    u = un;
-                    r = rn;
-                    sim = sn;
-                    cost = cn;
-                    fresh = false;
-                    lambda = (lambda / 3.0).max(1e-9);
-                    improved = true;
-                    converged = relative < 1e-9 || step < 1e-7 || small;
-                    last_step_within_error = small;
+        let mut next = damped(lambda, 0);
+        let mut known = None;
+        loop {
+            let current = match next {
+                Step::Trial(current) => current,
+                Step::Negligible => {
+                    converged = true;
                     break;
                 }
-            }
-            lambda *= 4.0;
+                Step::Exhausted => break,
+            };
+            let following = damped(current.lambda * 4.0, current.attempt + 1);
+            let (outcome, speculated) = match known.take() {
+                Some(outcome) => (outcome, None),
+                None => {
+                    let accepted = AtomicBool::new(false);
+                    rayon::join(
+                        || {
+                            let outcome = evaluate(&current.u);
+                            accepted.store(outcome.is_some(), Ordering::Release);
+                            outcome
+                        },
+                        // Not stolen by an idle thread, this runs after the current step on the
+                        // same thread, and only if that step was rejected.
+                        || match &following {
+                            Step::Trial(t) if !accepted.load(Ordering::Acquire) => {
+                                Some(evaluate(&t.u))
+                            }
+                            _ => None,
+                        },
+                    )
+                }
+            };
+            evaluations += 1;
+            let Some((sn, rn, cn)) = outcome else {
+                rejected += 1;
+                next = following;
+                known = speculated;
+                continue;
+            };
+            let relative = (cost - cn) / cost.max(1e-300);
+            let sigma2 = residual_variance(&rn, problem.rec.channels.len(), m);
+            let taken: Vec<f64> = informed.iter().map(|&j| current.u[j] - u[j]).collect();
+            let small = inverse
+                .as_ref()
+                .is_some_and(|inverse| within_error(inverse, sigma2, &taken, step_tolerance));
+            u = current.u;
+            r = rn;
+            sim = sn;
+            cost = cn;
+            fresh = false;
+            lambda = (current.lambda / 3.0).max(1e-9);
+            improved = true;
+            converged = relative < 1e-9 || current.step < 1e-7 || small;
+            last_step_within_error = small;
+            break;
         }
         if !improved || converged {
             break;
@@ -469,11 +498,89 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
         cost,
         iterations,
         evaluations,
+        rejected,
         sd,
         at_bound,
         jacobian: jac,
         sigma2,
     })
+}
+
+/// A damped Gauss-Newton step from `u`, one of at most [`ATTEMPTS`] per iteration.
+struct Trial {
+    /// The point it leads to, inside the bounds.
+    u: Vec<f64>,
+    /// Its largest move in any variable.
+    step: f64,
+    /// Its damping.
+    lambda: f64,
+    /// Which of the iteration's attempts it is.
+    attempt: usize,
+}
+
+/// What an iteration tries next.
+enum Step {
+    Trial(Trial),
+    /// A step too small to change the fit: converged.
+    Negligible,
+    /// No attempt left.
+    Exhausted,
+}
+
+/// Attempts per iteration (a damping whose system is not positive definite counts as one).
+const ATTEMPTS: usize = 10;
+
+/// The damped step from `u` (information `jtj`, gradient `g`, free variables `free`, bounds
+/// `(lo, hi)`) at damping `lambda` as attempt `attempt`: the damping grows tenfold, one attempt
+/// each, while the damped system is not positive definite.
+fn damped_step(
+    u: &[f64],
+    jtj: &DMatrix<f64>,
+    g: &DVector<f64>,
+    free: &[usize],
+    (lo, hi): (&[f64], &[f64]),
+    mut lambda: f64,
+    mut attempt: usize,
+) -> Step {
+    let k = free.len();
+    while attempt < ATTEMPTS {
+        let mut a = DMatrix::<f64>::zeros(k, k);
+        let mut b = DVector::<f64>::zeros(k);
+        for (p, &i) in free.iter().enumerate() {
+            b[p] = -g[i];
+            for (q, &j) in free.iter().enumerate() {
+                a[(p, q)] = jtj[(i, j)];
+            }
+            a[(p, p)] += lambda * jtj[(i, i)].max(NO_INFORMATION);
+        }
+        let Some(delta) = a.cholesky().map(|c| c.solve(&b)) else {
+            lambda *= 10.0;
+            attempt += 1;
+            continue;
+        };
+        let mut un = u.to_vec();
+        for (p, &i) in free.iter().enumerate() {
+            un[i] += delta[p];
+        }
+        for (j, v) in un.iter_mut().enumerate() {
+            *v = v.clamp(lo[j], hi[j]);
+        }
+        let step = un
+            .iter()
+            .zip(u)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        if step < 1e-10 {
+            return Step::Negligible;
+        }
+        return Step::Trial(Trial {
+            u: un,
+            step,
+            lambda,
+            attempt,
+        });
+    }
+    Step::Exhausted
 }
 
 /// The covariance's factor of weighted residuals `r` (channel blocks of equal length) after a
@@ -592,6 +699,30 @@ pub fn weakest_direction(jac: &DMatrix<f64>, sigma2: f64) -> Option<Collinear> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::diagnosis::calibrate::plan;
+    use crate::diagnosis::compare::Sensors;
+    use crate::diagnosis::split::{Part, Split};
+    use crate::diagnosis::synthetic::Setup;
+
+    /// The plausible set at a 2 ms solver step (fast tests).
+    fn fast_base() -> Params {
+        Params {
+            solver_step: 0.002,
+            ..Params::plausible()
+        }
+    }
+
+    /// The fit of `specs` of [`fast_base`] to the fit part of `rec`, sensors starting ideal.
+    fn problem_on_fit<'a>(rec: &'a Recording, split: &Split, specs: Vec<Spec>) -> Problem<'a> {
+        Problem::new(
+            rec,
+            split.indices(Part::Fit),
+            fast_base(),
+            Sensors::identity(rec.channels.len()),
+            vec![],
+            specs,
+        )
+    }
 
     #[test]
     fn collinear_columns_are_found_and_named() {
@@ -626,17 +757,12 @@ mod tests {
 
     #[test]
     fn a_fit_ended_within_its_errors_is_the_converged_fit_and_cheaper() {
-        use crate::diagnosis::calibrate::plan;
-        use crate::diagnosis::compare::Sensors;
         use crate::diagnosis::recording::Channel;
-        use crate::diagnosis::split::{Part, Split};
-        use crate::diagnosis::synthetic::Setup;
         let truth = Params {
             k2: 0.8,
             k3: 0.95,
             payload_mass: 35.0,
-            solver_step: 0.002,
-            ..Params::plausible()
+            ..fast_base()
         };
         let mut setup = Setup::car(truth, 30.0, 100.0, 0.02, 7);
         setup.channels = vec![
@@ -646,19 +772,8 @@ mod tests {
         ];
         let rec = setup.record();
         let split = Split::new(&rec, 0.3).unwrap();
-        let base = Params {
-            solver_step: 0.002,
-            ..Params::plausible()
-        };
-        let specs = plan(&rec, &base, &[]).unwrap().specs;
-        let problem = Problem::new(
-            &rec,
-            split.indices(Part::Fit),
-            base,
-            Sensors::identity(rec.channels.len()),
-            vec![],
-            specs,
-        );
+        let specs = plan(&rec, &fast_base(), &[]).unwrap().specs;
+        let problem = problem_on_fit(&rec, &split, specs);
         let ended = fit(&problem, 30).unwrap();
         // The reference runs on until the cost stops moving (a relative gain below 1e-9).
         let converged = fit_to(&problem, 30, 0.0).unwrap();
@@ -679,37 +794,20 @@ mod tests {
 
     #[test]
     fn a_variable_the_residuals_do_not_depend_on_neither_moves_nor_keeps_the_fit_going() {
-        use crate::diagnosis::calibrate::plan;
-        use crate::diagnosis::compare::Sensors;
-        use crate::diagnosis::split::{Part, Split};
-        use crate::diagnosis::synthetic::Setup;
         let truth = Params {
             k2: 0.85,
             payload_mass: 20.0,
-            solver_step: 0.002,
-            ..Params::plausible()
+            ..fast_base()
         };
         let rec = Setup::car(truth, 30.0, 100.0, 0.02, 11).record();
         let split = Split::new(&rec, 0.3).unwrap();
-        let base = Params {
-            solver_step: 0.002,
-            ..Params::plausible()
-        };
+        let base = fast_base();
         assert_eq!(
             base.bump_stop_stiffness, 0.0,
             "the stop must exert no force"
         );
         let specs = plan(&rec, &base, &[]).unwrap().specs;
-        let problem = |specs: Vec<Spec>| {
-            Problem::new(
-                &rec,
-                split.indices(Part::Fit),
-                base.clone(),
-                Sensors::identity(rec.channels.len()),
-                vec![],
-                specs,
-            )
-        };
+        let problem = |specs: Vec<Spec>| problem_on_fit(&rec, &split, specs);
         let reference = fit(&problem(specs.clone()), 30).unwrap();
         // The gap of a stop without stiffness: a Jacobian column of exact zeros.
         let gap = Spec::param("bump_stop.gap", 0.05, 0.0, 0.3, Transform::Linear(0.002));
@@ -728,6 +826,52 @@ mod tests {
         for (j, sd) in reference.sd.iter().enumerate() {
             let (a, b) = (dead.x[j + 1], reference.x[j]);
             assert!((a - b).abs() <= 0.1 * sd, "{j}: {a} against {b}: {summary}");
+        }
+    }
+
+    #[test]
+    fn steps_simulated_beside_a_rejected_one_leave_the_fit_as_if_tried_in_turn() {
+        // A fit that rejects damped steps: strut friction the model lacks, far from the start.
+        let truth = Params {
+            friction_force: 80.0,
+            k2: 0.7,
+            payload_mass: 40.0,
+            ..fast_base()
+        };
+        let rec = Setup::car(truth, 30.0, 100.0, 0.02, 3).record();
+        let split = Split::new(&rec, 0.3).unwrap();
+        let mut specs = plan(&rec, &fast_base(), &[]).unwrap().specs;
+        specs.push(Spec::param(
+            "friction.force",
+            5.0,
+            0.0,
+            500.0,
+            Transform::Log,
+        ));
+        let problem = problem_on_fit(&rec, &split, specs);
+        let on_threads = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| fit(&problem, 30).unwrap())
+        };
+        // One thread never takes the next step early: the steps are tried strictly in turn.
+        let (in_turn, beside) = (on_threads(1), on_threads(2));
+        let brief = |f: &FitResult| {
+            format!(
+                "x {:?} cost {} iterations {} evaluations {} rejected {}",
+                f.x, f.cost, f.iterations, f.evaluations, f.rejected
+            )
+        };
+        let summary = format!("{}\n{}", brief(&in_turn), brief(&beside));
+        assert!(in_turn.rejected > 0, "no step was rejected: {summary}");
+        assert_eq!(in_turn.x, beside.x, "{summary}");
+        assert_eq!(in_turn.cost, beside.cost, "{summary}");
+        assert_eq!(in_turn.evaluations, beside.evaluations, "{summary}");
+        assert_eq!(in_turn.rejected, beside.rejected, "{summary}");
+        for (a, b) in in_turn.sd.iter().zip(&beside.sd) {
+            assert!(a == b || (a.is_nan() && b.is_nan()), "{summary}");
         }
     }
 
