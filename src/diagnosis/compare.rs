@@ -216,9 +216,20 @@ impl SimRun {
     /// and the actuator's interpolation, the output from the model's own equations there.
     /// Before the first sample the initial output stays.
     pub fn delayed(&self, rec: &Recording, c: Channel, delay_s: f64) -> Vec<f64> {
+        self.delayed_at(rec, c, delay_s, 0..self.len())
+    }
+
+    /// [`SimRun::delayed`] at the samples `samples` only (a fit's samples), in their order.
+    pub fn delayed_at(
+        &self,
+        rec: &Recording,
+        c: Channel,
+        delay_s: f64,
+        samples: impl IntoIterator<Item = usize>,
+    ) -> Vec<f64> {
         let y = self.channel(c);
         if delay_s == 0.0 {
-            return y.to_vec();
+            return samples.into_iter().map(|k| y[k]).collect();
         }
         let n = self.len();
         let m = self.substeps;
@@ -229,7 +240,8 @@ impl SimRun {
         let shift = delay_s * rec.rate_hz;
         let fa = &rec.actuator_force;
         let prepared = Prepared::new(self.params.clone(), self.equilibrium);
-        (0..n)
+        samples
+            .into_iter()
             .map(|k| {
                 let position = k as f64 - shift;
                 if position <= 0.0 {
@@ -364,8 +376,19 @@ impl Sensors {
 
 /// Channel `i` of `rec` as its sensor would record the simulation `sim`: delayed and scaled.
 pub fn predict_channel(rec: &Recording, sim: &SimRun, sensors: &Sensors, i: usize) -> Vec<f64> {
+    predict_channel_at(rec, sim, sensors, i, 0..sim.len())
+}
+
+/// [`predict_channel`] at the samples `samples` only, in their order.
+pub fn predict_channel_at(
+    rec: &Recording,
+    sim: &SimRun,
+    sensors: &Sensors,
+    i: usize,
+    samples: impl IntoIterator<Item = usize>,
+) -> Vec<f64> {
     let gain = sensors.gain[i];
-    sim.delayed(rec, rec.channels[i].0, sensors.delay_s[i])
+    sim.delayed_at(rec, rec.channels[i].0, sensors.delay_s[i], samples)
         .into_iter()
         .map(|v| gain * v)
         .collect()
@@ -825,5 +848,13 @@ mod tests {
         // Whole samples are exact shifts.
         let y = run.delayed(&rec, Channel::BodyAccel, 0.02);
         assert_eq!(y[300], run.body_accel[298]);
+        // Read at some samples only (a fit's), in their order: the same values.
+        let samples = [1500, 0, 7, 1999, 8, 300];
+        for delay in [0.0, 0.0123, -0.5 * h] {
+            let all = run.delayed(&rec, Channel::WheelAccel, delay);
+            let some = run.delayed_at(&rec, Channel::WheelAccel, delay, samples);
+            let expected: Vec<f64> = samples.iter().map(|&k| all[k]).collect();
+            assert_eq!(some, expected, "delay {delay}");
+        }
     }
 }

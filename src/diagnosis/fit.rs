@@ -19,7 +19,7 @@ use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use crate::model::Params;
 use crate::variables::set_parameter;
 
-use super::compare::{predict, predict_channel, rms, simulate, Sensors, SimRun};
+use super::compare::{predict_channel_at, rms, simulate, Sensors, SimRun};
 use super::rank::autocorrelation_time;
 use super::recording::Recording;
 
@@ -190,20 +190,27 @@ impl<'a> Problem<'a> {
         simulate(&self.params(x)?, self.rec, self.end).ok()
     }
 
-    /// Residual of channel `i` from its prediction, offset profiled, weighted.
+    /// Channel `i` as its sensor would record `sim`, at the fit's samples only.
+    fn prediction(&self, sim: &SimRun, sensors: &Sensors, i: usize) -> Vec<f64> {
+        predict_channel_at(self.rec, sim, sensors, i, self.indices.iter().copied())
+    }
+
+    /// Residual of channel `i` from its prediction at the fit's samples, offset profiled,
+    /// weighted.
     fn channel_residuals(&self, pred: &[f64], i: usize, out: &mut Vec<f64>) {
         let m = &self.rec.channels[i].1;
         let n = self.indices.len().max(1) as f64;
-        let offset = self.indices.iter().map(|&k| m[k] - pred[k]).sum::<f64>() / n;
+        let samples = || self.indices.iter().zip(pred);
+        let offset = samples().map(|(&k, p)| m[k] - p).sum::<f64>() / n;
         let w = self.weights[i];
-        out.extend(self.indices.iter().map(|&k| (m[k] - pred[k] - offset) * w));
+        out.extend(samples().map(|(&k, p)| (m[k] - p - offset) * w));
     }
 
     fn residuals_of(&self, sim: &SimRun, sensors: &Sensors) -> Vec<f64> {
-        let pred = predict(self.rec, sim, sensors);
-        let mut out = Vec::with_capacity(self.indices.len() * pred.len());
-        for (i, p) in pred.iter().enumerate() {
-            self.channel_residuals(p, i, &mut out);
+        let channels = self.rec.channels.len();
+        let mut out = Vec::with_capacity(self.indices.len() * channels);
+        for i in 0..channels {
+            self.channel_residuals(&self.prediction(sim, sensors, i), i, &mut out);
         }
         out
     }
@@ -218,7 +225,7 @@ impl<'a> Problem<'a> {
     fn with_sensor(&self, sim: &SimRun, sensors: &Sensors, i: usize, base: &[f64]) -> Vec<f64> {
         let n = self.indices.len();
         let mut out = base.to_vec();
-        let pred = predict_channel(self.rec, sim, sensors, i);
+        let pred = self.prediction(sim, sensors, i);
         let mut column = Vec::with_capacity(n);
         self.channel_residuals(&pred, i, &mut column);
         out[i * n..(i + 1) * n].copy_from_slice(&column);
