@@ -29,6 +29,8 @@ against the truth, on data that decided nothing:
   (the noise alone);
 - runtime of `qcar diagnose` per case (targets for the 120 s recordings at 200 Hz: each under
   30 s, their median under 3 s). The diagnoses run one after another, so each has both cores.
+  After each diagnosis the C loop of the core bench (`benches/c-loop`, compiled with `cc`) is
+  timed, and the runtimes are also given at the speed of the machine the targets were set on.
 
 Writes out/bench/diagnosis.md (one row per case and seed, and the missed targets),
 out/bench/diagnosis.json (the raw scores) and out/bench/readme_table.md (one row per case, over the
@@ -68,6 +70,12 @@ NRMSE_RATIO_TARGET = 0.5     # validation error at least halved
 SECOND_FILE_TARGET = 1.2     # on a second recording, within 1.2 times the true model's NRMSE
 RUNTIME_TARGET_S = 30.0      # for a 120 s recording at 200 Hz
 MEDIAN_RUNTIME_TARGET_S = 3.0  # the median over the 120 s recordings at 200 Hz (issue 11)
+# The machine the runtime targets were set on ran the C loop of the core bench in 87 ns per step
+# (issue 11). These machines differ in speed by two to three times from day to day, so each
+# diagnosis is also stated at that speed: its runtime times 87 ns over the C loop's time per step
+# measured right after it (benches/c-loop/src/time_loop.c).
+TARGETS_C_LOOP_NS = 87.0
+C_LOOP_SRC = REPO / "benches" / "c-loop" / "src"
 WRONG_NAME_GAIN = 0.1        # a wrong library name is a misattribution above this validation gain
 CORRECTION_TARGET = 0.6      # a generic correction: validation error at most 0.6 times the wear-only fit's
 README_BEGIN = "<!-- bench_diagnosis table: begin -->"
@@ -162,6 +170,54 @@ def read_diagnosis(case_dir: Path):
     except (OSError, ValueError, KeyError):
         seconds = float("nan")
     return diag, improved, seconds, ""
+
+
+def build_c_loop(out: Path):
+    """The C loop's timer compiled into `out` (None, with a note, without a C compiler)."""
+    exe = out / "time_loop"
+    cmd = ["cc", "-O3", "-march=x86-64", str(C_LOOP_SRC / "rk4.c"), str(C_LOOP_SRC / "time_loop.c"),
+           "-lm", "-o", str(exe)]
+    try:
+        subprocess.run(cmd, check=True, capture_output=True, text=True)
+    except (OSError, subprocess.CalledProcessError) as e:
+        print(f"the C loop could not be compiled ({' '.join(cmd)}: {e}): runtimes are not scaled")
+        return None
+    return exe
+
+
+def time_c_loop(exe: Path | None):
+    """This machine's time per step of the C loop [ns], now (median over its rounds), or None."""
+    if exe is None:
+        return None
+    proc = subprocess.run([str(exe)], capture_output=True, text=True)
+    try:
+        return float(proc.stdout.split()[0]) if proc.returncode == 0 else None
+    except (IndexError, ValueError):
+        return None
+
+
+def c_loop_of(case_dir: Path):
+    """The C loop's time per step [ns] measured after the case's diagnosis, or None."""
+    try:
+        return json.loads((case_dir / "diagnosis" / "bench_runtime.json").read_text()).get("c_loop_ns")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def record_c_loop(case_dir: Path, ns):
+    path = case_dir / "diagnosis" / "bench_runtime.json"
+    try:
+        runtime = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return
+    runtime["c_loop_ns"] = ns
+    path.write_text(json.dumps(runtime) + "\n")
+
+
+def at_target_speed(r):
+    """A row's runtime at the speed of the machine the targets were set on, or NaN."""
+    ns = r.get("c_loop_ns")
+    return r["seconds"] * TARGETS_C_LOOP_NS / ns if ns else float("nan")
 
 
 # --------------------------------------------------------------------------------- scoring
@@ -318,10 +374,21 @@ def model_error(case_dir: Path | None, body: str) -> dict:
     return out
 
 
+def timed_rows(rows):
+    """The diagnosed 120 s recordings at 200 Hz (the runtime targets' cases) with a runtime."""
+    return [r for r in rows
+            if r["duration"] >= 120 and r["rate"] >= 200 and not r["error"] and r["seconds"] == r["seconds"]]
+
+
 def timed(rows):
-    """Runtimes [s] of the diagnosed 120 s recordings at 200 Hz (the runtime targets' cases)."""
-    return sorted(r["seconds"] for r in rows
-                  if r["duration"] >= 120 and r["rate"] >= 200 and not r["error"] and r["seconds"] == r["seconds"])
+    """Runtimes [s] of the runtime targets' cases, sorted."""
+    return sorted(r["seconds"] for r in timed_rows(rows))
+
+
+def scaled_timed(rows):
+    """Their runtimes at the targets' machine speed, sorted; empty unless every one has it."""
+    scaled = [at_target_speed(r) for r in timed_rows(rows)]
+    return sorted(scaled) if scaled and all(v == v for v in scaled) else []
 
 
 def median(values):
@@ -334,16 +401,25 @@ def runtime_line(rows):
     seconds = timed(rows)
     if not seconds:
         return "Runtime: no 120 s recording at 200 Hz was timed."
-    return (f"Runtime over the {len(seconds)} recordings of 120 s at 200 Hz: median {median(seconds):.1f} s "
+    line = (f"Runtime over the {len(seconds)} recordings of 120 s at 200 Hz: median {median(seconds):.1f} s "
             f"(target < {MEDIAN_RUNTIME_TARGET_S:g} s), slowest {seconds[-1]:.1f} s (target < {RUNTIME_TARGET_S:g} s).")
+    scaled = scaled_timed(rows)
+    if scaled:
+        ns = sorted(r["c_loop_ns"] for r in timed_rows(rows) if r.get("c_loop_ns"))
+        line += (f" The C loop of the core bench, timed after each diagnosis, took {ns[0]:.0f} to {ns[-1]:.0f} ns "
+                 f"per step (median {median(ns):.0f}); at the speed of the machine the targets were set on "
+                 f"({TARGETS_C_LOOP_NS:g} ns per step), median {median(scaled):.1f} s, slowest {scaled[-1]:.1f} s.")
+    return line
 
 
 def missed_targets(rows):
     missed = []
     seconds = timed(rows)
     if seconds and median(seconds) >= MEDIAN_RUNTIME_TARGET_S:
+        scaled = scaled_timed(rows)
+        at_speed = f"; {median(scaled):.1f} s at the targets' machine speed" if scaled else ""
         missed.append(f"median runtime {median(seconds):.1f} s over {len(seconds)} recordings of 120 s at 200 Hz "
-                      f"(target < {MEDIAN_RUNTIME_TARGET_S:g} s)")
+                      f"(target < {MEDIAN_RUNTIME_TARGET_S:g} s{at_speed})")
     for r in rows:
         label = f"{r['case']} (seed {r['seed']})"
         if r["error"]:
@@ -377,7 +453,9 @@ def missed_targets(rows):
             missed.append(f"{label}: NRMSE on the second recording {r['second_file_ratio']:.2f} times the true "
                           f"model's (target <= {SECOND_FILE_TARGET})")
         if r["duration"] >= 120 and r["rate"] >= 200 and r["seconds"] > RUNTIME_TARGET_S:  # (NaN: not timed)
-            missed.append(f"{label}: runtime {r['seconds']:.1f} s (target < {RUNTIME_TARGET_S:g} s)")
+            scaled = at_target_speed(r)
+            at_speed = f"; {scaled:.1f} s at the targets' machine speed" if scaled == scaled else ""
+            missed.append(f"{label}: runtime {r['seconds']:.1f} s (target < {RUNTIME_TARGET_S:g} s{at_speed})")
     return missed
 
 
@@ -403,7 +481,7 @@ def markdown(rows, have_diagnose):
     """One row per case and seed."""
     lines = [
         "| case | seed | truth | found | verdict | effect parameter: truth → estimate | calibration: truth → estimate | "
-        "body NRMSE baseline → improved | model error vs true motion baseline → improved (ratio) | noise floor | runtime [s] |",
+        "body NRMSE baseline → improved | model error vs true motion baseline → improved (ratio) | noise floor | runtime [s] (at the targets' machine speed) |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
@@ -418,6 +496,8 @@ def markdown(rows, have_diagnose):
         err = (f"{_f(r.get('model_error_baseline'))} → {_f(r.get('model_error_improved'))} "
                f"({_f(r.get('model_error_ratio'), '{:.2f}')})" if "model_error_baseline" in r else "–")
         runtime = f"{r['seconds']:.1f}" if have_diagnose and r["seconds"] == r["seconds"] else "–"
+        if runtime != "–" and at_target_speed(r) == at_target_speed(r):
+            runtime += f" ({at_target_speed(r):.1f})"
         lines.append(f"| {r['case']} | {r['seed']} | {tr_effects} | {found} | {r['verdict']} | {params} | "
                      f"{_estimates_text(r)} | {nrmse} | {err} | {_f(r['noise_nrmse'])} | {runtime} |")
     return "\n".join(lines)
@@ -431,7 +511,7 @@ def readme_table(rows):
         by_case.setdefault(r["case"], []).append(r)
     lines = [
         "| case | truth | seeds | verdicts | worst effect parameter error | worst calibration estimate (error / tolerance) | "
-        "model error vs true motion, improved / baseline (worst) | slowest [s] |",
+        "model error vs true motion, improved / baseline (worst) | slowest [s] (at the targets' machine speed) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for name, rs in by_case.items():
@@ -458,9 +538,12 @@ def readme_table(rows):
         second = [r["second_file_ratio"] for r in rs if r.get("second_file_ratio") is not None]
         if second:
             ratio += f"; second recording {max(second):.2f} × the true model's NRMSE"
-        slowest = max((r["seconds"] for r in rs if r["seconds"] == r["seconds"]), default=float("nan"))
+        slowest_row = max((r for r in rs if r["seconds"] == r["seconds"]), key=lambda r: r["seconds"], default=None)
+        slowest = f"{slowest_row['seconds']:.1f}" if slowest_row else "nan"
+        if slowest_row and at_target_speed(slowest_row) == at_target_speed(slowest_row):
+            slowest += f" ({at_target_speed(slowest_row):.1f})"
         lines.append(f"| {name} | {tr_effects} | {len(rs)} | {verdict} | {worst_param} | {worst_est} | {ratio} | "
-                     f"{slowest:.1f} |")
+                     f"{slowest} |")
     return "\n".join(lines)
 
 
@@ -520,6 +603,7 @@ def main(argv=None):
     have = args.rescore or qcar_has_diagnose(qcar)
     if not have:
         print(f"`{qcar} diagnose` is not available: scoring the generated cases only")
+    c_loop = build_c_loop(out) if have and not args.rescore else None
     rows = []
     for name, seed, d, _, _ in generated:
         d = Path(d)
@@ -528,10 +612,15 @@ def main(argv=None):
             diag, improved, seconds, error = read_diagnosis(d)
         elif have:
             diag, improved, seconds, error = run_diagnose(qcar, d)
-            print(f"  {name} seed {seed}: diagnosed in {seconds:.1f} s" + (f" ({error})" if error else ""), flush=True)
+            ns = time_c_loop(c_loop)
+            record_c_loop(d, ns)
+            speed = f", C loop {ns:.0f} ns per step after it" if ns else ""
+            print(f"  {name} seed {seed}: diagnosed in {seconds:.1f} s{speed}" + (f" ({error})" if error else ""),
+                  flush=True)
         else:
             diag, improved, seconds, error = None, None, 0.0, "qcar diagnose not available"
         rows.append(score(tr, diag, improved, seconds, error, d))
+        rows[-1]["c_loop_ns"] = c_loop_of(d) if have else None
 
     table = markdown(rows, have)
     missed = missed_targets(rows)
