@@ -11,6 +11,7 @@ scripts/bench_diagnosis.py; this is its smoke test in the test command.
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
@@ -104,3 +105,17 @@ def test_the_generic_correction_follows_a_measured_damper_curve(tmp_path, qcar):
     assert diag["unexplained"] is True
     assert "correction_ratio" in row, diag["findings"]
     assert row["correction_ratio"] <= bench_diagnosis.CORRECTION_TARGET, row
+
+
+def test_the_c_loop_timer_builds_and_states_a_runtime_at_the_targets_machine_speed(tmp_path):
+    # The benchmark's machine reference must build on a fresh machine, or every runtime loses its
+    # scaling without anyone noticing.
+    exe = bench_diagnosis.build_c_loop(tmp_path)
+    assert exe is not None and exe.exists()
+    ns = bench_diagnosis.time_c_loop(exe)
+    # One RK4 step with four tanh and every output: tens to hundreds of nanoseconds, not a
+    # loop the compiler removed (well under 1 ns) nor a broken timer.
+    assert ns is not None and 5.0 < ns < 5000.0, ns
+    row = {"seconds": 10.0, "c_loop_ns": 2 * bench_diagnosis.TARGETS_C_LOOP_NS}
+    assert bench_diagnosis.at_target_speed(row) == pytest.approx(5.0)
+    assert math.isnan(bench_diagnosis.at_target_speed({"seconds": 10.0, "c_loop_ns": None}))
