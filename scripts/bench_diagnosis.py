@@ -48,6 +48,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import math
 import os
 import subprocess
 import sys
@@ -175,8 +176,7 @@ def read_diagnosis(case_dir: Path):
 def build_c_loop(out: Path):
     """The C loop's timer compiled into `out` (None, with a note, without a C compiler)."""
     exe = out / "time_loop"
-    cmd = ["cc", "-O3", "-march=x86-64", str(C_LOOP_SRC / "rk4.c"), str(C_LOOP_SRC / "time_loop.c"),
-           "-lm", "-o", str(exe)]
+    cmd = ["cc", "-O3", "-march=x86-64", str(C_LOOP_SRC / "time_loop.c"), "-lm", "-o", str(exe)]
     try:
         subprocess.run(cmd, check=True, capture_output=True, text=True)
     except (OSError, subprocess.CalledProcessError) as e:
@@ -218,6 +218,12 @@ def at_target_speed(r):
     """A row's runtime at the speed of the machine the targets were set on, or NaN."""
     ns = r.get("c_loop_ns")
     return r["seconds"] * TARGETS_C_LOOP_NS / ns if ns else float("nan")
+
+
+def runtime_text(r):
+    """A row's runtime [s], its runtime at the targets' machine speed in brackets where measured."""
+    scaled = at_target_speed(r)
+    return f"{r['seconds']:.1f}" + ("" if math.isnan(scaled) else f" ({scaled:.1f})")
 
 
 # --------------------------------------------------------------------------------- scoring
@@ -388,7 +394,7 @@ def timed(rows):
 def scaled_timed(rows):
     """Their runtimes at the targets' machine speed, sorted; empty unless every one has it."""
     scaled = [at_target_speed(r) for r in timed_rows(rows)]
-    return sorted(scaled) if scaled and all(v == v for v in scaled) else []
+    return sorted(scaled) if scaled and not any(math.isnan(v) for v in scaled) else []
 
 
 def median(values):
@@ -454,7 +460,7 @@ def missed_targets(rows):
                           f"model's (target <= {SECOND_FILE_TARGET})")
         if r["duration"] >= 120 and r["rate"] >= 200 and r["seconds"] > RUNTIME_TARGET_S:  # (NaN: not timed)
             scaled = at_target_speed(r)
-            at_speed = f"; {scaled:.1f} s at the targets' machine speed" if scaled == scaled else ""
+            at_speed = "" if math.isnan(scaled) else f"; {scaled:.1f} s at the targets' machine speed"
             missed.append(f"{label}: runtime {r['seconds']:.1f} s (target < {RUNTIME_TARGET_S:g} s{at_speed})")
     return missed
 
@@ -495,9 +501,7 @@ def markdown(rows, have_diagnose):
             nrmse += f" (second recording: {r['second_file_ratio']:.2f} × the true model's)"
         err = (f"{_f(r.get('model_error_baseline'))} → {_f(r.get('model_error_improved'))} "
                f"({_f(r.get('model_error_ratio'), '{:.2f}')})" if "model_error_baseline" in r else "–")
-        runtime = f"{r['seconds']:.1f}" if have_diagnose and r["seconds"] == r["seconds"] else "–"
-        if runtime != "–" and at_target_speed(r) == at_target_speed(r):
-            runtime += f" ({at_target_speed(r):.1f})"
+        runtime = runtime_text(r) if have_diagnose and r["seconds"] == r["seconds"] else "–"
         lines.append(f"| {r['case']} | {r['seed']} | {tr_effects} | {found} | {r['verdict']} | {params} | "
                      f"{_estimates_text(r)} | {nrmse} | {err} | {_f(r['noise_nrmse'])} | {runtime} |")
     return "\n".join(lines)
@@ -539,9 +543,7 @@ def readme_table(rows):
         if second:
             ratio += f"; second recording {max(second):.2f} × the true model's NRMSE"
         slowest_row = max((r for r in rs if r["seconds"] == r["seconds"]), key=lambda r: r["seconds"], default=None)
-        slowest = f"{slowest_row['seconds']:.1f}" if slowest_row else "nan"
-        if slowest_row and at_target_speed(slowest_row) == at_target_speed(slowest_row):
-            slowest += f" ({at_target_speed(slowest_row):.1f})"
+        slowest = runtime_text(slowest_row) if slowest_row else "nan"
         lines.append(f"| {name} | {tr_effects} | {len(rs)} | {verdict} | {worst_param} | {worst_est} | {ratio} | "
                      f"{slowest} |")
     return "\n".join(lines)
@@ -610,17 +612,19 @@ def main(argv=None):
         tr = json.loads((d / "truth.json").read_text())
         if args.rescore:
             diag, improved, seconds, error = read_diagnosis(d)
+            c_loop_ns = c_loop_of(d)
         elif have:
             diag, improved, seconds, error = run_diagnose(qcar, d)
-            ns = time_c_loop(c_loop)
-            record_c_loop(d, ns)
-            speed = f", C loop {ns:.0f} ns per step after it" if ns else ""
+            c_loop_ns = time_c_loop(c_loop)
+            record_c_loop(d, c_loop_ns)
+            speed = f", C loop {c_loop_ns:.0f} ns per step after it" if c_loop_ns else ""
             print(f"  {name} seed {seed}: diagnosed in {seconds:.1f} s{speed}" + (f" ({error})" if error else ""),
                   flush=True)
         else:
             diag, improved, seconds, error = None, None, 0.0, "qcar diagnose not available"
+            c_loop_ns = None
         rows.append(score(tr, diag, improved, seconds, error, d))
-        rows[-1]["c_loop_ns"] = c_loop_of(d) if have else None
+        rows[-1]["c_loop_ns"] = c_loop_ns
 
     table = markdown(rows, have)
     missed = missed_targets(rows)

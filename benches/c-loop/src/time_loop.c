@@ -3,24 +3,15 @@
  * a benchmark of whole programs (scripts/bench_diagnosis.py) can state its runtimes relative to
  * the machine it ran on. Prints the median over interleaved rounds, then the fastest and slowest.
  *
- *     cc -O3 -march=x86-64 rk4.c time_loop.c -lm -o time_loop && ./time_loop
+ *     cc -O3 -march=x86-64 time_loop.c -lm -o time_loop && ./time_loop
  *
- * Not part of the qcar-cref crate (its build compiles rk4.c only). */
-#include <math.h>
+ * rk4.c is included, not declared again, so its types and functions have one definition. Not
+ * part of the qcar-cref crate (its build compiles rk4.c only). */
+#include "rk4.c"
+
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
-
-typedef struct {
-    double m1, m2, c1, c2, c3, c4, c5, x1, x2, x3, x4, x5, x6, sigma_dz;
-    double k1, k2, k3, g, s0, d0;
-} qcar_params;
-typedef struct {
-    double values[17];
-} qcar_prepared;
-void qcar_c_prepare(const qcar_params *p, qcar_prepared *out);
-void qcar_c_simulate(const qcar_prepared *p, double *x, const double *road, unsigned long samples,
-                     double dt, double *out);
 
 #define STEPS 1024
 #define CALLS 100
