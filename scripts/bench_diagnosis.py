@@ -26,7 +26,12 @@ against the truth, on data that decided nothing:
   noise (the generator's noise-free channels), the model's own error that the recording's noise
   hides, and its ratio (target <= 0.5 where a library effect is present);
 - on a second recording (the rig): the improved model's NRMSE within 1.2 times the true model's
-  (the noise alone);
+  (the noise alone), and improved.json alone (`qcar simulate` on the second recording's road and
+  actuator) within 1.2 times a linear grey-box an engineer fits to the first (scripts/greybox.py)
+  on the position channels;
+- no wear factor above 1.2 without --calibrate; the rigs diagnosed with no flag score their rates
+  as improved.json has them in effect (a rate times its wear factor), a wear factor likewise (times
+  its rate over the baseline's, for a tool that calibrated the rate itself);
 - runtime of `qcar diagnose` per case (targets for the 120 s recordings at 200 Hz: each under
   30 s, their median under 3 s). The diagnoses run one after another, so each has both cores.
   After each diagnosis the C loop of the core bench (`benches/c-loop`, compiled with `cc`) is
@@ -60,6 +65,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "scripts"))
+import greybox  # noqa: E402
 import truth  # noqa: E402
 
 TARGET_DIR = Path(os.environ.get("CARGO_TARGET_DIR") or REPO / "target")
@@ -69,6 +75,9 @@ PARAM_TOLERANCE = 0.20       # an effect's main parameter within 20 %
 ESTIMATE_TOLERANCE = 0.10    # a calibration estimate within 10 %
 NRMSE_RATIO_TARGET = 0.5     # validation error at least halved
 SECOND_FILE_TARGET = 1.2     # on a second recording, within 1.2 times the true model's NRMSE
+GREYBOX_TARGET = 1.2         # improved.json alone within 1.2 times the linear grey-box's NRMSE (issue 21)
+MAX_PHYSICAL_WEAR = 1.2      # no wear factor above this without a flag (issue 21)
+QCAR_FOR_GREYBOX = [QCAR]    # the qcar that simulates improved.json (set from --qcar)
 RUNTIME_TARGET_S = 30.0      # for a 120 s recording at 200 Hz
 MEDIAN_RUNTIME_TARGET_S = 3.0  # the median over the 120 s recordings at 200 Hz (issue 11)
 # The machine the runtime targets were set on ran the C loop of the core bench in 87 ns per step
@@ -99,9 +108,14 @@ def floor_of(name: str) -> float:
 # ------------------------------------------------------------------------------ generation
 
 def _case_key(name, seed, duration, rate):
-    """What a cached case depends on: the generator's source and its arguments."""
-    source = (REPO / "scripts" / "truth.py").read_bytes()
-    h = hashlib.sha256(source)
+    """What a cached case depends on: the generator's code (truth.py without its table of cases,
+    so that adding a case regenerates none of the others), the case as resolved for the seed,
+    and the arguments."""
+    source = (REPO / "scripts" / "truth.py").read_text()
+    begin, end = source.index("\nCASES = ["), source.index("\nCASE_BY_NAME = ")
+    h = hashlib.sha256((source[:begin] + source[end:]).encode())
+    case = truth.resolve(truth.CASE_BY_NAME[name], seed)
+    h.update(json.dumps(truth.asdict(case), sort_keys=True, default=repr).encode())
     h.update(json.dumps([name, seed, duration, rate]).encode())
     return h.hexdigest()
 
@@ -228,9 +242,28 @@ def runtime_text(r):
 
 # --------------------------------------------------------------------------------- scoring
 
-def estimate_of(diag: dict, name: str):
+# The rate each wear factor scales: a factor is scored in effect, times its rate over the
+# baseline's (a tool that calibrated the rate itself holds the factor at the baseline's).
+WEAR_RATE = {"degradation.k1": "spring.c1", "degradation.k2": "damper.x2", "degradation.k3": "tire.c3"}
+
+
+def effective_of(improved: dict | None, name: str, baseline: dict | None = None):
+    """A base parameter as the improved model has it in effect: a rate times its wear factor, a
+    wear factor times its rate over the baseline's; None without improved.json."""
+    if improved is None or name not in improved:
+        return None
+    if name in WEAR_RATE and baseline:
+        rate = WEAR_RATE[name]
+        return improved[name] * improved[rate] / baseline[rate]
+    factor = {rate: k for k, rate in WEAR_RATE.items()}.get(name)
+    return improved[name] * (improved[factor] if factor else 1.0)
+
+
+def estimate_of(diag: dict, name: str, improved: dict | None = None, baseline: dict | None = None):
     """The tool's final estimate of a calibration quantity, or None."""
     cal = diag.get("calibration") or {}
+    if name.startswith("degradation.k") and improved is not None and baseline:
+        return effective_of(improved, name, baseline)
     if name in (cal.get("parameters") or {}):
         return cal["parameters"][name]["value"]
     for suffix, key in ((".gain", "gain"), (".delay_s", "delay_s")):
@@ -322,17 +355,24 @@ def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, er
     # calibration estimates
     held = set(((diag.get("calibration") or {}).get("held") or {}))
     estimates = []
+    baseline = tr.get("baseline")
     for name, true in (tr["expected"].get("calibration") or {}).items():
-        est = estimate_of(diag, name)
+        est = estimate_of(diag, name, improved, baseline)
         tol = max(ESTIMATE_TOLERANCE * abs(true), floor_of(name))
         estimates.append({"name": name, "true": true, "estimate": est, "held": name in held,
                           "error": None if est is None else est - true,
                           "ok": est is not None and abs(est - true) <= tol})
+    for name, true in (tr["expected"].get("effective") or {}).items():
+        est = effective_of(improved, name)
+        estimates.append({"name": f"{name} (in effect)", "true": true, "estimate": est, "held": False,
+                          "error": None if est is None else est - true,
+                          "ok": est is not None and abs(est - true) <= ESTIMATE_TOLERANCE * abs(true)})
     row["estimates"] = estimates
     row["not_identifiable"] = (diag.get("calibration") or {}).get("not_identifiable") or []
     row["at_bound"] = sorted(n for n, p in ((diag.get("calibration") or {}).get("parameters") or {}).items()
                              if p.get("at_bound"))
     row["estimated_k"] = [((diag.get("improved") or {}).get("degradation") or {}).get(f"k{i}") for i in (1, 2, 3)]
+    row["flagged"] = "--calibrate" in (tr.get("diagnose_options") or [])
     base = ((diag.get("baseline") or {}).get("validation_nrmse") or {}).get(body)
     final = ((diag.get("improved") or {}).get("validation_nrmse") or {}).get(body)
     row["nrmse_baseline"], row["nrmse_improved"] = base, final
@@ -342,10 +382,57 @@ def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, er
         finals = (diag.get("improved") or {}).get("validation_nrmse") or {}
         row["second_file_ratio"] = max(finals[c] / second[c] for c in second if c in finals)
     row.update(model_error(case_dir, body))
+    if case_dir is not None and second and improved is not None:
+        row.update(against_greybox(case_dir, tr))
     if truth.GENERIC in found and row.get("model_error_calibrated"):
         # the generic correction against the wear-and-calibration fit without it
         row["correction_ratio"] = row["model_error_improved"] / row["model_error_calibrated"]
     return row
+
+
+# improved.json is run on the second recording's road and command resampled this many times
+# finer (linear between the samples, as the grey-box sees them): held over the recording's own
+# samples the inputs would lag the recorded ones by half a sample (1 ms at 500 Hz), an error of
+# the simulation's input, not of the model, that would dominate a model as good as the noise.
+UPSAMPLE = 8
+
+
+def against_greybox(case_dir: Path, tr: dict) -> dict:
+    """On a rig's second recording: improved.json run by `qcar simulate` on its road and actuator
+    command (resampled UPSAMPLE times finer, linear between samples) against the linear grey-box
+    an engineer fits to the first recording (scripts/greybox.py, the same inputs), NRMSE per
+    position channel (means removed, after the warm-up); the worst ratio. Cached in the case's
+    diagnosis directory."""
+    out = case_dir / "diagnosis"
+    cache = out / "greybox.json"
+    if cache.exists() and cache.stat().st_mtime >= (out / "improved.json").stat().st_mtime:
+        return json.loads(cache.read_text())
+    rec = greybox.read(case_dir / "validation.csv")
+    road = out / "validation_road.csv"
+    columns = ["time", "road_height"] + (["actuator_force"] if "actuator_force" in rec else [])
+    t = rec["time"]
+    fine = np.linspace(t[0], t[-1], (len(t) - 1) * UPSAMPLE + 1)
+    np.savetxt(road, np.column_stack([fine] + [np.interp(fine, t, rec[c]) for c in columns[1:]]),
+               delimiter=",", header=",".join(columns), comments="", fmt="%.12g")
+    simulated = out / "validation_simulated.csv"
+    proc = subprocess.run([str(QCAR_FOR_GREYBOX[0]), "simulate", "--params", str(out / "improved.json"),
+                           "--road", str(road), "--out", str(simulated)], capture_output=True, text=True)
+    if proc.returncode != 0:
+        return {"greybox_error": proc.stderr.strip()[:200]}
+    # an output after a fine step holds the road of that step's start: read at the sample times
+    sim = {k: v[::UPSAMPLE] for k, v in greybox.read(simulated).items()}
+    skip = int(round(greybox.WARM_UP_S / (rec["time"][1] - rec["time"][0])))
+    # the tool's own answer is one of the grey-box's starts: the reference is at least as good
+    # as the linear part of what the tool found
+    improved_params = json.loads((out / "improved.json").read_text())
+    theta = greybox.fit(greybox.read(case_dir / "recording.csv"), tr["baseline"], (improved_params,))
+    grey = greybox.validate(theta, rec)
+    channels = [c for c in ("body_pos", "wheel_pos") if c in rec] or list(grey)
+    improved = {c: greybox.nrmse(rec[c], sim[c], skip) for c in channels}
+    result = {"greybox_nrmse": {c: grey[c] for c in channels}, "improved_simulated_nrmse": improved,
+              "greybox_ratio": max(improved[c] / grey[c] for c in channels)}
+    cache.write_text(json.dumps(result) + "\n")
+    return result
 
 
 def model_error(case_dir: Path | None, body: str) -> dict:
@@ -455,6 +542,14 @@ def missed_targets(rows):
                 est = "none" if e["estimate"] is None else f"{e['estimate']:.4g}"
                 why = " (held as not identifiable)" if e["held"] else ""
                 missed.append(f"{label}: {e['name']} {est} vs truth {e['true']:.4g} (beyond 10 %){why}")
+        if r.get("greybox_ratio") is not None and r["greybox_ratio"] > GREYBOX_TARGET:
+            missed.append(f"{label}: improved.json alone {r['greybox_ratio']:.2f} times the linear grey-box's NRMSE "
+                          f"on the second recording (target <= {GREYBOX_TARGET})")
+        if r.get("greybox_error"):
+            missed.append(f"{label}: improved.json could not be simulated ({r['greybox_error']})")
+        worn = [k for k in r.get("estimated_k") or [] if k is not None and k > MAX_PHYSICAL_WEAR]
+        if worn and not r.get("flagged"):
+            missed.append(f"{label}: a wear factor of {max(worn):.2f} (above {MAX_PHYSICAL_WEAR}) without a flag")
         if r.get("second_file_ratio") is not None and r["second_file_ratio"] > SECOND_FILE_TARGET:
             missed.append(f"{label}: NRMSE on the second recording {r['second_file_ratio']:.2f} times the true "
                           f"model's (target <= {SECOND_FILE_TARGET})")
@@ -499,6 +594,8 @@ def markdown(rows, have_diagnose):
         nrmse = f"{_f(r.get('nrmse_baseline'))} → {_f(r.get('nrmse_improved'))}" if r.get("found") is not None else "–"
         if r.get("second_file_ratio") is not None:
             nrmse += f" (second recording: {r['second_file_ratio']:.2f} × the true model's)"
+        if r.get("greybox_ratio") is not None:
+            nrmse += f" (improved.json alone: {r['greybox_ratio']:.2f} × the linear grey-box's)"
         err = (f"{_f(r.get('model_error_baseline'))} → {_f(r.get('model_error_improved'))} "
                f"({_f(r.get('model_error_ratio'), '{:.2f}')})" if "model_error_baseline" in r else "–")
         runtime = runtime_text(r) if have_diagnose and r["seconds"] == r["seconds"] else "–"
@@ -542,6 +639,9 @@ def readme_table(rows):
         second = [r["second_file_ratio"] for r in rs if r.get("second_file_ratio") is not None]
         if second:
             ratio += f"; second recording {max(second):.2f} × the true model's NRMSE"
+        grey = [r["greybox_ratio"] for r in rs if r.get("greybox_ratio") is not None]
+        if grey:
+            ratio += f", improved.json alone {max(grey):.2f} × the linear grey-box's"
         slowest_row = max((r for r in rs if r["seconds"] == r["seconds"]), key=lambda r: r["seconds"], default=None)
         slowest = runtime_text(slowest_row) if slowest_row else "nan"
         lines.append(f"| {name} | {tr_effects} | {len(rs)} | {verdict} | {worst_param} | {worst_est} | {ratio} | "
@@ -602,6 +702,7 @@ def main(argv=None):
     print(f"cases ready in {time.perf_counter() - t0:.1f} s under {root}")
 
     qcar = Path(args.qcar)
+    QCAR_FOR_GREYBOX[0] = qcar
     have = args.rescore or qcar_has_diagnose(qcar)
     if not have:
         print(f"`{qcar} diagnose` is not available: scoring the generated cases only")

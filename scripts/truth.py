@@ -16,7 +16,9 @@ What is simulated
   rod and the body; the spring keeps its own seat on the body, as in a dual-path mount): the
   damper force equals the mount force km*u and the mount deflection u is a state: udot = sdot -
   Vd(km*u), where Vd inverts eq. 5 in the damper velocity (closed form: eq. 5 is quadratic in the
-  velocity on each side of zero). The tool's library has this effect (`top_mount`) since issue 10.
+  velocity on each side of zero), eq. 5's position term at the strut's stroke d (the project's
+  definition of the effect: the mount's sub-millimetre compression does not move it). The tool's
+  library has this effect (`top_mount`) since issue 10.
 - Physics outside the tool's model (OUTSIDE_DEFAULTS), written here only: a top mount whose node
   has a mass of its own (and the mount a damping), a third mode; a damper that follows a measured
   curve from a table (piecewise linear, digressive, no eq. 5) and lags it by a first-order
@@ -65,6 +67,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+from scipy import signal as sps
 from scipy.integrate import ode
 from scipy.optimize import brentq
 
@@ -312,7 +315,7 @@ class Model:
             dv, dd = sdot, d
         if self.km > 0 and self.mn == 0:
             Fd = self.km * u
-            udot = sdot - self.damper_velocity(Fd, d - (u - self.u0), tanh, sqrt)
+            udot = sdot - self.damper_velocity(Fd, d, tanh, sqrt)
         elif self.tau_h > 0:  # the damper's force lags its curve (oil and gas compliance)
             Fd = h + zero
             hdot = (self.damper_curve(dv, dd, tanh) - h) / self.tau_h
@@ -557,7 +560,7 @@ def _accelerations(m: Model):
         if massless_mount:
             # top mount: the damper force is the mount force; the damper velocity follows from it
             Fd = km * u
-            g = Fd / (k2 * (x5 + x6 * tanh((d - u + u0) * ps))) - x1
+            g = Fd / (k2 * (x5 + x6 * tanh(d * ps))) - x1
             if g >= 0:
                 a, ag = x2, g
             else:
@@ -809,25 +812,30 @@ def outputs(model: Model, states, q, qd, cmd=None):
     }
 
 
-def simulate_held(model: Model, t, q):
-    """The FMU's co-simulation semantics, for the cross-check with it: road height q[k] held over
-    [t[k], t[k+1]] (zero-order hold, road velocity 0), each interval integrated by DOP853 to its end
-    (a new call per interval, so the held input's jump is never stepped over). Returns the outputs
-    at t[1:], each with the state at t[k+1] and the input held over the step that ended there, as
-    the FMU reports them."""
-    held = [float(q[0])]
+def simulate_held(model: Model, t, q, cmd=None):
+    """The FMU's co-simulation semantics, for the cross-check with it: road height q[k] (and the
+    actuator command cmd[k], if given) held over [t[k], t[k+1]] (zero-order hold, road velocity 0),
+    each interval integrated by DOP853 to its end (a new call per interval, so the held input's
+    jump is never stepped over). Returns the outputs at t[1:], each with the state at t[k+1] and the
+    input held over the step that ended there, as the FMU reports them."""
+    cmd = np.zeros(len(t)) if cmd is None else np.asarray(cmd, float)
+    held = [float(q[0]), float(cmd[0])]
 
     def road_at(_t):
         return held[0], 0.0
 
-    solver = _dop853(_rhs(model, road_at, _zero_function(), {}), model.initial_state(held[0]), float(t[0]))
+    def command_at(_t):
+        return held[1], 0.0
+
+    solver = _dop853(_rhs(model, road_at, command_at, {}), model.initial_state(held[0], held[1]),
+                     float(t[0]))
     rows = np.empty((len(t) - 1, N_PLANT))
     for k in range(len(t) - 1):
-        held[0] = float(q[k])
+        held[0], held[1] = float(q[k]), float(cmd[k])
         rows[k] = solver.integrate(float(t[k + 1]))
         if not solver.successful():
             raise RuntimeError(f"integration failed at t = {t[k + 1]:.6f} s")
-    return outputs(model, rows, np.asarray(q[:-1], float), np.zeros(len(t) - 1))
+    return outputs(model, rows, np.asarray(q[:-1], float), np.zeros(len(t) - 1), cmd[:-1])
 
 
 # ------------------------------------------------------------------------------------- sensors
@@ -914,6 +922,13 @@ class Case:
     # library effects that model the outside physics in kind (a lagging damper is a compliance in
     # series with it, as a top mount is): naming them is not a misattribution
     acceptable: tuple = ()
+    # channels the DAQ does not measure but derives from another recorded one, with the filter:
+    # {"body_accel": ("savgol", window, polyorder, "body_pos")} is the Savitzky-Golay second
+    # derivative of the recorded encoder (its noise included), as a rig's software does
+    derived: dict = field(default_factory=dict)
+    # base parameters scored as the improved model has them in effect (a rate times its wear
+    # factor): a diagnosis without --calibrate may call a manual's error wear or calibrate it
+    effective: tuple = ()
 
 
 def resolve(case: Case, seed: int) -> Case:
@@ -1041,15 +1056,18 @@ def _draw_actuator_dynamics(rng):
             "actuator": {"kind": "multisine", "rms": 300.0 / abs(gain), "band": (0.5, 20.0)}}
 
 
-def _draw_rig(extra=None):
+def _draw_rig(extra=None, mass_scale=(1.0, 1.0), outside=None):
     """A rig of this seed: masses 1 to 3 kg, its springs and damper around RIG's, an actuator of
     either sign and gain 0.3 to 5 behind a 5 to 40 ms lag; the manual's values off by up to 3 times
-    (the body mass, weighed, right)."""
+    (the body mass, weighed, right). `mass_scale`: a range the masses, rates and forces are scaled
+    by together (a lighter rig with the same modes); `outside(rng, truth)`: physics outside the
+    model for the case's `outside`."""
     def draw(rng):
-        m1, m2 = _uniform(rng, 1.0, 2.0), _uniform(rng, 2.0, 3.0)
-        c1 = _uniform(rng, 800.0, 1500.0)
-        c3 = _uniform(rng, 4000.0, 8000.0)
-        x = _uniform(rng, 8.0, 16.0)
+        scale = _uniform(rng, *mass_scale) if mass_scale[0] != mass_scale[1] else mass_scale[0]
+        m1, m2 = scale * _uniform(rng, 1.0, 2.0), scale * _uniform(rng, 2.0, 3.0)
+        c1 = scale * _uniform(rng, 800.0, 1500.0)
+        c3 = scale * _uniform(rng, 4000.0, 8000.0)
+        x = scale * _uniform(rng, 8.0, 16.0)
         gain = _signed(rng, 0.3, 5.0)
         truth = {"m1": m1, "m2": m2, "spring.c1": c1, "tire.c3": c3, "damper.x2": x, "damper.x3": x,
                  "actuator.gain": gain, "actuator.lag": _uniform(rng, 0.005, 0.040)}
@@ -1059,9 +1077,36 @@ def _draw_rig(extra=None):
         weight = (m2 + m1) * 9.81
         if extra:
             truth.update(extra(rng, truth))
-        return {"truth": truth, "baseline": manual,
-                "actuator": {"kind": "sweep", "amplitude": 0.15 * weight / abs(gain), "band": (20.0, 0.5)}}
+        out = {"truth": truth, "baseline": manual,
+               "actuator": {"kind": "sweep", "amplitude": 0.15 * weight / abs(gain), "band": (20.0, 0.5)}}
+        if outside:
+            out["outside"] = outside(rng, truth)
+        return out
     return draw
+
+
+def _rig_digressive_damper(rng, truth):
+    """A damper that is not eq. 5: twice the rig's slope up to 2 cm/s, half of it beyond (a valve
+    that opens), as a measured table; no wear factor acts on it."""
+    x = truth["damper.x2"]
+    knee = 0.02
+    f_knee = 2.0 * x * knee
+    top = f_knee + 0.5 * x * (0.5 - knee)
+    return {"damper.table": ((-0.5, -top), (-knee, -f_knee), (0.0, 0.0), (knee, f_knee), (0.5, top))}
+
+
+def _draw_heavy_friction(rng):
+    return {"truth": {"friction.force": _uniform(rng, 2000.0, 4000.0),
+                      "degradation.k2": _uniform(rng, 0.8, 0.95)}}
+
+
+def _draw_mixed_sensors(rng):
+    """The rig's draw, recorded by exact encoders beside accelerometers with gain errors."""
+    out = _draw_rig()(rng)
+    gains = {"road_height": 1.0, "body_pos": 1.0, "wheel_pos": 1.0,
+             "body_accel": _uniform(rng, 0.92, 1.08), "wheel_accel": _uniform(rng, 0.92, 1.08)}
+    out["sensor"] = replace(MIXED_SENSOR, gain=gains)
+    return out
 
 
 def _rig_friction(rng, truth):
@@ -1077,6 +1122,34 @@ RIG_CASE = dict(system=RIG, channels=("body_pos", "wheel_pos"), excitation="swee
                 duration=30.0, second_recording=True, calibrate=RIG_CALIBRATE, sensor=RIG_SENSOR,
                 scored=("m1", "spring.c1", "tire.c3", "damper.x2", "damper.x3", "actuator.gain",
                         "actuator.lag"))
+# A rig diagnosed with no flag but --validate-with: its rates are scored as the improved model
+# has them (a wear factor times the manual's rate, or the rate the tool calibrated itself).
+RIG_NO_FLAG = {**RIG_CASE, "calibrate": (), "scored": ("actuator.gain", "actuator.lag"),
+               "effective": ("m1", "spring.c1", "tire.c3", "damper.x2")}
+
+# A truck's quarter: a body of 4 t on a leaf spring, an axle end of 650 kg on dual tires, its own
+# nominal data (body mode 1.6 Hz, wheel hop 9.7 Hz).
+HEAVY = {"m1": 650.0, "m2": 4000.0, "spring.c1": 4.0e5, "spring.c2": 0.0, "tire.c3": 2.0e6, "tire.c4": 1.0e7,
+         "tire.c5": 0.0, "damper.x1": 0.0, "damper.x2": 1.6e4, "damper.x3": 4.0e4, "damper.x4": -4.0e3,
+         "damper.x5": 1.0, "damper.x6": 0.1, "damper.sigma_dz": 0.02}
+
+# A car whose body accelerometer has its own 20 Hz low-pass (second order, causal), the other
+# channels the DAQ's 100 Hz filter.
+DAQ_F = Sensor(noise={"road_height": 0.01, "body_accel": 0.03, "wheel_accel": 0.03, "susp_travel": 0.02},
+               bias={"body_accel": 0.04, "wheel_accel": -0.06},
+               gain={"road_height": 1.0, "body_accel": 1.03, "wheel_accel": 0.97, "susp_travel": 1.0},
+               aa={"road_height": (4, 100.0), "body_accel": (2, 20.0), "wheel_accel": (4, 100.0),
+                   "susp_travel": (4, 100.0)})
+
+# A rig recorded by exact encoders (no filter, gain 1) beside accelerometers behind the DAQ's
+# 100 Hz anti-alias filter (their gains drawn per seed).
+MIXED_SENSOR = Sensor(noise={"road_height": 0.005, "body_pos": 0.01, "wheel_pos": 0.01, "body_accel": 0.03,
+                             "wheel_accel": 0.03},
+                      bias={"body_pos": 4e-4, "wheel_pos": -3e-4, "body_accel": 0.02, "wheel_accel": -0.03},
+                      gain={"road_height": 1.0, "body_pos": 1.0, "wheel_pos": 1.0, "body_accel": 1.0,
+                            "wheel_accel": 1.0},
+                      aa={"road_height": None, "body_pos": None, "wheel_pos": None, "body_accel": (4, 100.0),
+                          "wheel_accel": (4, 100.0)})
 
 CASES = [
     # controls: nothing missing, only wear (which is not missing physics)
@@ -1159,6 +1232,31 @@ CASES = [
          draw=_draw_rig(_rig_friction), **RIG_CASE),
     Case("rig_tire_damping", "the rig with a damped tire spring", {}, expected=("tire_damping",),
          draw=_draw_rig(_rig_tire_damping), **RIG_CASE),
+    # what real rigs and vehicles bring (issue 21): no flag but --validate-with, a manual that is
+    # off, a heavy vehicle, sensors of every kind
+    Case("rig_no_flag", "the rig diagnosed with no flag but --validate-with (its manual off by up to 3 times)",
+         {}, draw=_draw_rig(), **RIG_NO_FLAG),
+    Case("light_rig", "a rig of 0.3 to 0.9 kg (masses, rates and forces a fifth to a third of the rig's), "
+         "no flag but --validate-with", {}, draw=_draw_rig(mass_scale=(0.15, 0.3)), **RIG_NO_FLAG),
+    Case("rig_damper_law", "a rig whose damper is not eq. 5 (twice its slope to 2 cm/s, half beyond), "
+         "its manual off, no flag but --validate-with", {}, draw=_draw_rig(outside=_rig_digressive_damper),
+         out_of_library="damper_law", acceptable=("strut_friction",), **RIG_NO_FLAG),
+    Case("rig_mixed_sensors", "the rig recorded by exact encoders beside accelerometers with gain errors "
+         "of 0.92 to 1.08, no flag but --validate-with", {}, draw=_draw_mixed_sensors,
+         **{**RIG_NO_FLAG, "channels": ("body_accel", "wheel_accel", "body_pos", "wheel_pos"),
+            "scored": ("actuator.gain", "actuator.lag", "body_accel.gain", "wheel_accel.gain")}),
+    Case("rig_derived_accel", "the rig with its body acceleration differentiated from its encoder "
+         "(Savitzky-Golay, 31 samples, cubic), no flag but --validate-with", {}, draw=_draw_rig(),
+         derived={"body_accel": ("savgol", 31, 3, "body_pos")},
+         **{**RIG_NO_FLAG, "channels": ("body_accel", "body_pos", "wheel_pos"),
+            "sensor": replace(RIG_SENSOR, noise={**RIG_SENSOR.noise, "body_accel": 0.0},
+                              aa={**RIG_SENSOR.aa, "body_accel": None})}),
+    Case("filtered_accel", "a car whose body accelerometer has its own 20 Hz low-pass, group 2 wear",
+         {**GROUP2}, sensor=DAQ_F, scored=("degradation.k2",)),
+    Case("heavy_friction", "a truck's quarter (4 t body, 650 kg axle end, dual tires, its own nominal data) "
+         "with leaf-spring friction of 2 to 4 kN and a damper worn to 0.8 to 0.95", {},
+         expected=("strut_friction",), system=HEAVY, draw=_draw_heavy_friction, sensor=DAQ_A,
+         scored=("degradation.k2",)),
 ]
 CASE_BY_NAME = {c.name: c for c in CASES}
 
@@ -1292,6 +1390,11 @@ def _record(case: Case, model: Model, seed, duration, rate, validation=False):
         clean[c] = sig[c][rec_span]
         filtered[c] = (filtered_all[c][idx] if c in filtered_all else sig[c])[rec_span]
     rec, noise_free = measure(case.sensor, filtered, clean, seed + (303 if validation else 0), channels)
+    for name, (method, window, order, source) in case.derived.items():
+        if method != "savgol":
+            raise ValueError(f"unknown derivation {method!r}")
+        for signals_ in (rec, noise_free):
+            signals_[name] = sps.savgol_filter(signals_[source], window, order, deriv=2, delta=1.0 / rate)
     # inputs and signals at the recording's own times (no delay), for the diagnostics
     qv = np.array([tire_road_at(t) for t in t_out])
     cmd = np.array([command_at(t)[0] for t in t_out])
@@ -1404,7 +1507,8 @@ def generate(case: Case | str, out_dir, seed: int = 1, duration: float = 120.0, 
                             "contact_length_m": case.contact_length, "acceptable": list(case.acceptable)}
                            if case.out_of_library else None),
         "expected": {"effects": list(case.expected), "main": main_parameters(case),
-                     "unexplained": bool(case.out_of_library), "calibration": scored_truth(case)},
+                     "unexplained": bool(case.out_of_library), "calibration": scored_truth(case),
+                     "effective": {n: {**DEFAULTS, **case.system, **case.truth}[n] for n in case.effective}},
         "baseline": baseline,
         "files": files,
         "diagnose_options": options,

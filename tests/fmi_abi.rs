@@ -565,10 +565,12 @@ fn nan_inputs_and_non_physical_parameters_are_errors_and_the_process_survives() 
 #[test]
 fn a_diverging_step_is_an_error_and_leaves_only_getters_and_reset() {
     let f = Fmu2::cs();
-    // A very stiff tire with a coarse solver step is far beyond RK4's stability limit.
-    let (vr_c3, vr_step) = (104u32, 119u32);
-    assert_eq!(f.set(vr_step, 0.01), OK2);
-    assert_eq!(f.set(vr_c3, 1.0e9), OK2);
+    // A damper that pushes with the motion (negative slopes) feeds the wheel hop until the
+    // wheel leaves the road by a metre. (A stiff tire no longer diverges: RK4 takes the substeps
+    // its stiffness needs.)
+    let (vr_x2, vr_x3) = (108u32, 109u32);
+    assert_eq!(f.set(vr_x2, -5000.0), OK2);
+    assert_eq!(f.set(vr_x3, -5000.0), OK2);
     f.init();
     let mut status = OK2;
     for k in 0..2000 {
@@ -1149,9 +1151,12 @@ fn a_non_finite_output_is_an_error_before_and_after_a_failed_step_never_nan_with
 
     let g = Fmu3::cs();
     g.init();
-    assert_eq!(g.set(SPRING_C1, 1e308), OK3);
-    assert_eq!(g.set(K2, 1e308), OK3);
+    // A spring too stiff for RK4 at the least solver.step is refused and changes nothing.
+    assert_eq!(g.set(SPRING_C1, 1e308), ERR3);
+    assert!(g.last().contains("too stiff"), "{}", g.last());
+    assert_eq!(g.get(SPRING_C1), 50_000.0);
     assert_eq!(g.set(DAMPER_X1, 1e308), OK3);
+    assert_eq!(g.set(DAMPER_X5, 10.0), OK3);
     let (status, _) = outputs3(&g);
     assert_eq!(status, ERR3, "{}", g.last());
     assert!(g.last().contains("not finite"), "{}", g.last());

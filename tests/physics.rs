@@ -680,7 +680,7 @@ fn a_compliant_top_mount_follows_the_series_impedance() {
 }
 
 #[test]
-fn the_top_mount_carries_the_static_damper_force_and_a_too_stiff_one_is_refused() {
+fn the_top_mount_carries_the_static_damper_force_a_stiff_one_takes_short_substeps() {
     let p = Params {
         x1: 40.0,
         top_mount_stiffness: 2.0e5,
@@ -700,11 +700,45 @@ fn the_top_mount_carries_the_static_damper_force_and_a_too_stiff_one_is_refused(
         e.damper
     );
     assert!(e.damper > 0.0 && model.derivatives()[5].abs() < 1e-12);
-    let stiff = Params {
-        top_mount_stiffness: 1.0e8,
+    // A mount of 1e8 N/m has a time constant c / km of about 10 us, a hundredth of solver.step:
+    // RK4 takes the substeps it needs (model::stiffness) and the car moves as with a rigid mount.
+    let run = |km: f64| {
+        let p = Params {
+            top_mount_stiffness: km,
+            ..Params::plausible()
+        };
+        let mut m = Model::initialize(p, 0.0, Inputs::road(0.0)).unwrap();
+        let road = |t: f64| Inputs {
+            road_height: 0.02 * (2.0 * PI * 1.5 * t).sin(),
+            road_velocity: 0.02 * 2.0 * PI * 1.5 * (2.0 * PI * 1.5 * t).cos(),
+            actuator_force: 0.0,
+        };
+        let mut accel = Vec::new();
+        for k in 0..500 {
+            m.set_time(k as f64 * 1e-3);
+            m.advance_with(1e-3, &road).unwrap();
+            accel.push(m.outputs().body_accel);
+        }
+        (m.prepared().substep(), accel)
+    };
+    let (stiff_step, stiff) = run(1.0e8);
+    let (rigid_step, rigid) = run(0.0);
+    assert_eq!(rigid_step, 1e-3);
+    assert!(stiff_step < 3e-5, "{stiff_step}");
+    let scale = rigid.iter().map(|a| a * a).sum::<f64>().sqrt();
+    let diff = stiff
+        .iter()
+        .zip(&rigid)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<f64>()
+        .sqrt();
+    assert!(diff < 0.02 * scale, "{diff} against {scale}");
+    // One RK4 cannot resolve even at the least solver.step is refused, naming it.
+    let rigid_in_effect = Params {
+        top_mount_stiffness: 1.0e12,
         ..Params::plausible()
     };
-    let msg = Model::initialize(stiff, 0.0, Inputs::road(0.0))
+    let msg = Model::initialize(rigid_in_effect, 0.0, Inputs::road(0.0))
         .unwrap_err()
         .to_string();
     assert!(

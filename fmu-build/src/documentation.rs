@@ -270,7 +270,7 @@ written.</p>
 <tr><td>tire lift-off</td><td><code>tire.lift_off</code> [Boolean] = {lo}</td><td>total tire force clamped to &gt;= 0: the wheel can leave the road</td></tr>
 <tr><td>tire damping</td><td><code>tire.damping</code> ct [N s/m] = {td}</td><td><code>ct * Ddot</code> added to the tire force (before the clamp)</td></tr>
 <tr><td>payload (passengers, luggage)</td><td><code>payload.mass</code> [kg] = {pm}, from -0.5*m2 (a body lighter than m2) up</td><td>added to the sprung mass: <code>M2 = m2 + payload.mass</code></td></tr>
-<tr><td>compliant damper top mount</td><td><code>top_mount.stiffness</code> km [N/m] = 0 (rigid), <code>top_mount.damping</code> cm [N s/m] = 0</td><td>the damper's force reaches the body through the mount: <code>km u + cm u' = Fd(sdot - u', d)</code> (a massless node; the damper force must rise with velocity, and <code>km * solver.step</code> stay below 2.5 times the path's damping)</td></tr>
+<tr><td>compliant damper top mount</td><td><code>top_mount.stiffness</code> km [N/m] = 0 (rigid), <code>top_mount.damping</code> cm [N s/m] = 0</td><td>the damper's force reaches the body through the mount: <code>km u + cm u' = Fd(sdot - u', d)</code> (a massless node; the damper force must rise with velocity; a stiff mount takes the short substeps its time constant c / km needs)</td></tr>
 <tr><td>generic correction</td><td><code>correction.susp_d2</code>, <code>.susp_d3</code>, <code>.susp_v2</code>, <code>.susp_v3</code>, <code>.susp_dv</code>, <code>.susp_vc</code>, <code>.susp_kc</code>, <code>.susp_kr</code>, <code>.tire_d2</code>, <code>.tire_d3</code> = 0</td><td>added to the suspension force: <code>c_d2 d^2 + c_d3 d^3 + c_v2 sdot |sdot| + c_v3 sdot^3 + c_dv d sdot + c_vc max(sdot, 0) + c_kc tanh(max(sdot, 0) / 0.1 m/s) + c_kr tanh(min(sdot, 0) / 0.1 m/s)</code> (a compression-side slope and a valve knee on each side); to the tire force: <code>c_t2 (q - z1)^2 + c_t3 (q - z1)^3</code> (zero at rest: the equilibrium is unchanged). What the diagnosis fits when no named effect explains a mismatch</td></tr>
 <tr><td>actuator (active suspension, rig shaker)</td><td><code>actuator.gain</code> [1] = 1, <code>actuator.lag</code> [s] = 0</td><td>the applied force follows <code>gain * actuator_force</code> through a first-order lag; when the lag is switched on mid-run its state starts at the force applied so far</td></tr>
 </table>
@@ -359,18 +359,28 @@ wheel mode from 14.3 to 12.8 Hz (its peak about -24 %); the rms suspension strok
 <h2 id="solver">Solver and stability limits</h2>
 <ul>
 <li><b>Co-Simulation</b> integrates with fixed-step classical RK4. Each communication step h is cut into
-<code>n = max(1, ceil(h / solver.step - 1e-6))</code> equal substeps, landing exactly on t + h (the
-tolerance keeps h = 0.0010000000000000002 one substep). <code>solver.step</code> [s] is a fixed parameter,
-default {step} s. Inputs are held over each communication step (zero-order hold; the FMU does not
-interpolate inputs), so a finer communication step follows a road more closely, while for the same held
-input the result does not depend on the substep count beyond the integrator's own error. Outputs read
-after a step belong to the state at t + h and the input still held from that step.</li>
+<code>n = max(1, ceil(h / step - 1e-6))</code> equal substeps, landing exactly on t + h (the
+tolerance keeps h = 0.0010000000000000002 one substep), with <code>step = min(solver.step, 2.5 / rate)</code>:
+<code>solver.step</code> [s] is a fixed parameter, default {step} s, and <code>rate</code> [1/s] bounds the fastest
+eigenvalue of the model linearized at rest (the damping slopes of the damper, the strut friction
+<code>friction.force / friction.v_eps</code> and the tire damping over the wheel and body masses, plus the root of
+the spring, bump-stop and tire stiffnesses over them; a top mount's <code>top_mount.stiffness</code> over the
+damping in series with it; <code>1 / actuator.lag</code>). RK4's stability region reaches 2.78 on the real
+axis and 2.83 on the imaginary one: a stiff effect (much friction on a light wheel, a stiff stop or mount)
+is simulated with as many substeps as it needs instead of diverging. Where nothing is stiff (every named
+set, the effects at their usual sizes) <code>step</code> is <code>solver.step</code>. A parameter set that would
+need substeps below {min_step:e} s is refused with an error naming the element. Inputs are held over each
+communication step (zero-order hold; the FMU does not interpolate inputs), so a finer communication step
+follows a road more closely, while for the same held input the result does not depend on the substep count
+beyond the integrator's own error. Outputs read after a step belong to the state at t + h and the input
+still held from that step.</li>
 <li><b>Cost of a step.</b> One RK4 substep costs about 0.15 to 0.25 &#181;s on the project's x86_64 machine.
 <code>solver.step</code> has the declared minimum {min_step:e} s, so that a 1 s communication step is at most
 10^6 substeps, measured at 0.22 to 0.25 s of CPU (a step of 1e-9 s made <code>doStep(h = 1)</code> run for
 minutes). One <code>doStep</code> takes at most {max_substeps:e} substeps: a longer communication step (more than
-1000 s at the default {step} s) is refused with an error naming h, <code>solver.step</code> and the limit, and the
-instance stays usable, so no legal step size hangs the importer.</li>
+1000 s at the default {step} s, less where the stiffness shortens the substep) is refused with an error naming
+h, the substep (and the stiffness that asked for it) and the limit, and the instance stays usable, so no
+legal step size hangs the importer.</li>
 <li><b>Model Exchange</b> leaves the integration to the importer's solver and its handling of the
 inputs. fmpy's CVode driver, for one, sets the inputs only at output points and lets CVode step up to
 (stop - start)/50 ahead of them: on a road that stays flat for a while the response comes late (a 10 mm
@@ -378,11 +388,10 @@ step at 1 s of the default experiment shows about 60 ms late), while on a road t
 Model Exchange and Co-Simulation agree to a fraction of a percent. For road inputs prefer
 Co-Simulation.</li>
 <li><b>Stiffness from friction.</b> Near sdot = 0 the smoothed friction acts as a damper of slope
-Fc/v_eps between body and wheel, an eigenvalue of about -(Fc/v_eps)*(1/m1 + 1/M2). RK4 is stable for
-|lambda|*solver.step up to about 2.8, so with <code>solver.step</code> = 1 ms and <code>friction.v_eps</code>
-= 5 mm/s it is stable up to about <code>friction.force</code> = 300 N on the <code>plausible</code> masses.
-For more friction reduce <code>solver.step</code> (the limit scales with v_eps / solver.step) or use Model
-Exchange with a stiff solver (CVode BDF).</li>
+Fc/v_eps between body and wheel, an eigenvalue of about -(Fc/v_eps)*(1/m1 + 1/M2). With
+<code>friction.v_eps</code> = 5 mm/s on the <code>plausible</code> masses the 1 ms <code>solver.step</code> serves up
+to about <code>friction.force</code> = 300 N; beyond, Co-Simulation takes shorter substeps by the rule above (1 kN
+takes about 0.3 ms). In Model Exchange the importer's solver must cope: use a stiff one (CVode BDF).</li>
 <li>The wheel-hop mode near 14 Hz (|lambda|*solver.step of about 0.09 at 1 ms) and the body mode near
 2 Hz are far from the RK4 limit; the default step resolves them with about 70 and 500 steps per period.</li>
 <li><code>paper-table1</code> is nearly undamped: its free oscillations barely decay, and with the cubic

@@ -241,7 +241,7 @@ fn documentation_is_well_formed_and_names_every_variable() {
         "x86_64 Linux",
         "200000 km",
         "400000 km",
-        "ceil(h / solver.step - 1e-6)",
+        "ceil(h / step - 1e-6)",
         "300 N",
     ] {
         assert!(text.contains(phrase), "documentation lacks '{phrase}'");

@@ -5,7 +5,8 @@
 //! - the wear factors `degradation.k1..k3` and the signed `payload.mass`, always;
 //! - `actuator.gain` and `actuator.lag` when an actuator force is recorded;
 //! - any baseline parameter named with `--calibrate`;
-//! - the gain and the delay of every recorded channel against the road.
+//! - the gain and the delay of every recorded channel against the road, within the prior of its
+//!   kind of sensor ([`super::priors`]: an encoder's gain is 1, an accelerometer's within 10 %).
 //!
 //! What the recording cannot tell apart is found twice: structurally before the fit (a
 //! parameter named in `--calibrate` that a wear factor scales exactly, `m2` beside the payload),
@@ -21,6 +22,7 @@ use super::compare::{Data, Sensors};
 use super::fit::{
     apply_sensors, fit, weakest_direction, Bound, FitResult, Problem, Spec, Target, Transform,
 };
+use super::priors::{priors, Overrides, SensorPrior};
 use super::recording::Recording;
 use super::split::Part;
 use super::DiagnosisError;
@@ -65,7 +67,12 @@ pub struct Calibration {
     pub held: Vec<Held>,
     /// The free variables (with the calibrated values as their start), for later refits.
     pub specs: Vec<Spec>,
+    /// Each channel's sensor prior, in the recording's order.
+    pub priors: Vec<SensorPrior>,
     pub fit: FitResult,
+    /// Set when the wear-only calibration said the baseline is off and the base rates were
+    /// calibrated too ([`calibrate_escalating`]).
+    pub escalated: Option<Escalation>,
 }
 
 /// Model parameters whose physical value is positive: fitted on a log scale.
@@ -119,28 +126,103 @@ fn calibratable(name: &str) -> Result<&'static str, String> {
     Ok(v.name)
 }
 
+/// The vehicle's own scales, from its parameters: every start, scale and bound of the
+/// calibration comes from them, so a 2 kg rig and a 4 t truck are calibrated alike.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scales {
+    /// The body's weight `M2 g` [N].
+    pub weight: f64,
+    /// The worn suspension rate `k1 c1` [N/m].
+    pub rate: f64,
+    /// The spring's static deflection `M2 g / (k1 c1)` [m].
+    pub length: f64,
+    /// The body mode's angular frequency `sqrt(k1 c1 / M2)` [rad/s].
+    pub omega: f64,
+    /// The body mode's critical damping `2 sqrt(k1 c1 M2)` [N s/m].
+    pub critical: f64,
+    /// The sprung mass [kg].
+    pub mass: f64,
+}
+
+impl Scales {
+    pub fn of(p: &Params) -> Self {
+        let mass = p.sprung_mass().max(f64::MIN_POSITIVE);
+        let weight = mass * p.gravity.abs().max(f64::MIN_POSITIVE);
+        // A spring of no rate (a rig held by its actuator) scales by a body mode of 1 Hz.
+        let rate = if p.k1 * p.c1 > 0.0 {
+            p.k1 * p.c1
+        } else {
+            mass * (2.0 * std::f64::consts::PI).powi(2)
+        };
+        let omega = (rate / mass).sqrt();
+        Self {
+            weight,
+            rate,
+            length: weight / rate,
+            omega,
+            critical: 2.0 * (rate * mass).sqrt(),
+            mass,
+        }
+    }
+
+    /// The typical magnitude of a quantity of `unit` (a variable's unit) for this vehicle.
+    pub fn typical(&self, unit: Option<&str>) -> f64 {
+        let velocity = self.length * self.omega;
+        match unit {
+            Some("N/m") => self.rate,
+            Some("N/m2") => self.rate / self.length,
+            Some("N/m3") => self.rate / (self.length * self.length),
+            Some("N.s/m") => self.critical,
+            Some("N.s/m2") => self.critical / self.length,
+            Some("N.s2/m2") => self.critical / velocity,
+            Some("N.s3/m3") => self.critical / (velocity * velocity),
+            Some("N") => self.weight,
+            Some("kg") => self.mass,
+            Some("m") => self.length,
+            Some("m/s") => velocity,
+            Some("s") => 1.0 / self.omega,
+            _ => 1.0,
+        }
+    }
+}
+
 /// A spec for parameter `name` started at its baseline value: log scale within a factor 10 for
-/// positive ones, else a linear scale of its magnitude within its declared minimum.
+/// positive ones (a damper's slopes reach from a hundredth of the body mode's critical damping
+/// to three times it as well), else a linear scale of its magnitude (of the vehicle's typical
+/// value of its unit if it is 0) within ten of those and its declared minimum.
 fn calibrate_spec(name: &'static str, base: &Params) -> Spec {
     let x0 = value_of(base, name);
+    let scales = Scales::of(base);
     if POSITIVE.contains(&name) && x0 > 0.0 {
-        return Spec::param(name, x0, x0 / 10.0, x0 * 10.0, Transform::Log);
+        let (mut lower, mut upper) = (x0 / 10.0, x0 * 10.0);
+        if matches!(name, "damper.x2" | "damper.x3") {
+            lower = lower.min(0.01 * scales.critical);
+            upper = upper.max(3.0 * scales.critical);
+        }
+        return Spec::param(name, x0, lower, upper, Transform::Log);
     }
-    let typical = value_of(&Params::plausible(), name).abs();
-    let scale = if x0 != 0.0 {
-        x0.abs()
-    } else {
-        typical.max(1.0)
-    };
-    let min = by_name(name)
-        .and_then(|v| v.min)
-        .unwrap_or(f64::NEG_INFINITY);
+    let variable = by_name(name);
+    let typical = scales.typical(variable.and_then(|v| v.unit));
+    let scale = if x0 != 0.0 { x0.abs() } else { typical };
+    let min = variable.and_then(|v| v.min).unwrap_or(f64::NEG_INFINITY);
     Spec::param(
         name,
         x0,
         (x0 - 10.0 * scale).max(min),
         x0 + 10.0 * scale,
         Transform::Linear(scale),
+    )
+}
+
+/// The signed payload from its baseline value, from -0.45 to 2 times `m2`.
+pub fn payload_spec(base: &Params) -> Spec {
+    let m2 = base.m2;
+    Spec::param(
+        "payload.mass",
+        base.payload_mass,
+        -0.45 * m2,
+        2.0 * m2,
+        Transform::Linear(0.1 * m2),
     )
 }
 
@@ -155,10 +237,20 @@ pub struct Plan {
     pub specs: Vec<Spec>,
     pub not_identifiable: Vec<String>,
     pub held: Vec<Held>,
+    /// Each channel's sensor prior, in the recording's order.
+    pub priors: Vec<SensorPrior>,
 }
 
-/// Builds the calibration's free variables for `rec` and `base` (see the module documentation).
-pub fn plan(rec: &Recording, base: &Params, calibrate: &[String]) -> Result<Plan, DiagnosisError> {
+/// Builds the calibration's free variables for `rec` and `base` (see the module documentation):
+/// the wear, the payload, the actuator, the parameters named in `calibrate` and each channel's
+/// sensor within its prior (`sensors` overriding the kinds' priors).
+pub fn plan(
+    rec: &Recording,
+    base: &Params,
+    calibrate: &[String],
+    sensors: &Overrides,
+) -> Result<Plan, DiagnosisError> {
+    let sensor_priors = priors(rec, sensors)?;
     let mut names: Vec<&'static str> = Vec::new();
     for n in calibrate {
         let name = calibratable(n.trim())
@@ -229,14 +321,7 @@ pub fn plan(rec: &Recording, base: &Params, calibrate: &[String]) -> Result<Plan
         .iter()
         .map(|&k| wear_spec(k, value_of(base, k)))
         .collect();
-    let m2 = base.m2;
-    specs.push(Spec::param(
-        "payload.mass",
-        base.payload_mass,
-        -0.45 * m2,
-        2.0 * m2,
-        Transform::Linear(0.1 * m2),
-    ));
+    specs.push(payload_spec(base));
     if rec.has_actuator {
         let g0 = base.actuator_gain;
         let span = 50.0 * g0.abs().max(1.0);
@@ -257,26 +342,14 @@ pub fn plan(rec: &Recording, base: &Params, calibrate: &[String]) -> Result<Plan
         ));
     }
     specs.extend(names.iter().map(|&n| calibrate_spec(n, base)));
-    for i in 0..rec.channels.len() {
-        specs.push(Spec {
-            target: Target::Gain(i),
-            initial: 1.0,
-            lower: 0.5,
-            upper: 2.0,
-            transform: Transform::Linear(0.1),
-        });
-        specs.push(Spec {
-            target: Target::Delay(i),
-            initial: 0.0,
-            lower: -0.03,
-            upper: 0.03,
-            transform: Transform::Linear(0.005),
-        });
+    for (i, prior) in sensor_priors.iter().enumerate() {
+        specs.extend(prior.specs(i, rec.rate_hz));
     }
     Ok(Plan {
         specs,
         not_identifiable,
         held,
+        priors: sensor_priors,
     })
 }
 
@@ -325,19 +398,44 @@ fn hold_rank(name: &str) -> usize {
         .unwrap_or(HOLD_FIRST.len() + usize::from(by_name(name).is_none()))
 }
 
-/// Calibrates `base` on the fit samples `part` of `data` (see the module documentation).
+/// Calibrates `base` on the fit samples `part` of `data` (see the module documentation), the
+/// sensors starting ideal.
 pub fn calibrate(
     data: &Data,
     part: Part,
     base: &Params,
     calibrate: &[String],
+    sensors: &Overrides,
+) -> Result<Calibration, DiagnosisError> {
+    calibrate_from(data, part, base, calibrate, sensors, None)
+}
+
+/// [`calibrate`] with the sensors' gains and delays starting at `start` (a calibration before).
+pub fn calibrate_from(
+    data: &Data,
+    part: Part,
+    base: &Params,
+    calibrate: &[String],
+    sensors: &Overrides,
+    start: Option<&Sensors>,
 ) -> Result<Calibration, DiagnosisError> {
     let rec = data.rec;
     let Plan {
         mut specs,
         mut not_identifiable,
         mut held,
-    } = plan(rec, base, calibrate)?;
+        priors,
+    } = plan(rec, base, calibrate, sensors)?;
+    if let Some(start) = start {
+        for s in &mut specs {
+            let value = match s.target {
+                Target::Gain(i) => start.gain[i],
+                Target::Delay(i) => start.delay_s[i],
+                Target::Param(_) => continue,
+            };
+            s.initial = value.clamp(s.lower, s.upper);
+        }
+    }
     let failed = || {
         DiagnosisError::Model(format!(
             "{}: calibrating the model failed (it cannot be simulated with the recorded road)",
@@ -458,8 +556,205 @@ pub fn calibrate(
         not_identifiable,
         held,
         specs,
+        priors,
         fit: result,
+        escalated: None,
     })
+}
+
+/// The base rates the tool calibrates itself when the manual looks off (diagnosis.md,
+/// "Escalation"): the wheel mass and the spring's, the damper's and the tire's rates. The sprung
+/// mass is calibrated through the payload and the actuator whenever its command is recorded, as
+/// always.
+pub const ESCALATED: [&str; 5] = ["m1", "spring.c1", "damper.x2", "damper.x3", "tire.c3"];
+/// A wear factor above this is a part better than new: not wear, a manual that is off.
+pub const MAX_PHYSICAL_WEAR: f64 = 1.2;
+/// A wear factor below this is a part that no longer works (the wear law reaches 0.4 for a tire
+/// at 400 000 km, a damper 0.66): not wear either.
+pub const MIN_PHYSICAL_WEAR: f64 = 0.3;
+/// A payload below this share of `m2` (a body a third lighter than its manual says) is a wrong
+/// manual, not a lighter load.
+pub const MIN_PHYSICAL_PAYLOAD_SHARE: f64 = -0.3;
+
+/// Why and how the calibration went beyond the wear: the base rates it calibrated itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Escalation {
+    /// What the wear-only calibration said of the baseline, one reason each.
+    pub reasons: Vec<String>,
+    /// The base parameters calibrated besides the engineer's `--calibrate`.
+    pub parameters: Vec<&'static str>,
+    /// Set when the findings explain what had driven the wear out of its range, so the final
+    /// model is the baseline's rates with the wear factors after all ([`wear_instead`]): why.
+    pub withdrawn: Option<String>,
+}
+
+/// A wheel mass within this share of the baseline's is the manual's (it has no wear factor).
+pub const SAME_WHEEL_MASS: f64 = 0.1;
+/// The damper's compression and rebound slopes moved alike (one wear factor scales both):
+/// their ratios to the baseline's within this share of each other.
+pub const SAME_DAMPER_RATIO: f64 = 0.15;
+
+/// After the search for physics, for an escalated calibration: when the final model's escalated
+/// rates are the baseline's within the wear law's physical range ([`MIN_PHYSICAL_WEAR`] to
+/// [`MAX_PHYSICAL_WEAR`], the wheel mass within [`SAME_WHEEL_MASS`], the damper's two slopes
+/// moved alike), the wear-only calibration left its range because of physics the findings now
+/// model (a truck's friction taken for damping), not a manual that is off. Returns the start of
+/// the same fit with the wear factors instead of those rates: the parameters (the baseline's
+/// rates, the wear factors at the rates' ratios) and the free variables; `None` otherwise.
+pub fn wear_instead(
+    baseline: &Params,
+    escalated: &Params,
+    specs: &[Spec],
+    parameters: &[&'static str],
+) -> Option<(Params, Vec<Spec>)> {
+    let ratio = |name: &str| {
+        let b = value_of(baseline, name);
+        (b > 0.0).then(|| value_of(escalated, name) / b)
+    };
+    let in_range = |r: f64| (MIN_PHYSICAL_WEAR..=MAX_PHYSICAL_WEAR).contains(&r);
+    let mut p = escalated.clone();
+    for &name in parameters {
+        let r = ratio(name)?;
+        match name {
+            "m1" if (r - 1.0).abs() > SAME_WHEEL_MASS => return None,
+            "spring.c1" | "tire.c3" | "damper.x2" | "damper.x3" if !in_range(r) => return None,
+            _ => {}
+        }
+    }
+    let (r1, r3) = (ratio("spring.c1")?, ratio("tire.c3")?);
+    let (r2c, r2r) = (ratio("damper.x2")?, ratio("damper.x3")?);
+    if (r2c / r2r - 1.0).abs() > SAME_DAMPER_RATIO {
+        return None;
+    }
+    for &name in parameters {
+        crate::variables::set_parameter(&mut p, name, value_of(baseline, name)).ok()?;
+    }
+    p.k1 = baseline.k1 * r1;
+    p.k2 = baseline.k2 * (r2c * r2r).sqrt();
+    p.k3 = baseline.k3 * r3;
+    let mut free: Vec<Spec> = ["degradation.k1", "degradation.k2", "degradation.k3"]
+        .iter()
+        .map(|&k| wear_spec(k, value_of(&p, k)))
+        .collect();
+    free.extend(
+        specs
+            .iter()
+            .filter(|s| !matches!(s.target, Target::Param(n) if parameters.contains(&n)))
+            .cloned(),
+    );
+    Some((p, free))
+}
+
+/// Why the calibration `c` says the baseline is off, one reason per estimate: a wear factor
+/// outside [[`MIN_PHYSICAL_WEAR`], [`MAX_PHYSICAL_WEAR`]] or at a bound, a payload below
+/// [`MIN_PHYSICAL_PAYLOAD_SHARE`] of the body or at a bound, a calibrated parameter at a bound
+/// (an actuator lag at its lower bound is a lag of zero, not a sign). Empty if none.
+pub fn escalation_reasons(c: &Calibration) -> Vec<String> {
+    c.estimates
+        .iter()
+        .filter(|e| by_name(&e.name).is_some())
+        .filter_map(|e| {
+            let bound = match e.at_bound {
+                Some(Bound::Lower) => Some(("lower", e.lower)),
+                Some(Bound::Upper) => Some(("upper", e.upper)),
+                None => None,
+            };
+            if e.name.starts_with("degradation.") && e.value > MAX_PHYSICAL_WEAR {
+                return Some(format!(
+                    "{} = {:.3}: above {MAX_PHYSICAL_WEAR}, a part better than new",
+                    e.name, e.value
+                ));
+            }
+            if e.name.starts_with("degradation.") && e.value < MIN_PHYSICAL_WEAR {
+                return Some(format!(
+                    "{} = {:.3}: below {MIN_PHYSICAL_WEAR}, a part that no longer works",
+                    e.name, e.value
+                ));
+            }
+            if e.name == "payload.mass" && e.value < MIN_PHYSICAL_PAYLOAD_SHARE * c.params.m2 {
+                return Some(format!(
+                    "payload.mass = {} kg: a body {:.0} % lighter than the baseline's m2",
+                    super::report::round6(e.value),
+                    -100.0 * e.value / c.params.m2
+                ));
+            }
+            if e.name == "actuator.lag" && e.at_bound == Some(Bound::Lower) {
+                return None;
+            }
+            bound.map(|(side, value)| {
+                format!(
+                    "{} at its {side} bound {}",
+                    e.name,
+                    super::report::round6(value)
+                )
+            })
+        })
+        .collect()
+}
+
+/// The start of the escalated calibration: the calibrated model `c` of `base` with its wear
+/// folded into the rates the factors scale and the factors back at the baseline's, so that the
+/// escalated fit starts where the wear-only one ended; the payload back at the baseline's (the
+/// body mass is weighed: it is what the scale is held at when nothing else sets it).
+pub fn folded(base: &Params, c: &Calibration) -> Params {
+    let mut p = c.params.clone();
+    let ratio = |k: f64, k0: f64| if k0 != 0.0 { k / k0 } else { 1.0 };
+    let (f1, f2, f3) = (
+        ratio(p.k1, base.k1),
+        ratio(p.k2, base.k2),
+        ratio(p.k3, base.k3),
+    );
+    p.c1 *= f1;
+    p.c2 *= f1;
+    for x in [&mut p.x1, &mut p.x2, &mut p.x3, &mut p.x4] {
+        *x *= f2;
+    }
+    for c in [&mut p.c3, &mut p.c4, &mut p.c5] {
+        *c *= f3;
+    }
+    p.k1 = base.k1;
+    p.k2 = base.k2;
+    p.k3 = base.k3;
+    p.payload_mass = base.payload_mass;
+    p
+}
+
+/// The calibration of `base` on the fit data, escalated ([`ESCALATED`]) when the wear-only one
+/// says the baseline is off ([`escalation_reasons`]) and some base rate is not yet calibrated.
+pub fn calibrate_escalating(
+    data: &Data,
+    base: &Params,
+    requested: &[String],
+    sensors: &Overrides,
+) -> Result<Calibration, DiagnosisError> {
+    let first = calibrate(data, Part::Fit, base, requested, sensors)?;
+    let reasons = escalation_reasons(&first);
+    let named: Vec<&str> = requested.iter().map(|n| n.trim()).collect();
+    let parameters: Vec<&'static str> = ESCALATED
+        .iter()
+        .copied()
+        .filter(|n| !named.contains(n))
+        .collect();
+    if reasons.is_empty() || parameters.is_empty() {
+        return Ok(first);
+    }
+    let mut names: Vec<String> = requested.to_vec();
+    names.extend(parameters.iter().map(|n| n.to_string()));
+    let start = folded(base, &first);
+    let mut escalated = calibrate_from(
+        data,
+        Part::Fit,
+        &start,
+        &names,
+        sensors,
+        Some(&first.sensors),
+    )?;
+    escalated.escalated = Some(Escalation {
+        reasons,
+        parameters,
+        withdrawn: None,
+    });
+    Ok(escalated)
 }
 
 #[cfg(test)]
@@ -502,7 +797,7 @@ mod tests {
             other: None,
             split: Split::new(&rec, 0.3).unwrap(),
         };
-        let c = calibrate(&data, Part::Fit, &baseline(), &[]).unwrap();
+        let c = calibrate(&data, Part::Fit, &baseline(), &[], &Overrides::default()).unwrap();
         let summary = format!("{:#?}\n{:?}", c.estimates, c.not_identifiable);
         assert!((c.params.k2 - 0.83).abs() < 0.03, "{summary}");
         assert!((c.params.payload_mass + 40.0).abs() < 5.0, "{summary}");
@@ -531,7 +826,7 @@ mod tests {
             other: None,
             split: Split::new(&rec, 0.3).unwrap(),
         };
-        let c = calibrate(&data, Part::Fit, &baseline(), &[]).unwrap();
+        let c = calibrate(&data, Part::Fit, &baseline(), &[], &Overrides::default()).unwrap();
         let summary = format!("{:#?}\n{:?}", c.estimates, c.not_identifiable);
         assert!((c.params.actuator_gain + 2.5).abs() < 0.1, "{summary}");
         assert!((c.params.actuator_lag - 0.02).abs() < 0.003, "{summary}");
@@ -540,7 +835,13 @@ mod tests {
     #[test]
     fn a_parameter_a_wear_factor_scales_is_named_and_the_factor_held() {
         let rec = Setup::car(Params::plausible(), 20.0, 100.0, 0.02, 5).record();
-        let p = plan(&rec, &Params::plausible(), &["tire.c3".into(), "m2".into()]).unwrap();
+        let p = plan(
+            &rec,
+            &Params::plausible(),
+            &["tire.c3".into(), "m2".into()],
+            &Overrides::default(),
+        )
+        .unwrap();
         let names: Vec<String> = p.specs.iter().map(|s| s.name(&rec)).collect();
         assert!(names.contains(&"tire.c3".to_string()));
         assert!(!names.contains(&"degradation.k3".to_string()), "{names:?}");
@@ -553,13 +854,23 @@ mod tests {
             .not_identifiable
             .iter()
             .any(|n| n.starts_with("m2 with payload.mass")));
-        let e = plan(&rec, &Params::plausible(), &["solver.step".into()])
-            .err()
-            .unwrap();
+        let e = plan(
+            &rec,
+            &Params::plausible(),
+            &["solver.step".into()],
+            &Overrides::default(),
+        )
+        .err()
+        .unwrap();
         assert!(e.to_string().contains("solver.step"), "{e}");
-        let e = plan(&rec, &Params::plausible(), &["spring.c9".into()])
-            .err()
-            .unwrap();
+        let e = plan(
+            &rec,
+            &Params::plausible(),
+            &["spring.c9".into()],
+            &Overrides::default(),
+        )
+        .err()
+        .unwrap();
         assert!(
             e.to_string().contains("unknown parameter 'spring.c9'"),
             "{e}"
@@ -613,7 +924,7 @@ mod tests {
             .iter()
             .map(|s| s.to_string())
             .collect();
-        let c = calibrate(&data, Part::Fit, &manual, &names).unwrap();
+        let c = calibrate(&data, Part::Fit, &manual, &names, &Overrides::default()).unwrap();
         let summary = format!("{:#?}\n{:#?}", c.estimates, c.not_identifiable);
         assert!(c.held.iter().any(|h| h.name == "payload.mass"), "{summary}");
         assert!(

@@ -1,5 +1,6 @@
 //! `qcar diagnose RECORDING.csv [--baseline PARAMS.json] [--validation-fraction F]
-//! [--validate-with OTHER.csv] [--calibrate NAME,...] [--out DIR]`.
+//! [--validate-with OTHER.csv] [--calibrate NAME,...] [--sensor-gain CHANNEL=PRIOR]...
+//! [--sensor-delay CHANNEL=PRIOR]... [--out DIR]`.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -7,7 +8,7 @@ use std::time::Instant;
 use crate::model::Params;
 use crate::paramfile;
 
-use super::{diagnose, recording, report, Options};
+use super::{diagnose, priors, recording, report, Options};
 
 /// Diagnose the mismatch between a recording and the model (../shared/spec/diagnosis.md).
 #[derive(clap::Args, Debug)]
@@ -26,6 +27,12 @@ pub struct DiagnoseArgs {
     /// Baseline parameters to calibrate besides wear, payload, actuator and sensors, comma-separated FMI names (e.g. m1,spring.c1,tire.c3,damper.x2,damper.x3).
     #[arg(long, value_delimiter = ',')]
     pub calibrate: Vec<String>,
+    /// A channel's sensor gain: CHANNEL=free, fixed, or a tolerance such as 0.05 or 5% (repeatable). Without it: accelerometers within ±10 %, susp_travel within ±5 %, encoders (body_pos, wheel_pos) fixed at 1.
+    #[arg(long = "sensor-gain", value_name = "CHANNEL=PRIOR")]
+    pub sensor_gain: Vec<String>,
+    /// A channel's sensor delay against the road: CHANNEL=free (±50 ms), fixed (0), or a number of samples (repeatable). Without it: within ±3 samples.
+    #[arg(long = "sensor-delay", value_name = "CHANNEL=PRIOR")]
+    pub sensor_delay: Vec<String>,
     /// Output directory (diagnosis.json, report.md, plots, improved.json, signals.csv).
     #[arg(long, default_value = "diagnosis")]
     pub out: PathBuf,
@@ -43,7 +50,24 @@ impl DiagnoseArgs {
             Some(path) => Some(recording::read(path)?),
             None => None,
         };
+        let invalid = |e: String| super::DiagnosisError::Input(e);
+        let sensors = priors::Overrides {
+            gain: self
+                .sensor_gain
+                .iter()
+                .map(|a| priors::parse_gain(a))
+                .collect::<Result<_, _>>()
+                .map_err(invalid)?,
+            delay: self
+                .sensor_delay
+                .iter()
+                .map(|a| priors::parse_delay(a))
+                .collect::<Result<_, _>>()
+                .map_err(invalid)?,
+            measured_delay: vec![],
+        };
         let options = Options {
+            sensors,
             validation_fraction: self.validation_fraction,
             calibrate: self
                 .calibrate
@@ -53,7 +77,12 @@ impl DiagnoseArgs {
                 .collect(),
         };
         let d = diagnose(&rec, other.as_ref(), &baseline, &options)?;
-        let files = report::render(&rec, other.as_ref(), &d, start.elapsed().as_secs_f64())?;
+        let files = report::render(
+            &d.recording,
+            d.other.as_ref(),
+            &d,
+            start.elapsed().as_secs_f64(),
+        )?;
         report::write(&self.out, &files)?;
         print!("{}", summary(&d, &self.out, start.elapsed().as_secs_f64()));
         Ok(())
@@ -72,15 +101,29 @@ fn nrmse(c: &super::compare::Comparison) -> String {
 pub fn summary(d: &super::Diagnosis, out: &std::path::Path, elapsed: f64) -> String {
     let w = &d.calibrated.params;
     let mut s = format!(
-        "validation NRMSE: baseline {}; calibrated (k1 {:.3}, k2 {:.3}, k3 {:.3}, payload {:.1} kg) {}; improved {}\n",
+        "validation NRMSE, model alone (improved.json on the recorded road between its samples): improved {}; baseline {}; calibrated (k1 {:.3}, k2 {:.3}, k3 {:.3}, payload {:.1} kg) {}\n",
+        nrmse(&d.improved_alone),
         nrmse(&d.baseline),
         w.k1,
         w.k2,
         w.k3,
         w.payload_mass,
-        nrmse(&d.calibrated),
-        nrmse(&d.improved)
+        nrmse(&d.calibrated_alone),
     );
+    s.push_str(&format!(
+        "validation NRMSE through the calibrated sensors: improved {}; calibrated {}\n",
+        nrmse(&d.improved),
+        nrmse(&d.calibrated)
+    ));
+    if let Some(held) = &d.improved_held {
+        s.push_str(&format!(
+            "improved.json with the recorded samples held over each interval (qcar simulate, an FMU stepping at the recording's rate): {}\n",
+            held.iter()
+                .map(|(c, e)| format!("{} {:.3}", c.name(), e))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
     let bounded: Vec<&str> = d
         .improved_estimates
         .iter()
@@ -90,11 +133,30 @@ pub fn summary(d: &super::Diagnosis, out: &std::path::Path, elapsed: f64) -> Str
     if !bounded.is_empty() {
         s.push_str(&format!("at a bound: {}\n", bounded.join(", ")));
     }
+    if let Some(e) = &d.calibration.escalated {
+        s.push_str(&format!(
+            "escalated: the baseline looked off ({}); calibrated {} itself before the search for physics\n",
+            e.reasons.join("; "),
+            e.parameters.join(", ")
+        ));
+        if let Some(w) = &e.withdrawn {
+            s.push_str(&format!("escalation withdrawn: {w}\n"));
+        }
+    }
     for n in &d.calibration.not_identifiable {
         s.push_str(&format!("not identifiable: {n}\n"));
     }
     if let Some(w) = &d.split.excitation_warning {
         s.push_str(&format!("warning: {w}\n"));
+    }
+    for l in &d.band_limits {
+        s.push_str(&format!(
+            "band-limited: {} (bandwidth {:.1} Hz, {}): judged below {:.1} Hz\n",
+            l.channel.name(),
+            l.bandwidth_hz,
+            l.how,
+            l.band.trusted_hz
+        ));
     }
     if d.findings().is_empty() {
         s.push_str("no finding\n");
@@ -107,8 +169,15 @@ pub fn summary(d: &super::Diagnosis, out: &std::path::Path, elapsed: f64) -> Str
             .collect::<Vec<_>>()
             .join(", ");
         s.push_str(&format!(
-            "finding: {} ({p}), validation gain {:.2}\n",
-            f.effect, f.validation_gain
+            "finding: {} ({p}), validation gain {:.2} (model alone {:.2}){}\n",
+            f.effect,
+            f.validation_gain,
+            f.validation_gain_model,
+            if f.confirmed() {
+                ", confirmed"
+            } else {
+                ", NOT CONFIRMED by the validation data (kept in improved.json as chosen)"
+            }
         ));
     }
     s.push_str(&format!(

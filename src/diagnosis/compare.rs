@@ -142,7 +142,8 @@ pub fn simulate(p: &Params, rec: &Recording, end: usize) -> Result<SimRun, Model
     };
     let model = Model::initialize(p.clone(), rec.time[0], first)?;
     let mut run = SimRun::new(&model);
-    run.substeps = substep_count(rec.dt(), p.solver_step);
+    // solver.step, or shorter where the stiffness needs it (model::stiffness).
+    run.substeps = substep_count(rec.dt(), model.prepared().substep());
     run.reserve(end);
     // Which equations run is decided once per simulation.
     let prepared = model.prepared();
@@ -388,7 +389,14 @@ pub fn predict_channel_at(
     samples: impl IntoIterator<Item = usize>,
 ) -> Vec<f64> {
     let gain = sensors.gain[i];
-    sim.delayed_at(rec, rec.channels[i].0, sensors.delay_s[i], samples)
+    let channel = rec.channels[i].0;
+    if rec.bands[i].is_some() {
+        // A band-limited channel: its prediction passes the sensor's response and the
+        // recording's own filter, which need the whole series.
+        let judged = rec.judged(i, &sim.delayed(rec, channel, sensors.delay_s[i]), true);
+        return samples.into_iter().map(|k| gain * judged[k]).collect();
+    }
+    sim.delayed_at(rec, channel, sensors.delay_s[i], samples)
         .into_iter()
         .map(|v| gain * v)
         .collect()
@@ -527,6 +535,16 @@ impl Comparison {
         })
     }
 
+    /// The same parameters seen by perfect sensors (gain 1, no delay; offsets still profiled, an
+    /// encoder's zero being arbitrary): the model alone, as its parameter file runs in an FMU.
+    pub fn alone(&self, data: &Data) -> Result<Self, ModelError> {
+        let perfect = Sensors::identity(self.sensors.gain.len());
+        if self.sensors == perfect {
+            return Ok(self.clone());
+        }
+        Self::new(&self.params, &perfect, data)
+    }
+
     /// The simulation of the fit recording.
     pub fn sim(&self) -> &SimRun {
         &self.fit.sim
@@ -602,6 +620,46 @@ impl Comparison {
             AccelSource::Derived(_) => derived_acceleration(&r, rec.rate_hz),
         })
     }
+}
+
+/// The validation NRMSE of `p` alone as `qcar simulate`, or an FMU stepping at the recording's
+/// rate, runs it: each sample of the road and the actuator command held over its interval (road
+/// velocity 0), the channels seen by perfect sensors (band-limited ones in their trusted band),
+/// offsets removed as for every figure. A held input lags the recorded one by half a sample:
+/// finer steps (or inputs interpolated between samples) reach the model-alone figure. `None` if
+/// it cannot be simulated.
+pub fn held_validation_nrmse(p: &Params, data: &Data) -> Option<Vec<(Channel, f64)>> {
+    let rec = data.validation_rec();
+    let series = crate::model::InputSeries {
+        time: rec.time.clone(),
+        inputs: (0..rec.len())
+            .map(|k| Inputs {
+                road_height: rec.road_height[k],
+                road_velocity: 0.0,
+                actuator_force: rec.actuator_force[k],
+            })
+            .collect(),
+    };
+    let run = crate::model::simulate(p, &series).ok()?;
+    let pred: Vec<Vec<f64>> = rec
+        .channels
+        .iter()
+        .enumerate()
+        .map(|(i, (c, _))| {
+            let index = output_index(*c);
+            let values: Vec<f64> = run.outputs.iter().map(|o| o.values()[index]).collect();
+            rec.judged(i, &values, true)
+        })
+        .collect();
+    let validation: Vec<usize> = data.split.validation().collect();
+    // Offsets as Comparison::new takes them: a second file's from its own validation samples.
+    let offset_indices = if data.other.is_some() {
+        validation.clone()
+    } else {
+        data.split.indices(Part::Fit)
+    };
+    let offsets = offsets(rec, &pred, &offset_indices);
+    Some(nrmse_over(rec, &pred, &offsets, &validation))
 }
 
 pub fn mean(x: &[f64]) -> f64 {

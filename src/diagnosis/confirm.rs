@@ -43,6 +43,10 @@ pub const MIN_SELECTION_REDUCTION: f64 = 0.1;
 /// Levenberg-Marquardt iterations per candidate refit.
 pub const REFIT_ITERATIONS: usize = 12;
 
+/// A finding is confirmed by the validation data when it removes at least this share of the
+/// body channel's validation NRMSE (diagnosis.md, `confirmed`).
+pub const CONFIRMING_GAIN: f64 = 0.05;
+
 /// A kept effect.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Finding {
@@ -51,8 +55,31 @@ pub struct Finding {
     pub index: usize,
     pub parameters: Vec<(&'static str, f64)>,
     pub evidence: String,
-    /// 1 - NRMSE(body, with) / NRMSE(body, without), on the validation data.
+    /// 1 - NRMSE(body, with) / NRMSE(body, without), on the validation data, through the
+    /// calibrated sensors.
     pub validation_gain: f64,
+    /// The same for the models alone (perfect sensors: as their parameter files run in an FMU).
+    pub validation_gain_model: f64,
+}
+
+impl Finding {
+    /// Whether the validation data confirm it ([`CONFIRMING_GAIN`]). An unconfirmed finding
+    /// stays in the model as it was chosen: the validation data decide nothing.
+    pub fn confirmed(&self) -> bool {
+        self.validation_gain >= CONFIRMING_GAIN
+    }
+}
+
+/// The share of the body channel's validation NRMSE that the model `with` removes from the model
+/// `without`, through their sensors and for the models alone: (`validation_gain`,
+/// `validation_gain_model`). NaN for a model that cannot be simulated alone.
+pub fn validation_gains(data: &Data, without: &Comparison, with: &Comparison) -> (f64, f64) {
+    let gain = 1.0 - with.body_validation_nrmse() / without.body_validation_nrmse();
+    let model = match (without.alone(data), with.alone(data)) {
+        (Ok(a), Ok(b)) => 1.0 - b.body_validation_nrmse() / a.body_validation_nrmse(),
+        _ => f64::NAN,
+    };
+    (gain, model)
 }
 
 /// One candidate refit and its verdict, for the report.
@@ -210,7 +237,12 @@ fn refit(
     current: &State,
     index: usize,
 ) -> Option<Refit> {
-    let effect_specs = effect.parameters(&ranked.term, ranked.coefficient, &current.params);
+    let effect_specs = effect.parameters(
+        &ranked.term,
+        ranked.coefficient,
+        &current.params,
+        data.rec.dt(),
+    );
     let free = effect_specs.len().max(1);
     let mut specs = effect_specs.clone();
     specs.extend(current.specs.iter().cloned());
@@ -284,19 +316,22 @@ fn judge_refit(
 
 /// The finding of `effect` (library index `index`) kept from the refit `r` of the model `base`.
 fn finding(
+    data: &Data,
     effect: &dyn Effect,
     index: usize,
     r: &Refit,
     base: &Comparison,
     ctx: &Context,
 ) -> Finding {
+    let (validation_gain, validation_gain_model) =
+        validation_gains(data, base, &r.state.comparison);
     Finding {
         effect: effect.name(),
         index,
         evidence: effect.evidence(&r.values, ctx),
         parameters: r.values.clone(),
-        validation_gain: 1.0
-            - r.state.comparison.body_validation_nrmse() / base.body_validation_nrmse(),
+        validation_gain,
+        validation_gain_model,
     }
 }
 
@@ -338,7 +373,7 @@ fn on_top_of_correction(
     if !trial.accepted {
         return OnTop { trial, kept: None };
     }
-    let finding = finding(effect, ranked.effect, &r, base, ctx);
+    let finding = finding(data, effect, ranked.effect, &r, base, ctx);
     OnTop {
         trial,
         kept: Some((finding, r.state)),
@@ -466,7 +501,7 @@ pub fn confirm(
             t.accepted = true;
             t.verdict = "kept".into();
         }
-        findings.push(finding(effect, chosen, &r, &current.comparison, ctx));
+        findings.push(finding(data, effect, chosen, &r, &current.comparison, ctx));
         current = r.state;
         remaining.retain(|c| c.effect != chosen && !hopeless.contains(&c.effect));
     }
@@ -475,5 +510,154 @@ pub fn confirm(
         trials,
         last: current,
         correction_at_last,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnosis::compare::Sensors;
+    use crate::diagnosis::split::Split;
+    use crate::diagnosis::synthetic::Setup;
+
+    #[test]
+    fn the_chi_square_points_leave_a_thousandth_above_them() {
+        // P(X > x) for X ~ chi-square(p), integrated here from the density (Simpson's rule), an
+        // independent check of the table.
+        fn tail(p: usize, x: f64) -> f64 {
+            let k = p as f64 / 2.0;
+            // ln Gamma(k) for k a multiple of 1/2.
+            let ln_gamma = if p.is_multiple_of(2) {
+                (1..(p / 2)).map(|i| (i as f64).ln()).sum::<f64>()
+            } else {
+                let mut g = 0.5 * std::f64::consts::PI.ln();
+                let mut a = 0.5;
+                while a < k - 1e-9 {
+                    g += a.ln();
+                    a += 1.0;
+                }
+                g
+            };
+            let density = |t: f64| ((k - 1.0) * t.ln() - 0.5 * t - k * 2f64.ln() - ln_gamma).exp();
+            let (hi, n) = (x + 200.0, 200_000);
+            let h = (hi - x) / n as f64;
+            let mut sum = density(x) + density(hi);
+            for i in 1..n {
+                sum += density(x + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+            }
+            sum * h / 3.0
+        }
+        for p in 1..=8 {
+            let q = tail(p, chi2_999(p));
+            assert!((q - 1e-3).abs() < 2e-5, "p {p}: {q}");
+        }
+    }
+
+    /// A car with strut friction `friction`, recorded: (the recording, the true parameters).
+    fn friction_case(friction: f64, seed: u64) -> (crate::diagnosis::recording::Recording, Params) {
+        let truth = Params {
+            friction_force: friction,
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        (
+            Setup::car(truth.clone(), 30.0, 100.0, 0.02, seed).record(),
+            truth,
+        )
+    }
+
+    #[test]
+    fn an_effect_that_is_there_passes_and_one_that_is_not_fails() {
+        let (rec, truth) = friction_case(60.0, 41);
+        let data = Data {
+            rec: &rec,
+            other: None,
+            split: Split::new(&rec, 0.3).unwrap(),
+        };
+        let n = rec.channels.len();
+        let without = Params {
+            friction_force: 0.0,
+            ..truth.clone()
+        };
+        let cmp = |p: &Params| Comparison::new(p, &Sensors::identity(n), &data).unwrap();
+        let (current, with) = (cmp(&without), cmp(&truth));
+        let (_, floor) = crate::diagnosis::noise::selection_noise(&data, &current);
+        let judged = |current: &Comparison, candidate: &Comparison| {
+            judge(
+                &data,
+                1,
+                current,
+                floor,
+                Candidate {
+                    effect: "strut_friction",
+                    parameters: vec![("friction.force", 60.0)],
+                    comparison: candidate,
+                    free: 1,
+                },
+            )
+        };
+        let real = judged(&current, &with);
+        assert!(real.accepted, "{real:?}");
+        assert!(real.delta_bic < -BIC_MARGIN && real.likelihood_ratio > chi2_999(1));
+        // The same friction on a car that has none makes both blocks worse.
+        let (rec, clean) = friction_case(0.0, 42);
+        let data = Data {
+            rec: &rec,
+            other: None,
+            split: Split::new(&rec, 0.3).unwrap(),
+        };
+        let cmp = |p: &Params| Comparison::new(p, &Sensors::identity(n), &data).unwrap();
+        let spurious = Params {
+            friction_force: 60.0,
+            ..clean.clone()
+        };
+        let (current, candidate) = (cmp(&clean), cmp(&spurious));
+        let (_, floor) = crate::diagnosis::noise::selection_noise(&data, &current);
+        let trial = judge(
+            &data,
+            1,
+            &current,
+            floor,
+            Candidate {
+                effect: "strut_friction",
+                parameters: vec![("friction.force", 60.0)],
+                comparison: &candidate,
+                free: 1,
+            },
+        );
+        assert!(!trial.accepted, "{trial:?}");
+        assert!(trial.verdict.contains("BIC") && trial.verdict.contains("likelihood ratio"));
+        // A change that gains less than its degrees of freedom buy by chance: a candidate equal
+        // to the current model with 8 parameters fails the likelihood-ratio test.
+        let same = judge(
+            &data,
+            1,
+            &current,
+            floor,
+            Candidate {
+                effect: "generic_correction",
+                parameters: vec![],
+                comparison: &current,
+                free: 8,
+            },
+        );
+        assert!(
+            !same.accepted && same.likelihood_ratio.abs() < 1e-9,
+            "{same:?}"
+        );
+    }
+
+    #[test]
+    fn a_finding_is_confirmed_from_a_twentieth_of_the_body_error() {
+        let f = |gain: f64| Finding {
+            effect: "strut_friction",
+            index: 0,
+            parameters: vec![],
+            evidence: String::new(),
+            validation_gain: gain,
+            validation_gain_model: gain,
+        };
+        assert!(f(0.05).confirmed() && f(0.4).confirmed());
+        assert!(!f(0.049).confirmed() && !f(-0.2).confirmed() && !f(f64::NAN).confirmed());
     }
 }

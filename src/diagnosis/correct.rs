@@ -160,13 +160,9 @@ fn select(ctx: &Context) -> Vec<(usize, f64, f64)> {
                     .iter()
                     .enumerate()
                     .map(|(i, &j)| {
-                        // back to newtons per unit term
-                        let w = if TERMS[j].suspension {
-                            ws
-                        } else {
-                            wt.unwrap_or(1.0)
-                        };
-                        let coefficient = beta[i] / w;
+                        // Rows and columns are weighted alike: the coefficient is in newtons per
+                        // unit term.
+                        let coefficient = beta[i];
                         let typical = rms(&raw[j]).max(1e-300);
                         let force = if TERMS[j].suspension {
                             rms(&ctx.susp_residual)
@@ -210,8 +206,8 @@ fn evidence(terms: &[(usize, f64)]) -> String {
 pub struct Kept {
     pub parameters: Vec<(&'static str, f64)>,
     pub evidence: String,
-    /// The body channel's validation NRMSE of the model with the correction.
-    pub validation_nrmse: f64,
+    /// The model with the correction alone (before any named effect on top of it).
+    pub corrected: super::compare::Comparison,
     /// A named effect the correction beat as a rival that still passes on top of it
     /// (`confirm`), found after the correction.
     pub on_top: Option<super::confirm::Finding>,
@@ -308,9 +304,75 @@ pub fn correct(
         Some(Kept {
             parameters: values,
             evidence: evidence(&terms),
-            validation_nrmse: state.comparison.body_validation_nrmse(),
+            corrected: state.comparison.clone(),
             on_top: None,
             state,
         }),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnosis::compare::simulate;
+    use crate::diagnosis::synthetic::{Rng, Setup};
+    use crate::model::Params;
+
+    #[test]
+    fn the_terms_a_residual_is_made_of_are_selected_with_their_coefficients() {
+        // The states of a car on a road, and a suspension residual force built here from two of
+        // the correction's terms (a cubic spring and a quadratic damper) plus white
+        // noise: the selection keeps those two and no other, with their coefficients.
+        let p = Params {
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        let rec = Setup::car(p.clone(), 30.0, 100.0, 0.0, 5).record();
+        let sim = simulate(&p, &rec, rec.len()).unwrap();
+        let range = 200..rec.len();
+        let d = |k: usize| -sim.susp_travel[k];
+        let v = |k: usize| sim.compression_rate[k];
+        let cubic = 2.0e7;
+        let quadratic = 3000.0;
+        let mut rng = Rng::new(3);
+        let susp: Vec<f64> = range
+            .clone()
+            .map(|k| cubic * d(k).powi(3) + quadratic * v(k) * v(k).abs() + 5.0 * rng.normal())
+            .collect();
+        let ctx = Context {
+            params: &p,
+            sim: &sim,
+            range: range.clone(),
+            susp_residual: susp,
+            tire_residual: None,
+            tire_force_estimate: None,
+            dt: rec.dt(),
+        };
+        let chosen = select(&ctx);
+        let names: Vec<&str> = chosen.iter().map(|(j, _, _)| TERMS[*j].name).collect();
+        assert_eq!(
+            names,
+            ["correction.susp_d3", "correction.susp_v2"],
+            "{chosen:?}"
+        );
+        for ((_, coefficient, scale), truth) in chosen.iter().zip([cubic, quadratic]) {
+            assert!(
+                (coefficient - truth).abs() < 0.1 * truth,
+                "{coefficient} {truth}"
+            );
+            assert!(*scale >= coefficient.abs());
+        }
+        // No tire residual: no tire term can be chosen, and the evidence names the suspension.
+        let text = evidence(&chosen.iter().map(|(j, c, _)| (*j, *c)).collect::<Vec<_>>());
+        assert!(
+            text.contains("d^3") && text.contains("suspension") && !text.contains("tire force")
+        );
+        // White noise alone supports no term.
+        let noise: Vec<f64> = range.clone().map(|_| 5.0 * rng.normal()).collect();
+        let quiet = Context {
+            susp_residual: noise,
+            ..ctx
+        };
+        assert!(select(&quiet).is_empty());
+    }
 }

@@ -252,6 +252,9 @@ pub struct FitResult {
     pub evaluations: usize,
     /// Damped steps simulated that did not lower the cost.
     pub rejected: usize,
+    /// Damped steps simulated ahead, beside the step tried before them, by an idle thread of the
+    /// pool (0 when none was idle: then each is simulated after its predecessor, if needed).
+    pub ahead: usize,
     /// Standard errors of `x` (NaN where the information matrix is singular).
     pub sd: Vec<f64>,
     /// The bound each estimate ended at, if any.
@@ -349,6 +352,7 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
     let mut cost = cost_of(&r);
     let mut evaluations = 1;
     let mut rejected = 0;
+    let mut ahead = 0;
     let mut lambda = 1e-3;
     let mut iterations = 0;
     let mut jac = DMatrix::<f64>::zeros(r.len(), m);
@@ -426,22 +430,26 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
             let (outcome, speculated) = match known.take() {
                 Some(outcome) => (outcome, None),
                 None => {
-                    let accepted = AtomicBool::new(false);
-                    rayon::join(
+                    let (accepted, done) = (AtomicBool::new(false), AtomicBool::new(false));
+                    let (outcome, speculated) = rayon::join(
                         || {
                             let outcome = evaluate(&current.u);
                             accepted.store(outcome.is_some(), Ordering::Release);
+                            done.store(true, Ordering::Release);
                             outcome
                         },
                         // Not stolen by an idle thread, this runs after the current step on the
                         // same thread, and only if that step was rejected.
                         || match &following {
                             Step::Trial(t) if !accepted.load(Ordering::Acquire) => {
-                                Some(evaluate(&t.u))
+                                let beside = !done.load(Ordering::Acquire);
+                                Some((evaluate(&t.u), beside))
                             }
                             _ => None,
                         },
-                    )
+                    );
+                    ahead += usize::from(speculated.as_ref().is_some_and(|s| s.1));
+                    (outcome, speculated.map(|s| s.0))
                 }
             };
             evaluations += 1;
@@ -506,6 +514,7 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
         iterations,
         evaluations,
         rejected,
+        ahead,
         sd,
         at_bound,
         jacobian: jac,
@@ -779,7 +788,9 @@ mod tests {
         ];
         let rec = setup.record();
         let split = Split::new(&rec, 0.3).unwrap();
-        let specs = plan(&rec, &fast_base(), &[]).unwrap().specs;
+        let specs = plan(&rec, &fast_base(), &[], &Default::default())
+            .unwrap()
+            .specs;
         let problem = problem_on_fit(&rec, &split, specs);
         let ended = fit(&problem, 30).unwrap();
         // The reference runs on until the cost stops moving (a relative gain below 1e-9).
@@ -813,7 +824,7 @@ mod tests {
             base.bump_stop_stiffness, 0.0,
             "the stop must exert no force"
         );
-        let specs = plan(&rec, &base, &[]).unwrap().specs;
+        let specs = plan(&rec, &base, &[], &Default::default()).unwrap().specs;
         let problem = |specs: Vec<Spec>| problem_on_fit(&rec, &split, specs);
         let reference = fit(&problem(specs.clone()), 30).unwrap();
         // The gap of a stop without stiffness: a Jacobian column of exact zeros.
@@ -847,7 +858,9 @@ mod tests {
         };
         let rec = Setup::car(truth, 30.0, 100.0, 0.02, 3).record();
         let split = Split::new(&rec, 0.3).unwrap();
-        let mut specs = plan(&rec, &fast_base(), &[]).unwrap().specs;
+        let mut specs = plan(&rec, &fast_base(), &[], &Default::default())
+            .unwrap()
+            .specs;
         specs.push(Spec::param(
             "friction.force",
             5.0,
@@ -867,12 +880,16 @@ mod tests {
         let (in_turn, beside) = (on_threads(1), on_threads(2));
         let brief = |f: &FitResult| {
             format!(
-                "x {:?} cost {} iterations {} evaluations {} rejected {}",
-                f.x, f.cost, f.iterations, f.evaluations, f.rejected
+                "x {:?} cost {} iterations {} evaluations {} rejected {} ahead {}",
+                f.x, f.cost, f.iterations, f.evaluations, f.rejected, f.ahead
             )
         };
         let summary = format!("{}\n{}", brief(&in_turn), brief(&beside));
         assert!(in_turn.rejected > 0, "no step was rejected: {summary}");
+        // With a thread idle the steps were simulated ahead, beside the one tried before them;
+        // with one thread never.
+        assert_eq!(in_turn.ahead, 0, "{summary}");
+        assert!(beside.ahead > 0, "no step was simulated ahead: {summary}");
         assert_eq!(in_turn.x, beside.x, "{summary}");
         assert_eq!(in_turn.cost, beside.cost, "{summary}");
         assert_eq!(in_turn.evaluations, beside.evaluations, "{summary}");

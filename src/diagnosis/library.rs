@@ -73,8 +73,9 @@ pub trait Effect: Sync {
     /// Regressor terms (several variants when a nonlinear parameter is gridded); empty when the
     /// effect cannot act on this recording.
     fn terms(&self, ctx: &Context) -> Vec<Term>;
-    /// The free parameters of the refit for the chosen `term` and its regression coefficient.
-    fn parameters(&self, term: &Term, coefficient: f64, p: &Params) -> Vec<Spec>;
+    /// The free parameters of the refit for the chosen `term` and its regression coefficient,
+    /// on the model `p` and a recording sampled every `dt` seconds.
+    fn parameters(&self, term: &Term, coefficient: f64, p: &Params, dt: f64) -> Vec<Spec>;
     /// Parameters switched on at fixed values.
     fn fixed(&self) -> Vec<(&'static str, f64)> {
         vec![]
@@ -89,6 +90,10 @@ pub trait Effect: Sync {
         None
     }
 }
+
+/// Most a strut's dry friction may be, as a share of the body's weight: a car's strut has 1 to
+/// 4 %, a truck's leaf spring up to a tenth; beyond a fifth the suspension is seized.
+pub const FRICTION_MAX_SHARE: f64 = 0.2;
 
 /// Most of the fit samples a bump stop may act on: beyond, it is part of the spring's law.
 pub const BUMP_STOP_MAX_SHARE: f64 = 0.1;
@@ -120,11 +125,11 @@ impl Effect for StrutFriction {
             variant: None,
         }]
     }
-    fn parameters(&self, _term: &Term, coefficient: f64, p: &Params) -> Vec<Spec> {
-        // Dry friction up to 12 % of the body's weight (RK4 at 1 ms stays stable to about 300 N
-        // on the car, see model.md).
+    fn parameters(&self, _term: &Term, coefficient: f64, p: &Params, _dt: f64) -> Vec<Spec> {
+        // Dry friction up to a share of the body's weight; the integrator takes the substeps
+        // its stiffness needs (model::stiffness), so no step size caps it.
         let weight = p.sprung_mass() * p.gravity;
-        let upper = (0.12 * weight).min(280.0);
+        let upper = FRICTION_MAX_SHARE * weight;
         vec![Spec::param(
             "friction.force",
             coefficient.clamp(0.002 * weight, 0.9 * upper),
@@ -216,7 +221,7 @@ impl Effect for BumpStop {
             })
             .collect()
     }
-    fn parameters(&self, term: &Term, coefficient: f64, p: &Params) -> Vec<Spec> {
+    fn parameters(&self, term: &Term, coefficient: f64, p: &Params, _dt: f64) -> Vec<Spec> {
         let gap = term.variant.unwrap_or(0.05);
         let spring = p.k1 * p.c1;
         let k = coefficient.clamp(0.2 * spring, 100.0 * spring);
@@ -287,7 +292,7 @@ impl Effect for TireLiftOff {
             variant: None,
         }]
     }
-    fn parameters(&self, _term: &Term, _coefficient: f64, _p: &Params) -> Vec<Spec> {
+    fn parameters(&self, _term: &Term, _coefficient: f64, _p: &Params, _dt: f64) -> Vec<Spec> {
         vec![]
     }
     fn fixed(&self) -> Vec<(&'static str, f64)> {
@@ -326,7 +331,7 @@ impl Effect for TireDamping {
             variant: None,
         }]
     }
-    fn parameters(&self, _term: &Term, coefficient: f64, p: &Params) -> Vec<Spec> {
+    fn parameters(&self, _term: &Term, coefficient: f64, p: &Params, _dt: f64) -> Vec<Spec> {
         // In units of the wheel's critical damping on the tire, 2 sqrt(kt m1).
         let critical = 2.0 * (p.k3 * p.c3 * p.m1).max(0.0).sqrt();
         vec![Spec::param(
@@ -347,6 +352,10 @@ impl Effect for TireDamping {
         )
     }
 }
+
+/// The stiffest top mount the library fits has its corner frequency `km / (2 pi c)` at this
+/// many times the sampling rate.
+pub const MOUNT_CORNER_OVER_RATE: f64 = 2.0;
 
 /// A compliant damper top mount (`top_mount.stiffness`, the damping `top_mount.damping` at 0).
 pub struct TopMount;
@@ -391,10 +400,11 @@ impl Effect for TopMount {
             variant: None,
         }]
     }
-    fn parameters(&self, _term: &Term, coefficient: f64, p: &Params) -> Vec<Spec> {
-        // From a suspension ten times softer to RK4's limit for the mount at this solver step.
+    fn parameters(&self, _term: &Term, coefficient: f64, p: &Params, dt: f64) -> Vec<Spec> {
+        // From a suspension ten times softer to a mount whose corner frequency km / (2 pi c) is
+        // twice the sampling rate: stiffer, the recording cannot tell it from a rigid one.
         let damping = p.k2 * (p.x5 - p.x6.abs()) * p.x2.min(p.x3);
-        let stiffest = 0.95 * crate::model::params::MOUNT_STABILITY * damping / p.solver_step;
+        let stiffest = MOUNT_CORNER_OVER_RATE * 2.0 * std::f64::consts::PI * damping / dt;
         let softest = (0.1 * p.k1 * p.c1).min(0.1 * stiffest);
         let start = if coefficient > 0.0 {
             (1.0 / coefficient).clamp(2.0 * softest, 0.5 * stiffest)
@@ -414,7 +424,7 @@ impl Effect for TopMount {
     }
     fn implausible(&self, values: &[(&'static str, f64)], ctx: &Context) -> Option<String> {
         let km = value(values, "top_mount.stiffness");
-        let stiffest = self.parameters(&Term::default(), 0.0, ctx.params)[0].upper;
+        let stiffest = self.parameters(&Term::default(), 0.0, ctx.params, ctx.dt)[0].upper;
         (km >= 0.99 * stiffest).then(|| {
             format!(
                 "the mount's stiffness ends at its stiffest ({:.0} kN/m): a rigid mount",

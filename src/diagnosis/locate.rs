@@ -284,7 +284,9 @@ pub fn frfs(rec: &Recording, cmp: &Comparison, split: &Split) -> Option<(Frf, Fr
 /// Where a model still disagrees with the recording.
 pub fn locate(data: &Data, cmp: &Comparison) -> Mismatch {
     let (rec, split) = (data.rec, &data.split);
-    let f_max = (0.4 * rec.rate_hz).min(30.0);
+    let f_max = (0.4 * rec.rate_hz)
+        .min(30.0)
+        .min(rec.trusted_hz(rec.body()).unwrap_or(f64::INFINITY));
     let (frequency_bands_hz, delay_s) = frfs(rec, cmp, split)
         .map(|(m, s)| {
             let delay = delay_nuisance(&m, &s, f_max);

@@ -16,6 +16,7 @@
 //! - [`confirm`]: refits with each candidate switched on, judged on the selection blocks;
 //! - [`report`]: diagnosis.json, report.md with plots, improved.json; [`cli`]: the command.
 
+pub mod bandwidth;
 pub mod calibrate;
 pub mod cli;
 pub mod compare;
@@ -26,6 +27,7 @@ pub mod library;
 pub mod locate;
 pub mod noise;
 pub mod plot;
+pub mod priors;
 pub mod rank;
 pub mod recording;
 pub mod report;
@@ -66,6 +68,8 @@ pub struct Options {
     pub validation_fraction: f64,
     /// Baseline parameters to calibrate besides the wear, payload, actuator and sensors.
     pub calibrate: Vec<String>,
+    /// Per-channel overrides of the sensors' priors (`--sensor-gain`, `--sensor-delay`).
+    pub sensors: priors::Overrides,
 }
 
 impl Default for Options {
@@ -73,6 +77,7 @@ impl Default for Options {
         Self {
             validation_fraction: 0.3,
             calibrate: vec![],
+            sensors: priors::Overrides::default(),
         }
     }
 }
@@ -80,16 +85,29 @@ impl Default for Options {
 /// Everything the report needs.
 pub struct Diagnosis {
     pub split: Split,
+    /// The channels narrower than the recording's band, judged in their trusted band.
+    pub band_limits: Vec<bandwidth::BandLimit>,
+    /// The recording as judged (band-limited channels low-passed to their trusted band) and the
+    /// validation recording likewise: what every figure of the diagnosis compares with.
+    pub recording: Recording,
+    pub other: Option<Recording>,
     /// The baseline exactly as given (perfect sensors, offsets removed).
     pub baseline: Comparison,
     /// Wear and calibration, no findings: the `degradation` stage.
     pub calibrated: Comparison,
+    /// The same model alone, seen by perfect sensors (what its parameter file predicts in an FMU).
+    pub calibrated_alone: Comparison,
     pub calibration: Calibration,
     /// Candidates by evidence, with their library names.
     pub ranking: Vec<(&'static str, Ranked)>,
     pub outcome: Outcome,
     /// The final model: calibration and findings refitted together on the whole fit data.
     pub improved: Comparison,
+    /// The final model alone, seen by perfect sensors: what `improved.json` predicts in an FMU.
+    pub improved_alone: Comparison,
+    /// Its validation NRMSE with the recorded samples held over each interval, as `qcar
+    /// simulate` or an FMU stepping at the recording's rate runs it ([`compare::held_validation_nrmse`]).
+    pub improved_held: Option<Vec<(Channel, f64)>>,
     /// The final model's estimates with their standard errors.
     pub improved_estimates: Vec<Estimate>,
     /// Where the calibrated model disagrees with the recording.
@@ -201,6 +219,77 @@ fn final_findings(outcome: &Outcome, improved: &Params, ctx: &Context) -> Vec<Fi
         .collect()
 }
 
+/// The recordings as the diagnosis judges them, their split and their calibration.
+struct Judged {
+    rec: Recording,
+    other: Option<Recording>,
+    split: Split,
+    limits: Vec<bandwidth::BandLimit>,
+    calibration: Calibration,
+    calibrated: Comparison,
+}
+
+/// Finds the channels whose bandwidth is narrower than the recording's ([`bandwidth`]): first
+/// against their own mass's encoder, before any model, then against the calibrated model; each
+/// is judged in its trusted band from then on, and the calibration made on the recordings as
+/// judged.
+fn judge_and_calibrate(
+    rec: &Recording,
+    other: Option<&Recording>,
+    split: &Split,
+    baseline: &Params,
+    options: &Options,
+) -> Result<Judged, DiagnosisError> {
+    let restart = (!split.separate()).then_some(split.validation_start);
+    let judge = |limits: &[bandwidth::BandLimit]| {
+        (
+            rec.band_limited(limits, restart),
+            other.map(|o| o.band_limited(limits, None)),
+            split.guarded(bandwidth::margin(limits, rec.rate_hz), rec, other),
+        )
+    };
+    let calibrated =
+        |r: &Recording, o: Option<&Recording>, split: &Split, sensors: &priors::Overrides| {
+            let data = Data {
+                rec: r,
+                other: o,
+                split: split.clone(),
+            };
+            let c = calibrate::calibrate_escalating(&data, baseline, &options.calibrate, sensors)?;
+            let cmp = Comparison::new(&c.params, &c.sensors, &data).map_err(|e| {
+                DiagnosisError::Model(format!(
+                    "{}: the model cannot be simulated with the recorded road: {e}",
+                    rec.file
+                ))
+            })?;
+            Ok::<_, DiagnosisError>((c, cmp))
+        };
+    let mut limits = bandwidth::kinematic(rec, split.fit());
+    let mut sensors = options.sensors.clone();
+    sensors.measured_delay = limits
+        .iter()
+        .filter_map(|l| l.delay_s.map(|d| (l.channel, d)))
+        .collect();
+    let (mut judged, mut judged_other, mut guarded) = judge(&limits);
+    let (mut calibration, mut comparison) =
+        calibrated(&judged, judged_other.as_ref(), &guarded, &sensors)?;
+    let known: Vec<Channel> = limits.iter().map(|l| l.channel).collect();
+    let more = bandwidth::against_model(&judged, &comparison, guarded.fit(), &known);
+    if !more.is_empty() {
+        limits.extend(more);
+        (judged, judged_other, guarded) = judge(&limits);
+        (calibration, comparison) = calibrated(&judged, judged_other.as_ref(), &guarded, &sensors)?;
+    }
+    Ok(Judged {
+        rec: judged,
+        other: judged_other,
+        split: guarded,
+        limits,
+        calibration,
+        calibrated: comparison,
+    })
+}
+
 /// Runs the whole diagnosis of `rec` (validated on `other` if given) against `baseline`.
 pub fn diagnose(
     rec: &Recording,
@@ -215,18 +304,29 @@ pub fn diagnose(
         }
         None => Split::new(rec, options.validation_fraction)?,
     };
-    let data = Data { rec, other, split };
     let model_error = |e: crate::model::ModelError| {
         DiagnosisError::Model(format!(
             "{}: the model cannot be simulated with the recorded road: {e}",
             rec.file
         ))
     };
+    let Judged {
+        rec: judged,
+        other: judged_other,
+        split,
+        limits,
+        calibration,
+        calibrated,
+    } = judge_and_calibrate(rec, other, &split, baseline, options)?;
+    let data = Data {
+        rec: &judged,
+        other: judged_other.as_ref(),
+        split,
+    };
+    let rec = data.rec;
     let n = rec.channels.len();
     let base = Comparison::new(baseline, &Sensors::identity(n), &data).map_err(model_error)?;
-    let calibration = calibrate::calibrate(&data, Part::Fit, baseline, &options.calibrate)?;
-    let calibrated =
-        Comparison::new(&calibration.params, &calibration.sensors, &data).map_err(model_error)?;
+    let calibrated_alone = calibrated.alone(&data).map_err(model_error)?;
     let lib = library();
     let ctx = context(rec, &calibrated, &data.split);
     let ranked = rank::rank(&ctx, &lib);
@@ -274,18 +374,35 @@ pub fn diagnose(
     };
     let corrected = kept.is_some();
     if let Some(kept) = kept {
-        let gain = 1.0 - kept.validation_nrmse / outcome.last.comparison.body_validation_nrmse();
+        let (validation_gain, validation_gain_model) =
+            confirm::validation_gains(&data, &outcome.last.comparison, &kept.corrected);
         outcome.findings.push(Finding {
             effect: correct::NAME,
             index: usize::MAX,
             parameters: kept.parameters,
             evidence: kept.evidence,
-            validation_gain: gain,
+            validation_gain,
+            validation_gain_model,
         });
         outcome.findings.extend(kept.on_top);
         outcome.last = kept.state;
     }
     // The final model: everything refitted together on the whole fit data.
+    let estimates_of = |specs: &[fit::Spec], r: &fit::FitResult| -> Vec<Estimate> {
+        specs
+            .iter()
+            .enumerate()
+            .map(|(j, spec)| Estimate {
+                name: spec.name(rec),
+                value: r.x[j],
+                sd: r.sd[j],
+                at_bound: r.at_bound[j],
+                lower: spec.lower,
+                upper: spec.upper,
+            })
+            .collect()
+    };
+    let mut calibration = calibration;
     let (improved, improved_estimates) = if outcome.findings.is_empty() {
         (calibrated.clone(), calibration.estimates.clone())
     } else {
@@ -300,24 +417,67 @@ pub fn diagnose(
             calibrate::ITERATIONS,
         )
         .ok_or_else(failed)?;
-        let estimates = last
-            .specs
-            .iter()
-            .enumerate()
-            .map(|(j, spec)| Estimate {
-                name: spec.name(rec),
-                value: r.x[j],
-                sd: r.sd[j],
-                at_bound: r.at_bound[j],
-                lower: spec.lower,
-                upper: spec.upper,
-            })
-            .collect();
+        let mut best = (p, s, estimates_of(&last.specs, &r));
+        // An escalation the findings explain: the baseline's rates and the wear after all.
+        if let Some(e) = calibration.escalated.as_mut() {
+            let wear = calibrate::wear_instead(baseline, &best.0, &last.specs, &e.parameters);
+            if let Some((start, mut specs)) = wear {
+                // The wheel mass back at the baseline's sets the scale again: the payload, held
+                // while it could not, is free.
+                let payload = fit::Target::Param("payload.mass");
+                let fixed: Vec<(&'static str, f64)> = last
+                    .fixed
+                    .iter()
+                    .filter(|(n, _)| *n != "payload.mass")
+                    .copied()
+                    .collect();
+                if !specs.iter().any(|s| s.target == payload) {
+                    specs.push(calibrate::payload_spec(&start));
+                }
+                let refit = calibrate::run(
+                    &data,
+                    Part::Fit,
+                    &start,
+                    &best.1,
+                    fixed,
+                    specs.clone(),
+                    calibrate::ITERATIONS,
+                );
+                if let Some((pw, sw, rw)) = refit {
+                    let estimates = estimates_of(&specs, &rw);
+                    let physical = estimates.iter().all(|e| {
+                        !e.name.starts_with("degradation.")
+                            || (e.at_bound.is_none()
+                                && (calibrate::MIN_PHYSICAL_WEAR..=calibrate::MAX_PHYSICAL_WEAR)
+                                    .contains(&e.value))
+                    });
+                    // The rates the escalation freed must earn their place as a finding does:
+                    // reduce the fit's cost by a tenth of its part above the noise at least.
+                    let escalated =
+                        Comparison::new(&best.0, &best.1, &data).map_err(model_error)?;
+                    let (_, floor) = noise::selection_noise(&data, &escalated);
+                    let bought = rw.cost - r.cost;
+                    let earned =
+                        bought >= confirm::MIN_SELECTION_REDUCTION * (r.cost - floor).max(0.0);
+                    if physical && !earned {
+                        e.withdrawn = Some(format!(
+                            "with {} the baseline's rates fit with the wear factors inside their physical range, and the freed rates gained less than {:.0} % of the fit's cost above the noise: the wear had left its range for the physics found, not for the manual",
+                            outcome.findings.iter().map(|f| f.effect).collect::<Vec<_>>().join(", "),
+                            100.0 * confirm::MIN_SELECTION_REDUCTION
+                        ));
+                        best = (pw, sw, estimates);
+                    }
+                }
+            }
+        }
+        let (p, s, estimates) = best;
         (
             Comparison::new(&p, &s, &data).map_err(model_error)?,
             estimates,
         )
     };
+    let improved_alone = improved.alone(&data).map_err(model_error)?;
+    let improved_held = compare::held_validation_nrmse(&improved.params, &data);
     outcome.findings = final_findings(&outcome, &improved.params, &ctx);
     let remaining = locate::locate(&data, &improved);
     let noise = noise::noise_levels(&data, &improved);
@@ -336,14 +496,21 @@ pub fn diagnose(
             _ => None,
         })
         .collect();
+    let Data { split, .. } = data;
     Ok(Diagnosis {
-        split: data.split,
+        split,
+        band_limits: limits,
+        recording: judged.clone(),
+        other: judged_other.clone(),
         baseline: base,
         calibrated,
+        calibrated_alone,
         calibration,
         ranking,
         outcome,
         improved,
+        improved_alone,
+        improved_held,
         improved_estimates,
         mismatch,
         remaining,
@@ -364,6 +531,10 @@ mod tests {
 
     fn summary(d: &Diagnosis) -> String {
         let mut s = cli::summary(d, std::path::Path::new("-"), 0.0);
+        s.push_str(&format!(
+            "noise: sensor {:?}, from the road {:?}, residual over noise {:?}, excess bands {:?}\n",
+            d.noise.sensor, d.noise.from_road, d.noise.residual_over_noise, d.noise.excess_bands_hz
+        ));
         for e in &d.improved_estimates {
             s.push_str(&format!("{e:?}\n"));
         }
@@ -515,6 +686,9 @@ mod tests {
                 .all(|f| f.effect != "strut_friction" || f.validation_gain <= 0.1),
             "{s}"
         );
+        // The damper's mismatch is not left unseen either: something models it, or it is
+        // flagged.
+        assert!(!d.findings().is_empty() || d.unexplained, "{s}");
     }
 
     #[test]
@@ -539,5 +713,364 @@ mod tests {
         );
         // It runs in the model: improved.json carries the correction's coefficients.
         assert!(!d.improved.params.correction.is_zero(), "{s}");
+    }
+
+    /// `p` with every mass and force-per-unit parameter scaled by `s`: the same motion under
+    /// forces `s` times as large (a rig, a car and a truck of one shape).
+    fn scaled(p: &Params, s: f64) -> Params {
+        let c = p.correction;
+        Params {
+            m1: s * p.m1,
+            m2: s * p.m2,
+            c1: s * p.c1,
+            c2: s * p.c2,
+            c3: s * p.c3,
+            c4: s * p.c4,
+            c5: s * p.c5,
+            x1: s * p.x1,
+            x2: s * p.x2,
+            x3: s * p.x3,
+            x4: s * p.x4,
+            friction_force: s * p.friction_force,
+            bump_stop_stiffness: s * p.bump_stop_stiffness,
+            tire_damping: s * p.tire_damping,
+            payload_mass: s * p.payload_mass,
+            top_mount_stiffness: s * p.top_mount_stiffness,
+            top_mount_damping: s * p.top_mount_damping,
+            correction: crate::model::Correction {
+                susp_d2: s * c.susp_d2,
+                susp_d3: s * c.susp_d3,
+                susp_v2: s * c.susp_v2,
+                susp_v3: s * c.susp_v3,
+                susp_dv: s * c.susp_dv,
+                susp_vc: s * c.susp_vc,
+                susp_kc: s * c.susp_kc,
+                susp_kr: s * c.susp_kr,
+                tire_d2: s * c.tire_d2,
+                tire_d3: s * c.tire_d3,
+            },
+            ..p.clone()
+        }
+    }
+
+    #[test]
+    fn a_recording_scaled_to_a_rig_a_car_and_a_truck_gives_the_same_answers() {
+        // The same motion of a 2 kg rig, a 250 kg car and a 4 t truck: every mass, rate and
+        // force (the actuator's command too) scaled together. Every start, bound and threshold
+        // comes from the vehicle, so the answers are the same, the forces scaled.
+        let truth = Params {
+            friction_force: 70.0,
+            k2: 0.85,
+            actuator_gain: 1.5,
+            actuator_lag: 0.01,
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        let mut setup = Setup::car(truth, 24.0, 100.0, 0.02, 17);
+        setup.actuator_rms = 150.0;
+        let rec = setup.record();
+        let base = Params {
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        let run = |s: f64| {
+            let mut r = rec.clone();
+            for f in &mut r.actuator_force {
+                *f *= s;
+            }
+            diagnose(&r, None, &scaled(&base, s), &Options::default()).unwrap()
+        };
+        let car = run(1.0);
+        let s_car = summary(&car);
+        assert!(
+            car.findings().iter().any(|f| f.effect == "strut_friction"),
+            "{s_car}"
+        );
+        for s in [2.0 / 250.0, 16.0] {
+            let d = run(s);
+            let s_d = summary(&d);
+            let close = |a: f64, b: f64, what: &str| {
+                assert!(
+                    (a - b).abs() <= 1e-6 * a.abs().max(b.abs()).max(1e-12),
+                    "scale {s}: {what} {a} against {b}\n{s_d}\n{s_car}"
+                );
+            };
+            let names =
+                |d: &Diagnosis| -> Vec<&str> { d.findings().iter().map(|f| f.effect).collect() };
+            assert_eq!(names(&d), names(&car), "scale {s}\n{s_d}\n{s_car}");
+            assert_eq!(d.unexplained, car.unexplained);
+            assert_eq!(
+                d.calibration.escalated.is_some(),
+                car.calibration.escalated.is_some()
+            );
+            for (f, g) in d.findings().iter().zip(car.findings()) {
+                for ((n, a), (_, b)) in f.parameters.iter().zip(&g.parameters) {
+                    let unit = crate::variables::by_name(n).and_then(|v| v.unit);
+                    let per_force = matches!(unit, Some("N") | Some("N/m") | Some("N.s/m"));
+                    close(*a, if per_force { s * b } else { *b }, n);
+                }
+            }
+            let (p, q) = (&d.improved.params, &car.improved.params);
+            close(p.k1, q.k1, "k1");
+            close(p.k2, q.k2, "k2");
+            close(p.k3, q.k3, "k3");
+            close(p.payload_mass, s * q.payload_mass, "payload.mass");
+            close(p.actuator_gain, q.actuator_gain, "actuator.gain");
+            close(p.actuator_lag, q.actuator_lag, "actuator.lag");
+            for ((_, a), (_, b)) in d
+                .improved
+                .validation_nrmse
+                .iter()
+                .zip(&car.improved.validation_nrmse)
+            {
+                close(*a, *b, "validation NRMSE");
+            }
+        }
+    }
+
+    #[test]
+    fn the_validation_data_decide_nothing_and_a_mismatch_only_they_see_is_unexplained() {
+        // A bump stop the fit segment's road never reaches. Two recordings identical up to the
+        // validation segment: a plain road there, and one with two humps that hit the stop.
+        let truth = Params {
+            bump_stop_gap: 0.04,
+            bump_stop_stiffness: 3e5,
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        let base = Params {
+            bump_stop_gap: 0.04,
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        let mut setup = Setup::car(truth, 30.0, 100.0, 0.02, 21);
+        let plain = setup.record();
+        setup.humps = vec![(24.0, 0.25, 0.06), (27.0, 0.25, 0.06)];
+        let mut bumped = setup.record();
+        let split = Split::new(&plain, 0.3).unwrap();
+        assert!(split.validation_s[0] < 23.9);
+        let fit_end = split.validation_start;
+        // (The synthetic noise scales with a channel's rms over the whole recording: the fit
+        // segment is taken from the plain one, as the car drove it the same.)
+        for (b, a) in bumped.channels.iter_mut().zip(&plain.channels) {
+            b.1[..fit_end].copy_from_slice(&a.1[..fit_end]);
+        }
+        for (a, b) in plain.channels.iter().zip(&bumped.channels) {
+            assert_eq!(a.1[..fit_end], b.1[..fit_end]);
+            assert_ne!(a.1[fit_end..], b.1[fit_end..]);
+        }
+        let d_plain = diagnose(&plain, None, &base, &Options::default()).unwrap();
+        let d_bumped = diagnose(&bumped, None, &base, &Options::default()).unwrap();
+        let (s_plain, s_bumped) = (summary(&d_plain), summary(&d_bumped));
+        // The same calibration, findings and improved.json from the same fit data.
+        assert_eq!(
+            report::improved_json(&d_plain),
+            report::improved_json(&d_bumped),
+            "{s_plain}\n{s_bumped}"
+        );
+        assert_eq!(
+            d_plain.calibration.estimates,
+            d_bumped.calibration.estimates
+        );
+        assert_eq!(d_plain.improved_estimates, d_bumped.improved_estimates);
+        let found = |d: &Diagnosis| -> Vec<(&str, Vec<(&str, f64)>)> {
+            d.findings()
+                .iter()
+                .map(|f| (f.effect, f.parameters.clone()))
+                .collect()
+        };
+        assert_eq!(found(&d_plain), found(&d_bumped));
+        assert!(
+            d_bumped
+                .findings()
+                .iter()
+                .all(|f| f.effect != correct::NAME),
+            "{s_bumped}"
+        );
+        // Only the validation data see the stop: the mismatch is flagged from their residual
+        // over the noise alone (no correction was kept).
+        assert!(!d_plain.unexplained, "{s_plain}");
+        assert!(d_bumped.unexplained, "{s_bumped}");
+        let worst = |d: &Diagnosis| {
+            d.noise
+                .residual_over_noise
+                .iter()
+                .map(|r| r.1)
+                .fold(0.0, f64::max)
+        };
+        assert!(
+            worst(&d_bumped) > locate::RESIDUAL_OVER_NOISE_LIMIT,
+            "{s_bumped}"
+        );
+        // With a second recording: only the other file differs, and nothing it holds decides.
+        let mut other = Setup::car(
+            Params {
+                bump_stop_gap: 0.04,
+                bump_stop_stiffness: 3e5,
+                solver_step: 0.002,
+                ..Params::plausible()
+            },
+            20.0,
+            100.0,
+            0.02,
+            22,
+        );
+        let calm = other.record();
+        other.humps = vec![(10.0, 0.25, 0.06)];
+        let rough = other.record();
+        let first = Setup::car(
+            Params {
+                bump_stop_gap: 0.04,
+                bump_stop_stiffness: 3e5,
+                solver_step: 0.002,
+                ..Params::plausible()
+            },
+            20.0,
+            100.0,
+            0.02,
+            23,
+        )
+        .record();
+        let with_calm = diagnose(&first, Some(&calm), &base, &Options::default()).unwrap();
+        let with_rough = diagnose(&first, Some(&rough), &base, &Options::default()).unwrap();
+        assert_eq!(
+            report::improved_json(&with_calm),
+            report::improved_json(&with_rough)
+        );
+        assert_eq!(found(&with_calm), found(&with_rough));
+        assert_ne!(
+            with_calm.improved.validation_nrmse,
+            with_rough.improved.validation_nrmse
+        );
+    }
+
+    /// A laboratory rig: carts of a few kilograms on linear springs, a linear damper, an
+    /// actuator of unknown gain between them.
+    fn rig() -> Params {
+        Params {
+            m1: 1.2,
+            m2: 2.6,
+            c1: 1100.0,
+            c2: 0.0,
+            c3: 6000.0,
+            c4: 0.0,
+            x2: 12.0,
+            x3: 12.0,
+            x4: 0.0,
+            x6: 0.0,
+            actuator_gain: -3.0,
+            actuator_lag: 0.01,
+            solver_step: 0.002,
+            ..Params::plausible()
+        }
+    }
+
+    fn rig_recording(truth: &Params, rate: f64, seed: u64) -> Recording {
+        let mut setup = Setup::car(truth.clone(), 24.0, rate, 0.01, seed);
+        setup.channels = vec![
+            (Channel::BodyPos, 1.0, 0.0, 4e-4),
+            (Channel::WheelPos, 1.0, 0.0, -3e-4),
+        ];
+        setup.road_rms = 0.002;
+        setup.actuator_rms = 1.0;
+        setup.record()
+    }
+
+    #[test]
+    fn a_manual_that_is_off_is_calibrated_before_any_wear_or_physics() {
+        // No --calibrate: the wear factors cannot take a manual this far off without leaving
+        // their physical range, so the tool calibrates the rates itself.
+        let truth = rig();
+        let rec = rig_recording(&truth, 200.0, 31);
+        let manual = Params {
+            m1: 0.7,
+            c1: 2400.0,
+            c3: 3000.0,
+            x2: 40.0,
+            x3: 40.0,
+            actuator_gain: 1.0,
+            actuator_lag: 0.0,
+            ..truth.clone()
+        };
+        let d = diagnose(&rec, None, &manual, &Options::default()).unwrap();
+        let s = summary(&d);
+        let e = d
+            .calibration
+            .escalated
+            .as_ref()
+            .unwrap_or_else(|| panic!("not escalated: {s}"));
+        assert!(
+            !e.reasons.is_empty() && e.parameters.contains(&"spring.c1"),
+            "{s}"
+        );
+        // Encoders count: their gains are not estimated.
+        assert_eq!(d.improved.sensors.gain, vec![1.0, 1.0], "{s}");
+        assert!(
+            d.improved_estimates
+                .iter()
+                .all(|e| !e.name.ends_with(".gain") || e.name == "actuator.gain"),
+            "{s}"
+        );
+        assert!(d.findings().is_empty(), "{s}");
+        // The model alone predicts the validation data as well as the truth does.
+        let data = Data {
+            rec: &rec,
+            other: None,
+            split: d.split.clone(),
+        };
+        let true_model = Comparison::new(&truth, &Sensors::identity(2), &data).unwrap();
+        for ((c, got), (_, floor)) in d
+            .improved_alone
+            .validation_nrmse
+            .iter()
+            .zip(&true_model.validation_nrmse)
+        {
+            assert!(
+                *got < 1.1 * floor,
+                "{}: {got} against {floor}\n{s}",
+                c.name()
+            );
+        }
+        // No wear factor claims a part better than new.
+        for k in [
+            d.improved.params.k1,
+            d.improved.params.k2,
+            d.improved.params.k3,
+        ] {
+            assert!(k <= calibrate::MAX_PHYSICAL_WEAR, "{s}");
+        }
+    }
+
+    #[test]
+    fn an_acceleration_derived_from_its_encoder_is_judged_in_its_band_only() {
+        // The body's acceleration differentiated from its encoder and smoothed (a centred moving
+        // average of 15 samples of the second difference at 500 Hz: half amplitude near 20 Hz);
+        // nothing is missing from the model.
+        let truth = rig();
+        let mut rec = rig_recording(&truth, 500.0, 33);
+        let fs = rec.rate_hz;
+        let x = rec.channels[0].1.clone();
+        let n = x.len();
+        let mut d2 = vec![0.0; n];
+        for k in 1..n - 1 {
+            d2[k] = (x[k + 1] - 2.0 * x[k] + x[k - 1]) * fs * fs;
+        }
+        let half = 7;
+        let smoothed: Vec<f64> = (0..n)
+            .map(|k| {
+                let (a, b) = (k.saturating_sub(half), (k + half + 1).min(n));
+                d2[a..b].iter().sum::<f64>() / (b - a) as f64
+            })
+            .collect();
+        rec.channels.insert(0, (Channel::BodyAccel, smoothed));
+        rec.bands.insert(0, None);
+        let d = diagnose(&rec, None, &truth, &Options::default()).unwrap();
+        let s = format!("{}\n{:?}", summary(&d), d.band_limits);
+        assert_eq!(d.band_limits.len(), 1, "{s}");
+        let l = &d.band_limits[0];
+        assert_eq!(l.channel, Channel::BodyAccel);
+        assert!((15.0..26.0).contains(&l.bandwidth_hz), "{l:?}");
+        assert!(!d.unexplained, "{s}");
+        assert!(d.findings().is_empty(), "{s}");
     }
 }

@@ -207,9 +207,11 @@ fn excess_bands(
             flagged = vec![false; f.len()];
             freqs = f.clone();
         }
-        let floor = white[i] * white[i] / nyquist;
+        // The noise is spread over the channel's band: the recording's, or its trusted one.
+        let band = rec.trusted_hz(i).unwrap_or(nyquist).min(nyquist);
+        let floor = white[i] * white[i] / band;
         for k in 1..f.len().min(flagged.len()) {
-            if grr[k] > EXCESS_FACTOR * (floor + gnn[k]) {
+            if f[k] <= band && grr[k] > EXCESS_FACTOR * (floor + gnn[k]) {
                 flagged[k] = true;
             }
         }
@@ -282,7 +284,13 @@ fn levels(
         let end = noise_range.end.min(r.len());
         let span = noise_range.start.min(end)..end;
         let incoherent = incoherent_level(rec, &r, span.clone()).unwrap_or(f64::INFINITY);
-        let white = difference_level(&r[span]);
+        // A band-limited channel's noise is band-limited too: fourth differences, which read
+        // white noise, would see almost none of it.
+        let white = if rec.trusted_hz(i).is_some() {
+            f64::NAN
+        } else {
+            difference_level(&r[span])
+        };
         let level = incoherent.min(if white.is_finite() {
             white
         } else {
@@ -385,6 +393,8 @@ mod tests {
             actuator_force: vec![0.0; n],
             has_actuator: false,
             channels: vec![(Channel::BodyAccel, y)],
+            bands: vec![None],
+            filter_restart: None,
             time,
             rate_hz: rate,
         };
@@ -403,5 +413,97 @@ mod tests {
         }
         let level = road_noise_level(&noisy, 200..n);
         assert!((level - 1e-4).abs() < 2e-5, "{level}");
+    }
+
+    #[test]
+    fn an_output_of_the_actuator_too_is_not_noise() {
+        // y = a response to the road + a response to the actuator's command + white noise: with
+        // both inputs the incoherent part is the noise alone; read against the road only, the
+        // actuator's part would count as noise.
+        let rate = 100.0;
+        let n = 8000;
+        let time: Vec<f64> = (0..n).map(|k| k as f64 / rate).collect();
+        // Two independent random inputs (white noise through first-order low-passes).
+        let mut rng = Rng::new(4);
+        let mut random = |corner: f64, scale: f64| -> Vec<f64> {
+            let mut x = 0.0;
+            (0..n)
+                .map(|_| {
+                    x += (rng.normal() - x) * corner;
+                    scale * x
+                })
+                .collect()
+        };
+        let q = random(0.2, 0.01);
+        let u = random(0.4, 50.0);
+        let sigma = 0.05;
+        // A model's residual: a tenth of a lagged response to each input (first-order filters of
+        // different corners) beside the noise.
+        let (mut a, mut b) = (0.0, 0.0);
+        let y: Vec<f64> = (0..n)
+            .map(|k| {
+                a += (q[k] - a) * 0.3;
+                b += (u[k] - b) * 0.1;
+                8.0 * a + 0.02 * b + sigma * rng.normal()
+            })
+            .collect();
+        let rec = |has_actuator: bool| Recording {
+            file: "n.csv".into(),
+            metadata: vec![],
+            road_height: q.clone(),
+            actuator_force: u.clone(),
+            has_actuator,
+            channels: vec![(Channel::BodyAccel, y.clone())],
+            bands: vec![None],
+            filter_restart: None,
+            time: time.clone(),
+            rate_hz: rate,
+        };
+        let both = incoherent_level(&rec(true), &y, 200..n).unwrap();
+        assert!((both - sigma).abs() < 0.1 * sigma, "{both}");
+        let road_only = incoherent_level(&rec(false), &y, 200..n).unwrap();
+        assert!(road_only > 1.8 * sigma, "{road_only}");
+    }
+
+    #[test]
+    fn the_selection_blocks_noise_is_the_noise_put_in() {
+        use crate::diagnosis::compare::{Comparison, Data, Sensors};
+        use crate::diagnosis::split::Split;
+        use crate::diagnosis::synthetic::Setup;
+        // A car recorded with 3 % white noise on every channel (of each clean channel's rms),
+        // compared with the true model: the residual is that noise, so the ratio is about 1 and
+        // the floor is the cost the noise alone leaves.
+        let truth = Params {
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        let noise = 0.03;
+        let mut setup = Setup::car(truth.clone(), 30.0, 100.0, noise, 8);
+        setup.channels = vec![
+            (Channel::BodyAccel, 1.0, 0.0, 0.0),
+            (Channel::WheelAccel, 1.0, 0.0, 0.0),
+            (Channel::SuspTravel, 1.0, 0.0, 0.0),
+        ];
+        let rec = setup.record();
+        let data = Data {
+            rec: &rec,
+            other: None,
+            split: Split::new(&rec, 0.3).unwrap(),
+        };
+        let cmp = Comparison::new(&truth, &Sensors::identity(3), &data).unwrap();
+        let (ratio, floor) = selection_noise(&data, &cmp);
+        assert!((0.85..1.25).contains(&ratio), "{ratio}");
+        // The floor put in: per channel (noise rms / measured rms)^2 on the selection blocks,
+        // with the measured rms about the clean one's (noise adds 0.09 % in quadrature).
+        let put_in = 3.0 * noise * noise / (1.0 + noise * noise);
+        assert!(
+            (floor / put_in - 1.0).abs() < 0.25,
+            "{floor} against {put_in}"
+        );
+        // A model 20 % off in its damper leaves a structured residual well above the noise.
+        let off = Params { k2: 0.8, ..truth };
+        let worse = Comparison::new(&off, &Sensors::identity(3), &data).unwrap();
+        let (ratio, _) = selection_noise(&data, &worse);
+        assert!(ratio > 1.5, "{ratio}");
     }
 }

@@ -85,6 +85,13 @@ pub struct Recording {
     pub has_actuator: bool,
     /// Measured output channels present in the file, in [`Channel::ALL`] order.
     pub channels: Vec<(Channel, Vec<f64>)>,
+    /// Per channel, where it is judged and its sensor's response when its bandwidth is narrower
+    /// than the recording's ([`super::bandwidth`]); `None` for a channel of the recording's band.
+    pub bands: Vec<Option<super::bandwidth::Band>>,
+    /// Where a band-limited channel's filter restarts (the first validation sample when the
+    /// validation segment is this recording's end): neither side's filter sees the other's
+    /// samples.
+    pub filter_restart: Option<usize>,
     /// Sampling rate [Hz] from the nominal interval.
     pub rate_hz: f64,
 }
@@ -147,6 +154,59 @@ impl Recording {
     pub fn names(&self) -> Vec<&'static str> {
         self.channels.iter().map(|(c, _)| c.name()).collect()
     }
+
+    /// The recording as the diagnosis judges it: each channel of `limits` low-passed to its
+    /// trusted band ([`super::signal::trusted_band`]), where every prediction of it is low-passed
+    /// alike.
+    /// `restart`: the first validation sample when the validation segment is this recording's
+    /// end (the filter then restarts there).
+    pub fn band_limited(
+        &self,
+        limits: &[super::bandwidth::BandLimit],
+        restart: Option<usize>,
+    ) -> Self {
+        let mut out = self.clone();
+        out.filter_restart = restart;
+        for l in limits {
+            if let Some(i) = out.index(l.channel) {
+                out.bands[i] = Some(l.band.clone());
+                out.channels[i].1 = out.judged(i, &self.channels[i].1, false);
+            }
+        }
+        out
+    }
+
+    /// The frequency below which channel `i` is judged, if it is band-limited.
+    pub fn trusted_hz(&self, i: usize) -> Option<f64> {
+        self.bands[i].as_ref().map(|b| b.trusted_hz)
+    }
+
+    /// Channel `i`'s samples `x` (the recorded ones, or with `prediction` a model's prediction
+    /// of them, from the first sample) as the diagnosis judges them: a prediction through the
+    /// sensor's response, both in the channel's trusted band, the filters restarting at
+    /// [`Recording::filter_restart`]. Unchanged for a channel of the recording's band.
+    pub fn judged(&self, i: usize, x: &[f64], prediction: bool) -> Vec<f64> {
+        let Some(band) = &self.bands[i] else {
+            return x.to_vec();
+        };
+        let fs = self.rate_hz;
+        let judge = |x: &[f64]| {
+            let seen = if prediction {
+                super::signal::apply_gain(x, fs, &band.response)
+            } else {
+                x.to_vec()
+            };
+            super::signal::trusted_band(&seen, band.trusted_hz, fs)
+        };
+        match self.filter_restart {
+            Some(b) if b > 8 && b + 8 < x.len() => {
+                let mut out = judge(&x[..b]);
+                out.extend(judge(&x[b..]));
+                out
+            }
+            _ => judge(x),
+        }
+    }
 }
 
 /// Reads and validates a recording file.
@@ -206,12 +266,14 @@ pub fn parse(text: &str, origin: &str) -> Result<Recording, DiagnosisError> {
         .as_ref()
         .is_some_and(|f| f.iter().any(|v| *v != 0.0));
     let actuator_force = actuator.unwrap_or_else(|| vec![0.0; n]);
-    let channels = Channel::ALL
+    let channels: Vec<(Channel, Vec<f64>)> = Channel::ALL
         .iter()
         .zip(optional)
         .filter_map(|(&c, values)| values.map(|v| (c, v)))
         .collect();
     Ok(Recording {
+        bands: vec![None; channels.len()],
+        filter_restart: None,
         file: origin.to_string(),
         metadata: table.comments,
         time: table.time,

@@ -67,15 +67,14 @@ fn is_sensor(e: &Estimate) -> bool {
 
 /// The final estimates of the calibration (model parameters, not the findings' effects).
 pub fn calibration_estimates(d: &Diagnosis) -> Vec<&Estimate> {
-    let planned: Vec<&str> = d
-        .calibration
-        .estimates
+    let effects: Vec<&str> = d
+        .findings()
         .iter()
-        .map(|e| e.name.as_str())
+        .flat_map(|f| f.parameters.iter().map(|(n, _)| *n))
         .collect();
     d.improved_estimates
         .iter()
-        .filter(|e| planned.contains(&e.name.as_str()) && !is_sensor(e))
+        .filter(|e| !effects.contains(&e.name.as_str()) && !is_sensor(e))
         .collect()
 }
 
@@ -110,6 +109,7 @@ fn calibration_value(rec: &Recording, d: &Diagnosis) -> Value {
                 "delay_s": number(d.improved.sensors.delay_s[i]),
                 "delay_sd": delay.map_or(Value::Null, |e| number(e.sd)),
                 "offset": number(d.improved.fit.offsets[i]),
+                "prior": d.calibration.priors[i].describe(rec.rate_hz),
                 "at_bound": gain.is_some_and(|e| e.at_bound.is_some()) || delay.is_some_and(|e| e.at_bound.is_some()),
             }),
         );
@@ -118,11 +118,16 @@ fn calibration_value(rec: &Recording, d: &Diagnosis) -> Value {
     for h in &d.calibration.held {
         held.insert(h.name.clone(), number(h.value));
     }
+    let escalated = d.calibration.escalated.as_ref().map_or(
+        Value::Null,
+        |e| json!({"parameters": e.parameters, "reasons": e.reasons, "withdrawn": e.withdrawn}),
+    );
     json!({
         "parameters": Value::Object(parameters),
         "sensors": Value::Object(sensors),
         "not_identifiable": d.calibration.not_identifiable,
         "held": Value::Object(held),
+        "escalated": escalated,
     })
 }
 
@@ -141,6 +146,8 @@ pub fn diagnosis_json(rec: &Recording, d: &Diagnosis) -> Value {
                 "parameters": Value::Object(p),
                 "evidence": f.evidence,
                 "validation_gain": number(f.validation_gain),
+                "validation_gain_model": number(f.validation_gain_model),
+                "confirmed": f.confirmed(),
             })
         })
         .collect();
@@ -169,6 +176,17 @@ pub fn diagnosis_json(rec: &Recording, d: &Diagnosis) -> Value {
             "excitation_warning": d.split.excitation_warning,
         }),
     };
+    let mut band_limited = Map::new();
+    for l in &d.band_limits {
+        band_limited.insert(
+            l.channel.name().into(),
+            json!({
+                "bandwidth_hz": number(l.bandwidth_hz),
+                "trusted_hz": number(l.band.trusted_hz),
+                "how": l.how,
+            }),
+        );
+    }
     json!({
         "recording": {
             "file": rec.file,
@@ -176,6 +194,7 @@ pub fn diagnosis_json(rec: &Recording, d: &Diagnosis) -> Value {
             "rate_hz": number(rec.rate_hz),
             "channels": rec.names(),
             "derived": Value::Object(derived),
+            "band_limited": Value::Object(band_limited),
         },
         "split": split,
         "baseline": {"validation_nrmse": nrmse_object(&d.baseline.validation_nrmse)},
@@ -184,6 +203,7 @@ pub fn diagnosis_json(rec: &Recording, d: &Diagnosis) -> Value {
             "k2": number(w.k2),
             "k3": number(w.k3),
             "validation_nrmse": nrmse_object(&d.calibrated.validation_nrmse),
+            "validation_nrmse_model": nrmse_object(&d.calibrated_alone.validation_nrmse),
         },
         "calibration": calibration_value(rec, d),
         "mismatch": mismatch_value(&d.mismatch),
@@ -191,6 +211,8 @@ pub fn diagnosis_json(rec: &Recording, d: &Diagnosis) -> Value {
         "improved": {
             "degradation": {"k1": number(fin.k1), "k2": number(fin.k2), "k3": number(fin.k3)},
             "validation_nrmse": nrmse_object(&d.improved.validation_nrmse),
+            "validation_nrmse_model": nrmse_object(&d.improved_alone.validation_nrmse),
+            "validation_nrmse_model_held": d.improved_held.as_deref().map_or(Value::Null, nrmse_object),
             "residual_over_noise": nrmse_object(&d.noise.residual_over_noise),
         },
         "unexplained": d.unexplained,
@@ -348,13 +370,30 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
             derivation_description(rec.rate_hz)
         );
     }
+    for l in &d.band_limits {
+        let _ = writeln!(
+            s,
+            "`{}` is narrower than the recording ({}, bandwidth {:.1} Hz): a property of its sensor, not missing physics. It is judged below {:.1} Hz only: the channel and every model's prediction of it pass the same zero-phase low-pass there (a fourth-order Butterworth run forward and backward), in the fit, the noise level and every verdict.\n",
+            l.channel.name(),
+            l.how,
+            l.bandwidth_hz,
+            l.band.trusted_hz
+        );
+    }
     let _ = writeln!(s, "## Summary\n");
-    let _ = writeln!(s, "| model | validation NRMSE |\n|---|---|");
-    let _ = writeln!(s, "| baseline as given | {} |", nrmse_row(&d.baseline));
+    let _ = writeln!(
+        s,
+        "| model | validation NRMSE, model alone (as its parameter file runs in an FMU) | through the calibrated sensors |\n|---|---|---|"
+    );
+    let _ = writeln!(
+        s,
+        "| baseline as given | {} | (perfect sensors) |",
+        nrmse_row(&d.baseline)
+    );
     let w = &d.calibrated.params;
     let _ = writeln!(
         s,
-        "| calibrated: wear (k1 {:.3}, k2 {:.3}, k3 {:.3}), payload {:.1} kg, sensors{} | {} |",
+        "| calibrated: wear (k1 {:.3}, k2 {:.3}, k3 {:.3}), payload {:.1} kg, sensors{} | {} | {} |",
         w.k1,
         w.k2,
         w.k3,
@@ -368,13 +407,23 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
         } else {
             ""
         },
+        nrmse_row(&d.calibrated_alone),
         nrmse_row(&d.calibrated)
     );
     let _ = writeln!(
         s,
-        "| improved (calibration and findings refitted together) | {} |\n",
+        "| improved (calibration and findings refitted together): `improved.json` | {} | {} |\n",
+        nrmse_row(&d.improved_alone),
         nrmse_row(&d.improved)
     );
+    if let Some(held) = &d.improved_held {
+        let _ = writeln!(
+            s,
+            "`improved.json` run with the validation recording's samples held over each interval (as `qcar simulate` or an FMU stepping at {:.0} Hz runs it): {}. A held input lags the recorded one by half a sample; finer steps or inputs interpolated between the samples reach the model-alone figure above.\n",
+            d.recording.rate_hz,
+            held.iter().map(|(c, e)| format!("{} {:.3}", c.name(), e)).collect::<Vec<_>>().join(", ")
+        );
+    }
     if let Some(w) = &d.split.excitation_warning {
         let _ = writeln!(s, "(The validation figures above extrapolate: {w}.)\n");
     }
@@ -393,10 +442,19 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
             .join(", ");
         let _ = writeln!(
             s,
-            "- **{}** ({params}): {}. Validation gain (body channel) {:.1} %.",
+            "- **{}** ({params}): {}. Validation gain (body channel) {:.1} % ({:.1} % for the model alone): {}.",
             f.effect,
             f.evidence,
-            100.0 * f.validation_gain
+            100.0 * f.validation_gain,
+            100.0 * f.validation_gain_model,
+            if f.confirmed() {
+                "confirmed by the validation data".to_string()
+            } else {
+                format!(
+                    "**not confirmed** by the validation data (a gain below {:.0} %); it stays in `improved.json` as the fit data chose it",
+                    100.0 * super::confirm::CONFIRMING_GAIN
+                )
+            }
         );
     }
     let _ = writeln!(
@@ -435,6 +493,20 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
         s,
         "Estimated on the whole fit segment before any effect is sought, and refitted with the findings (final values below; standard errors from the Jacobian at the optimum, inflated for the residuals' autocorrelation). Wear, calibration and sensor nuisances are not missing physics.\n"
     );
+    if let Some(e) = &d.calibration.escalated {
+        let _ = writeln!(
+            s,
+            "**The baseline was checked before the wear.** The wear-only calibration said it is off ({}), so the tool calibrated the base parameters {} itself before it searched for physics; the wear factors they scale are held at the baseline's values (a rate off the manual is not wear).\n",
+            e.reasons.join("; "),
+            e.parameters.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
+        );
+        if let Some(w) = &e.withdrawn {
+            let _ = writeln!(
+                s,
+                "**Escalation withdrawn after the search for physics**: {w}. The final model keeps the baseline's rates with the wear factors below.\n"
+            );
+        }
+    }
     let _ = writeln!(
         s,
         "| parameter | baseline | estimate | standard error | bounds | |\n|---|---|---|---|---|---|"
@@ -458,7 +530,7 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
     }
     let _ = writeln!(
         s,
-        "\n| channel | gain | delay against the road [ms] | offset removed | |\n|---|---|---|---|---|"
+        "\n| channel | gain | delay against the road [ms] | offset removed | prior | |\n|---|---|---|---|---|---|"
     );
     for (i, (c, _)) in rec.channels.iter().enumerate() {
         let gain = sensor_estimate(d, &format!("{}.gain", c.name()));
@@ -475,7 +547,7 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
             .collect();
         let _ = writeln!(
             s,
-            "| `{}` | {:.4}{} | {:.3}{} | {} {} | {} |",
+            "| `{}` | {:.4}{} | {:.3}{} | {} {} | {} | {} |",
             c.name(),
             d.improved.sensors.gain[i],
             sd(gain, 1.0),
@@ -483,6 +555,7 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
             sd(delay, 1e3),
             round6(d.improved.fit.offsets[i]),
             c.unit(),
+            d.calibration.priors[i].describe(rec.rate_hz),
             flags.join(" ")
         );
     }

@@ -52,6 +52,12 @@ fn biquad(b: [f64; 3], a: [f64; 2], x: &[f64]) -> Vec<f64> {
 /// Zero-phase low-pass: the 2nd-order Butterworth at `fc` forward and backward (|H|^2, no phase),
 /// with odd reflections at both ends so the start-up transients fall outside the record.
 pub fn zero_phase_lowpass(x: &[f64], fc: f64, fs: f64) -> Vec<f64> {
+    lowpass_reflected(x, fc, fs, true)
+}
+
+/// [`zero_phase_lowpass`] with odd (`2 x[0] - x[k]`: the slope kept, for smooth signals) or even
+/// (`x[k]`: no step from a noisy end sample, for measured channels) reflections at the ends.
+fn lowpass_reflected(x: &[f64], fc: f64, fs: f64, odd: bool) -> Vec<f64> {
     let n = x.len();
     if n < 3 || fc >= 0.5 * fs {
         return x.to_vec();
@@ -59,14 +65,77 @@ pub fn zero_phase_lowpass(x: &[f64], fc: f64, fs: f64) -> Vec<f64> {
     let (b, a) = butterworth2(fc, fs);
     let pad = ((3.0 * fs / fc).ceil() as usize).min(n - 1);
     let mut ext = Vec::with_capacity(n + 2 * pad);
-    ext.extend((1..=pad).rev().map(|k| 2.0 * x[0] - x[k]));
+    let (first, last) = if odd {
+        (2.0 * x[0], 2.0 * x[n - 1])
+    } else {
+        (0.0, 0.0)
+    };
+    let sign = if odd { -1.0 } else { 1.0 };
+    ext.extend((1..=pad).rev().map(|k| first + sign * x[k]));
     ext.extend_from_slice(x);
-    ext.extend((1..=pad).map(|k| 2.0 * x[n - 1] - x[n - 1 - k]));
+    ext.extend((1..=pad).map(|k| last + sign * x[n - 1 - k]));
     let mut y = biquad(b, a, &ext);
     y.reverse();
     let mut y = biquad(b, a, &y);
     y.reverse();
     y[pad..pad + n].to_vec()
+}
+
+/// A channel and its predictions as judged in their trusted band (below `fc`): the zero-phase
+/// low-pass of [`zero_phase_lowpass`] applied twice (a fourth-order Butterworth run forward and
+/// backward: -12 dB at `fc`, -40 dB at 2.5 `fc`), the same filter for the recording and every
+/// model's prediction of it, with even reflections at the ends (a measured channel's noisy end
+/// sample would start an odd reflection with a step).
+pub fn trusted_band(x: &[f64], fc: f64, fs: f64) -> Vec<f64> {
+    lowpass_reflected(&lowpass_reflected(x, fc, fs, false), fc, fs, false)
+}
+
+/// `x` (sampled at `fs`) through the zero-phase gain `table` ((frequency [Hz], gain) points,
+/// ascending; linear between them, the end values beyond): applied in the frequency domain to
+/// the series extended by odd reflections of half a second at both ends, so that the record's
+/// ends do not wrap onto each other.
+pub fn apply_gain(x: &[f64], fs: f64, table: &[(f64, f64)]) -> Vec<f64> {
+    let n = x.len();
+    if n < 3 || table.is_empty() {
+        return x.to_vec();
+    }
+    let pad = ((0.5 * fs) as usize).clamp(1, n - 1);
+    let mut ext = Vec::with_capacity(n + 2 * pad);
+    ext.extend((1..=pad).rev().map(|k| 2.0 * x[0] - x[k]));
+    ext.extend_from_slice(x);
+    ext.extend((1..=pad).map(|k| 2.0 * x[n - 1] - x[n - 1 - k]));
+    let m = ext.len();
+    let mut planner = realfft::RealFftPlanner::<f64>::new();
+    let forward = planner.plan_fft_forward(m);
+    let inverse = planner.plan_fft_inverse(m);
+    let mut spectrum = forward.make_output_vec();
+    forward
+        .process(&mut ext, &mut spectrum)
+        .expect("buffer lengths come from the plan");
+    let gain = |f: f64| {
+        let j = table.partition_point(|(t, _)| *t < f);
+        if j == 0 {
+            table[0].1
+        } else if j == table.len() {
+            table[j - 1].1
+        } else {
+            let ((f0, g0), (f1, g1)) = (table[j - 1], table[j]);
+            g0 + (g1 - g0) * (f - f0) / (f1 - f0)
+        }
+    };
+    for (k, bin) in spectrum.iter_mut().enumerate() {
+        *bin *= gain(k as f64 * fs / m as f64) / m as f64;
+    }
+    spectrum[0].im = 0.0;
+    if m.is_multiple_of(2) {
+        let last = spectrum.len() - 1;
+        spectrum[last].im = 0.0;
+    }
+    let mut out = inverse.make_output_vec();
+    inverse
+        .process(&mut spectrum, &mut out)
+        .expect("buffer lengths come from the plan");
+    out[pad..pad + n].to_vec()
 }
 
 /// Central second difference `(x[k+1] - 2 x[k] + x[k-1]) fs^2`, the ends copied from their

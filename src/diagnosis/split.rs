@@ -102,6 +102,32 @@ impl Split {
         }
     }
 
+    /// The split with `margin` samples left out at the edges where a band-limited channel's
+    /// filter restarts or ends ([`super::bandwidth`]): the end of the fit segment, the start of
+    /// a validation segment that follows it, and the end of the validation data. `rec` is the
+    /// fit recording, `other` the validation recording if it is a second file.
+    pub fn guarded(&self, margin: usize, rec: &Recording, other: Option<&Recording>) -> Self {
+        if margin == 0 {
+            return self.clone();
+        }
+        let mut s = self.clone();
+        s.fit_end = self.fit_end.saturating_sub(margin).max(self.fit_start + 2);
+        s.fit_s[1] = rec.time[s.fit_end.min(rec.len() - 1)];
+        let validation = other.unwrap_or(rec);
+        if !self.separate() {
+            s.validation_start = (self.validation_start + margin).min(self.validation_end - 2);
+        }
+        s.validation_end = self
+            .validation_end
+            .saturating_sub(margin)
+            .max(s.validation_start + 2);
+        s.validation_s = [
+            validation.time[s.validation_start],
+            validation.time[s.validation_end - 1],
+        ];
+        s
+    }
+
     pub fn fit(&self) -> std::ops::Range<usize> {
         self.fit_start..self.fit_end
     }
@@ -211,6 +237,8 @@ mod tests {
             actuator_force: vec![0.0; n],
             has_actuator: false,
             channels: vec![(Channel::BodyAccel, vec![0.0; n])],
+            bands: vec![None],
+            filter_restart: None,
             time,
             rate_hz: rate,
         }
@@ -221,12 +249,48 @@ mod tests {
         let rec = recording(|t| t.sin(), 60.0, 100.0);
         let s = Split::new(&rec, 0.3).unwrap();
         let (e, v) = (s.indices(Part::Estimation), s.indices(Part::Selection));
-        assert_eq!(e.len() + v.len(), s.fit().len());
-        assert!(e.iter().all(|k| !v.contains(k)));
-        assert_eq!(e[0], s.fit_start);
-        assert_eq!(v[0], s.fit_start + s.block);
+        // Every fit sample after the warm-up in exactly one part, ascending.
+        let mut all: Vec<usize> = e.iter().chain(&v).copied().collect();
+        all.sort_unstable();
+        assert_eq!(all, s.fit().collect::<Vec<_>>());
+        assert!(e.windows(2).all(|w| w[0] < w[1]) && v.windows(2).all(|w| w[0] < w[1]));
+        // The parts alternate in runs of one block (the last may be shorter), about
+        // INNER_BLOCKS of them, none shorter than MIN_BLOCK_S.
+        let mut runs: Vec<(bool, usize)> = Vec::new();
+        for k in s.fit() {
+            let estimation = e.binary_search(&k).is_ok();
+            match runs.last_mut() {
+                Some((part, n)) if *part == estimation => *n += 1,
+                _ => runs.push((estimation, 1)),
+            }
+        }
+        assert!(runs[0].0, "the first block estimates");
+        assert!(runs.windows(2).all(|w| w[0].0 != w[1].0));
+        assert!(
+            runs[..runs.len() - 1].iter().all(|r| r.1 == s.block),
+            "{runs:?}"
+        );
+        assert!(
+            (INNER_BLOCKS..=INNER_BLOCKS + 1).contains(&runs.len()),
+            "{runs:?}"
+        );
         assert!(s.block as f64 >= MIN_BLOCK_S * rec.rate_hz);
+        // Both parts see the whole fit segment (a swept sine's every frequency): each quarter of
+        // it holds close to half of each part.
+        let quarter = s.fit().len() / 4;
+        for q in 0..4 {
+            let range = s.fit_start + q * quarter..s.fit_start + (q + 1) * quarter;
+            let in_e = e.iter().filter(|k| range.contains(k)).count() as f64;
+            assert!(
+                (in_e / quarter as f64 - 0.5).abs() < 0.15,
+                "quarter {q}: {in_e}"
+            );
+        }
         assert!(s.excitation_warning.is_none());
+        // A short fit segment keeps blocks of MIN_BLOCK_S: fewer of them.
+        let short = recording(|t| t.sin(), 20.0, 100.0);
+        let s = Split::new(&short, 0.3).unwrap();
+        assert_eq!(s.block, (MIN_BLOCK_S * 100.0) as usize);
     }
 
     #[test]

@@ -37,10 +37,16 @@ pub struct Multisine {
 
 impl Multisine {
     pub fn new(rms_value: f64, seed: u64) -> Self {
+        Self::between_lines(rms_value, seed, 0.0)
+    }
+
+    /// Its lines shifted by `offset_hz` (half the spacing: a second input, as an actuator's
+    /// command, that no spectral estimate takes for coherent with the first).
+    pub fn between_lines(rms_value: f64, seed: u64, offset_hz: f64) -> Self {
         use std::f64::consts::PI;
         let mut rng = Rng::new(seed);
         let mut lines: Vec<(f64, f64, f64)> = (3..=200)
-            .map(|k| k as f64 * 0.1)
+            .map(|k| k as f64 * 0.1 + offset_hz)
             .map(|f| (f, 1.0 / f, 2.0 * PI * rng.uniform()))
             .collect();
         // Each line's mean square is a^2 / 2.
@@ -83,6 +89,9 @@ pub struct Setup {
     /// rms of the actuator command (a second multisine), 0 for none.
     pub actuator_rms: f64,
     pub road_rms: f64,
+    /// Humps on the road: (start [s], duration [s], height [m]) of `h sin^2(pi (t - start) /
+    /// duration)`.
+    pub humps: Vec<(f64, f64, f64)>,
 }
 
 impl Setup {
@@ -102,15 +111,30 @@ impl Setup {
             ],
             actuator_rms: 0.0,
             road_rms: 0.008,
+            humps: vec![],
         }
+    }
+
+    /// The road's height and velocity at `t`: the multisine and the humps.
+    fn road_at(&self, road: &Multisine, t: f64) -> (f64, f64) {
+        use std::f64::consts::PI;
+        let (mut q, mut v) = road.at(t);
+        for &(start, duration, height) in &self.humps {
+            let x = (t - start) / duration;
+            if (0.0..=1.0).contains(&x) {
+                q += height * (PI * x).sin().powi(2);
+                v += height * PI / duration * (2.0 * PI * x).sin();
+            }
+        }
+        (q, v)
     }
 
     /// Simulates and measures.
     pub fn record(&self) -> Recording {
         let road = Multisine::new(self.road_rms, self.seed);
-        let command = Multisine::new(self.actuator_rms, self.seed ^ 0x5eed);
+        let command = Multisine::between_lines(self.actuator_rms, self.seed ^ 0x5eed, 0.05);
         let input = |t: f64| {
-            let (q, v) = road.at(t);
+            let (q, v) = self.road_at(&road, t);
             Inputs {
                 road_height: q,
                 road_velocity: v,
@@ -144,7 +168,7 @@ impl Setup {
             (1.0 - s) * f(&rows[i]) + s * f(&rows[i + 1])
         };
         let mut rng = Rng::new(self.seed ^ 77);
-        let channels = self
+        let channels: Vec<(Channel, Vec<f64>)> = self
             .channels
             .iter()
             .map(|&(c, gain, delay, offset)| {
@@ -166,6 +190,8 @@ impl Setup {
             .collect();
         let actuator_force: Vec<f64> = time.iter().map(|&t| input(t).actuator_force).collect();
         Recording {
+            bands: vec![None; channels.len()],
+            filter_restart: None,
             file: "synthetic.csv".into(),
             metadata: vec![],
             road_height: time.iter().map(|&t| input(t).road_height).collect(),

@@ -538,17 +538,31 @@ impl Instance {
                 "the step from t = {t} s over h = {h} s ends at a time that is not finite"
             ));
         }
-        // substep_count's n = ceil(h / solver.step - 1e-6) <= MAX exactly when this ratio is at
-        // most MAX + 1e-6 (also for a ratio that overflows to infinity).
-        let step = self.params().solver_step;
+        // substep_count's n = ceil(h / step - 1e-6) <= MAX exactly when this ratio is at most
+        // MAX + 1e-6 (also for a ratio that overflows to infinity). The substep is solver.step,
+        // or shorter where the parameters' stiffness needs it (model::stiffness).
+        let (step, solver_step) = match self.model() {
+            Some(m) => (m.prepared().substep(), m.params().solver_step),
+            None => (self.params().solver_step, self.params().solver_step),
+        };
         let ratio = h / step;
         if ratio.is_nan() || ratio > MAX_SUBSTEPS_PER_STEP as f64 + 1e-6 {
+            let why = if step < solver_step {
+                format!(
+                    "RK4 substeps of {} s (shorter than solver.step = {} s: the stiffness of {} needs them)",
+                    show(step),
+                    show(solver_step),
+                    self.model()
+                        .map(|m| crate::model::stiffness::stiffness(m.params(), m.equilibrium()).element)
+                        .unwrap_or("the model")
+                )
+            } else {
+                format!("RK4 substeps of solver.step = {} s", show(step))
+            };
             return refuse(format!(
-                "communicationStepSize {} s needs {} RK4 substeps of solver.step = {} s; one doStep \
-                 takes at most {} (about a quarter of a second of CPU): take shorter communication steps",
+                "communicationStepSize {} s needs {} {why}; one doStep takes at most {} (about a quarter of a second of CPU): take shorter communication steps",
                 show(h),
                 show(ratio.ceil()),
-                show(step),
                 show(MAX_SUBSTEPS_PER_STEP as f64)
             ));
         }

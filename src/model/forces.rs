@@ -161,6 +161,9 @@ pub struct Prepared {
     /// Every optional effect off and the exact tanh: the default case, which runs as
     /// [`BaseModel`].
     base_model: bool,
+    /// The longest RK4 substep: `solver.step`, or less where the stiffness needs it
+    /// ([`super::stiffness`]).
+    substep: f64,
 }
 
 impl Prepared {
@@ -182,6 +185,7 @@ impl Prepared {
             || params.tire_lift_off)
             && params.tanh_mode == TanhMode::Exact;
         Self {
+            substep: super::stiffness::substep_limit(&params, &equilibrium),
             inv_m1: 1.0 / params.m1,
             inv_sprung_mass: 1.0 / params.sprung_mass(),
             inv_three_sigma: 1.0 / (3.0 * params.sigma_dz),
@@ -210,6 +214,11 @@ impl Prepared {
     /// Whether the set is the base model only (see [`BaseModel`]).
     pub fn is_base_model(&self) -> bool {
         self.base_model
+    }
+
+    /// The longest RK4 substep these parameters admit ([`super::stiffness::substep_limit`]).
+    pub fn substep(&self) -> f64 {
+        self.substep
     }
 }
 

@@ -23,7 +23,8 @@ pub const MAX_APPLIED_FORCE: f64 =
     crate::variables::MAX_ACTUATOR_GAIN * crate::variables::MAX_ACTUATOR_COMMAND;
 
 /// Number of equal substeps for a communication step `h`: `max(1, ceil(h / solver_step - 1e-6))`.
-/// The tolerance keeps `h = 0.0010000000000000002` with a 1 ms solver step one substep.
+/// The tolerance keeps `h = 0.0010000000000000002` with a 1 ms solver step one substep. The
+/// simulation passes [`Prepared::substep`]: `solver.step`, or less where the stiffness needs it.
 pub fn substep_count(h: f64, solver_step: f64) -> usize {
     let n = (h / solver_step - 1e-6).ceil();
     if n.is_finite() && n >= 1.0 {
@@ -215,7 +216,7 @@ pub fn advance_as<E: Effects>(
     let step = Interval {
         start: t,
         length: h,
-        substeps: substep_count(h, k.params().solver_step),
+        substeps: substep_count(h, k.substep()),
     };
     advance_in::<E>(k, x, &strut, step, input, on_substep)
 }

@@ -7,6 +7,7 @@ pub mod integrator;
 pub mod linear;
 pub mod params;
 pub mod simulation;
+pub mod stiffness;
 
 pub use equilibrium::static_equilibrium;
 pub use forces::{Equilibrium, Evaluation, Inputs, State};

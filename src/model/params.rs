@@ -199,29 +199,21 @@ impl Params {
     /// Every parameter must lie in its declared range, the `min`/`max` of the variable table
     /// ([`Params::check_declared_ranges`], the same check as the FMI setters'). The rules that the
     /// table cannot express, because they relate two parameters, are checked here:
-    /// - a top mount needs a damper whose force rises with velocity, and a stiffness RK4
-    ///   resolves at `solver.step` ([`MOUNT_STABILITY`]);
+    /// - a top mount needs a damper whose force rises with velocity;
     /// - `payload.mass >= -0.5 * m2` (a body lighter than the nominal, down to half of it).
     pub fn validate(&self) -> Result<(), ModelError> {
         self.check_declared_ranges()?;
         if self.top_mount_stiffness > 0.0 {
             // The mount's massless node needs the damper force to rise with velocity (it is
-            // inverted for the damper's own velocity), and RK4 must resolve the node's time
-            // constant c / km at the solver step.
+            // inverted for the damper's own velocity). How stiff it may be is the integrator's
+            // matter: RK4 takes the substeps its time constant c / km needs
+            // ([`super::stiffness`]).
             let shape = self.x5 - self.x6.abs();
             let slope = self.x2.min(self.x3);
             if !(shape > 0.0 && slope > 0.0 && self.k2 > 0.0) {
                 return Err(ModelError::NonPhysical(format!(
                     "top_mount.stiffness = {} needs a damper whose force rises with velocity (damper.x2, damper.x3 > 0, damper.x5 > |damper.x6|, degradation.k2 > 0)",
                     self.top_mount_stiffness
-                )));
-            }
-            let damping = self.k2 * shape * slope + self.top_mount_damping;
-            let stiffest = MOUNT_STABILITY * damping / self.solver_step;
-            if self.top_mount_stiffness > stiffest {
-                return Err(ModelError::NonPhysical(format!(
-                    "top_mount.stiffness = {} N/m is too stiff for solver.step = {} s (RK4 resolves the mount's time constant up to {stiffest:.4e} N/m; a mount that stiff acts as rigid: use 0)",
-                    self.top_mount_stiffness, self.solver_step
                 )));
             }
         }
@@ -246,9 +238,6 @@ impl Params {
         Ok(())
     }
 }
-
-/// `km h / c` at most this for a top mount (RK4's stability limit on the real axis is 2.79).
-pub const MOUNT_STABILITY: f64 = 2.5;
 
 /// Mileage at which the group 2 factors of Table 2 apply.
 pub const GROUP2_KM: f64 = 200_000.0;

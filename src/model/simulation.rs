@@ -9,6 +9,7 @@ use super::forces::{
 };
 use super::integrator::{advance_as, advance_in, check_state, substep_count, Interval};
 use super::params::{Params, TanhMode};
+use super::stiffness::check_stiffness;
 use super::ModelError;
 use crate::variables::{input_value, input_variable, Input};
 
@@ -104,6 +105,7 @@ impl Model {
     pub fn initialize(params: Params, t0: f64, inputs: Inputs) -> Result<Self, ModelError> {
         check_inputs(&inputs)?;
         let equilibrium = static_equilibrium(&params)?;
+        check_stiffness(&params, &equilibrium)?;
         let q = inputs.road_height;
         let applied = params.actuator_gain * inputs.actuator_force;
         let mount = static_mount_deflection(&params);
@@ -127,6 +129,7 @@ impl Model {
         cubic_range_warned: bool,
     ) -> Result<Self, ModelError> {
         params.validate()?;
+        check_stiffness(&params, &equilibrium)?;
         check_inputs(&inputs)?;
         check_state(&state, time, inputs.road_height)?;
         Ok(Self {
@@ -149,6 +152,7 @@ impl Model {
     /// mount is switched on, its compression starts where it carries the damper's force so far.
     pub fn set_params(&mut self, params: Params) -> Result<(), ModelError> {
         params.validate()?;
+        check_stiffness(&params, self.equilibrium())?;
         let old = self.params();
         let (old_lag, old_gain, old_mount) =
             (old.actuator_lag, old.actuator_gain, old.top_mount_stiffness);
@@ -396,7 +400,7 @@ fn simulate_as<E: Effects>(
 ) -> Result<(), ModelError> {
     // The series is checked in one pass before the loop; the steps before the first refused
     // sample run as before, so a divergence there is still the error reported.
-    let solver_step = model.params().solver_step;
+    let solver_step = model.prepared.substep();
     let scan = SeriesScan::of(series, solver_step);
     // The common case, sample intervals no longer than solver.step, runs a loop that knows n = 1.
     if scan.one_substep {

@@ -107,10 +107,10 @@ def test_contract_keys_and_types(friction_case):
     assert list(d) == ["recording", "split", "baseline", "degradation", "calibration", "mismatch",
                        "findings", "improved", "unexplained"]
     r = d["recording"]
-    assert set(r) == {"file", "samples", "rate_hz", "channels", "derived"}
+    assert set(r) == {"file", "samples", "rate_hz", "channels", "derived", "band_limited"}
     assert isinstance(r["file"], str) and r["samples"] == len(cols["time"])
     assert isinstance(r["samples"], int) and abs(r["rate_hz"] - RATE) < 1e-6
-    assert r["channels"] == CHANNELS and r["derived"] == {}
+    assert r["channels"] == CHANNELS and r["derived"] == {} and r["band_limited"] == {}
     assert set(d["split"]) == {"fit_s", "validation_s", "excitation_warning"}
     assert d["split"]["excitation_warning"] is None  # a stationary road
     fit, val = d["split"]["fit_s"], d["split"]["validation_s"]
@@ -119,19 +119,23 @@ def test_contract_keys_and_types(friction_case):
     assert abs((val[1] - val[0]) / duration - 0.3) < 0.01
     for key in ("baseline", "degradation"):
         assert set(d[key]["validation_nrmse"]) == set(CHANNELS)
-    assert set(d["degradation"]) == {"k1", "k2", "k3", "validation_nrmse"}
-    assert set(d["improved"]) == {"degradation", "validation_nrmse", "residual_over_noise"}
+    assert set(d["degradation"]) == {"k1", "k2", "k3", "validation_nrmse", "validation_nrmse_model"}
+    assert set(d["improved"]) == {"degradation", "validation_nrmse", "validation_nrmse_model",
+                                  "validation_nrmse_model_held", "residual_over_noise"}
+    for key in ("degradation", "improved"):
+        assert set(d[key]["validation_nrmse_model"]) == set(CHANNELS)
     assert set(d["improved"]["degradation"]) == {"k1", "k2", "k3"}
     assert set(d["improved"]["residual_over_noise"]) == set(CHANNELS)
     c = d["calibration"]
-    assert set(c) == {"parameters", "sensors", "not_identifiable", "held"}
+    assert set(c) == {"parameters", "sensors", "not_identifiable", "held", "escalated"}
+    assert c["escalated"] is None  # the baseline is right but for the wear and the payload
     assert {"degradation.k1", "degradation.k2", "degradation.k3", "payload.mass"} <= set(c["parameters"])
     for p in c["parameters"].values():
         assert isinstance(p["value"], float) and isinstance(p["at_bound"], bool)
         assert p["sd"] is None or p["sd"] >= 0
     assert set(c["sensors"]) == set(CHANNELS)
     for s in c["sensors"].values():
-        assert {"gain", "delay_s", "offset", "at_bound"} <= set(s)
+        assert {"gain", "delay_s", "offset", "prior", "at_bound"} <= set(s)
     assert isinstance(c["not_identifiable"], list)
     m = d["mismatch"]
     assert set(m) == {"frequency_bands_hz", "state_regions", "time_windows_s"}
@@ -142,8 +146,10 @@ def test_contract_keys_and_types(friction_case):
         assert region["signal"] in ("susp_travel", "susp_velocity", "tire_compression")
     assert isinstance(d["unexplained"], bool)
     for f in d["findings"]:
-        assert set(f) == {"effect", "parameters", "evidence", "validation_gain"}
+        assert set(f) == {"effect", "parameters", "evidence", "validation_gain", "validation_gain_model",
+                          "confirmed"}
         assert isinstance(f["evidence"], str) and isinstance(f["validation_gain"], float)
+        assert f["confirmed"] == (f["validation_gain"] >= 0.05)
     for name in ("report.md", "improved.json", "signals.csv", "frf.png", "restoring_force.png",
                  "residual_spectra.png", "time_windows.png"):
         assert (out / name).stat().st_size > 100, name
@@ -167,12 +173,51 @@ def test_calibration_recovers_the_sensors_and_car_and_the_friction_is_found(fric
     assert d["findings"][0]["parameters"]["friction.force"] == pytest.approx(60.0, rel=0.1)
     assert d["findings"][0]["validation_gain"] > 0.2
     assert d["unexplained"] is False
-    # The summary names the finding (and no other).
+    assert d["findings"][0]["confirmed"] is True
+    # The summary names the finding (and no other), confirmed, and leads with the model alone.
     lines = [line for line in proc.stdout.splitlines() if line.startswith("finding:")]
-    assert len(lines) == 1 and "strut_friction" in lines[0], proc.stdout
-    # The final model's validation error on the recorded channels is near the noise made here.
-    for c, ratio in d["improved"]["residual_over_noise"].items():
-        assert 0.8 < ratio < 1.5, (c, ratio)
+    assert len(lines) == 1 and "strut_friction" in lines[0] and "confirmed" in lines[0], proc.stdout
+    assert proc.stdout.startswith("validation NRMSE, model alone"), proc.stdout
+    # The final model's validation error is the noise put in here, and the noise the tool
+    # estimated from the recording is that noise: the residual's rms over residual_over_noise.
+    sig = read_signals(out / "signals.csv")
+    val, fit = sig["segment"] == "validation", sig["segment"] == "fit"
+    for c, (gain, _, offset, noise) in SENSORS.items():
+        # measured = gain * clean + offset + noise * rms(clean) * N(0, 1), rms over the recording
+        sigma = noise * rms(cols[c] - offset) / np.sqrt(gain**2 + noise**2)
+        floor = sigma / rms(cols[c][val])
+        got = d["improved"]["validation_nrmse"][c]
+        assert 0.95 * floor < got < 1.3 * floor, (c, got, floor)
+        pred = sig[f"{c}.improved"]
+        residual = cols[c][val] - pred[val] - np.mean(cols[c][fit] - pred[fit])
+        implied = rms(residual) / d["improved"]["residual_over_noise"][c]
+        assert implied == pytest.approx(sigma, rel=0.25), (c, implied, sigma)
+
+
+def test_the_held_figure_is_improved_json_run_by_qcar_simulate(friction_case, tmp_path):
+    """validation_nrmse_model_held is what `qcar simulate` makes of improved.json on the recording
+    (its samples held over each interval), recomputed here with numpy: offsets from the fit
+    segment, NRMSE over the validation segment."""
+    work, rec, cols, out, proc = friction_case
+    assert proc.returncode == 0, proc.stderr
+    d = json.loads((out / "diagnosis.json").read_text())
+    road = tmp_path / "road.csv"
+    with open(road, "w") as f:
+        f.write("time,road_height\n")
+        for t, q in zip(cols["time"], cols["road_height"]):
+            f.write(f"{float(t)!r},{float(q)!r}\n")
+    run = tmp_path / "run.csv"
+    sim = subprocess.run([str(QCAR_BIN), "simulate", "--params", str(out / "improved.json"), "--road", str(road),
+                          "--out", str(run)], capture_output=True, text=True)
+    assert sim.returncode == 0, sim.stderr
+    y = np.genfromtxt(run, delimiter=",", names=True)
+    t = cols["time"]
+    fit = (t >= d["split"]["fit_s"][0] + 2.0) & (t < d["split"]["fit_s"][1])
+    val = t >= d["split"]["validation_s"][0]
+    for c in CHANNELS:
+        offset = np.mean(cols[c][fit] - y[c][fit])
+        nrmse = rms(cols[c][val] - y[c][val] - offset) / rms(cols[c][val])
+        assert nrmse == pytest.approx(d["improved"]["validation_nrmse_model_held"][c], rel=1e-3), c
 
 
 def test_signals_csv_reproduces_every_reported_nrmse(friction_case):

@@ -74,8 +74,9 @@ elif scenario == "no_static_equilibrium":
         call("enterInitializationMode", s.fmu.enterInitializationMode)
     call("exitInitializationMode", s.fmu.exitInitializationMode)
 elif scenario == "diverging_state":
-    # tire damping so stiff (ct / m1 = 36000 1/s) that RK4 at 1 ms is unstable
-    init_ok(s, {"tire.damping": 1e6})
+    # a damper that pushes with the motion (negative slopes) feeds the wheel hop until the wheel
+    # leaves the road by a metre (a stiff one no longer diverges: RK4 takes the substeps it needs)
+    init_ok(s, {"damper.x2": -5000.0, "damper.x3": -5000.0})
     s.set({"road_height": 0.01})
     for k in range(2000):
         status = s.status_of(s.do_step, k * 1e-3, 1e-3)

@@ -165,6 +165,37 @@ def test_agrees_with_fmu(params):
     assert err[1e-3]["body_accel"] > 30 * err[2.5e-5]["body_accel"], err
 
 
+def test_agrees_with_fmu_with_a_top_mount_and_a_lagging_actuator():
+    """The same cross-check with what the plain cases leave out: a compliant top mount (the
+    generator's massless mount, the FMU's `top_mount.stiffness`) and an actuator of negative gain
+    behind a first-order lag, its command held like the road."""
+    road = make_road(2.0, rms=0.012, f_hi=30.0, seed=5)
+    t, q = np.asarray(road["time"]), np.asarray(road["road_height"])
+    rng = np.random.default_rng(7)
+    # a smooth command: white noise through a 15 Hz first-order low-pass, about 300 N rms
+    cmd = sps.lfilter([1 - math.exp(-2 * math.pi * 15 * 1e-3)], [1, -math.exp(-2 * math.pi * 15 * 1e-3)],
+                      rng.standard_normal(len(t)))
+    cmd *= 300.0 / rms(cmd)
+    params = {"actuator.gain": -1.8, "actuator.lag": 0.012, "damper.x1": 20.0}
+    km = 4.0e5
+    mine = truth.simulate_held(truth.Model(params, top_mount=km), t, q, cmd)
+    assert rms(mine["actuator_force"]) > 100.0 and np.ptp(mine["mount_rate"]) > 0.0
+    inputs = np.zeros(len(t), dtype=[("time", float), ("road_height", float), ("actuator_force", float)])
+    inputs["time"], inputs["road_height"], inputs["actuator_force"] = t, q, cmd
+    err = {}
+    for step in (1e-3, 2.5e-5):
+        res = simulate_fmu(str(FMU_PATHS["fmi3"]), fmi_type="CoSimulation", input=inputs,
+                           start_values={**params, "top_mount.stiffness": km, "solver.step": step},
+                           output=["body_accel", "wheel_accel", "damper_force"], output_interval=1e-3,
+                           stop_time=float(t[-1]))
+        err[step] = {name: float(np.max(np.abs(np.asarray(res[name])[1:] - mine[name])) / rms(mine[name]))
+                     for name in ("body_accel", "wheel_accel", "damper_force")}
+    print(f"\nFMU vs truth generator (top mount, actuator), max |error| / rms: {err}")
+    assert all(e < 2e-5 for e in err[2.5e-5].values()), err
+    assert err[1e-3]["body_accel"] < 1e-2, err
+    assert err[1e-3]["body_accel"] > 30 * err[2.5e-5]["body_accel"], err
+
+
 # ------------------------------------------------------------------------ effects where they should
 
 def first_time(mask, t):
@@ -229,11 +260,11 @@ def test_top_mount_carries_the_damper_force_and_vanishes_when_stiff():
     base = run(truth.Model({}), road)
     soft_model = truth.Model({}, top_mount=4e5)
     soft = run(soft_model, road)
-    # series constraint: the mount force is eq. 5 at the damper's own velocity and stroke
+    # series constraint: the mount force is eq. 5 at the damper's own velocity, its position term
+    # at the strut's stroke (the project's definition of the effect)
     sdot = soft["wheel_vel"] - soft["body_vel"]
-    u = soft["damper_force"] / 4e5
     d = -soft["susp_travel"]
-    np.testing.assert_allclose(soft["damper_force"], soft_model.damper(sdot - soft["mount_rate"], d - u, np.tanh),
+    np.testing.assert_allclose(soft["damper_force"], soft_model.damper(sdot - soft["mount_rate"], d, np.tanh),
                                rtol=1e-9, atol=1e-6)
     stiff = run(truth.Model({}, top_mount=1e7), road)
     e_soft = rms(soft["wheel_accel"] - base["wheel_accel"])
@@ -381,7 +412,7 @@ def test_recording_format_and_files(tmp_path):
     assert np.mean(data[:, 3]) == pytest.approx(sensor.bias["wheel_accel"], abs=0.1)
     # truth and baseline beside it; the baseline is a valid parameter file of the FMU
     assert tr["expected"] == {"effects": ["strut_friction"], "main": {"friction.force": 40.0}, "unexplained": False,
-                              "calibration": {}}
+                              "calibration": {}, "effective": {}}
     assert json.loads((tmp_path / "truth.json").read_text())["params"]["friction.force"] == 40.0
     baseline = json.loads((tmp_path / "baseline.json").read_text())
     with zipfile.ZipFile(FMU_PATHS["fmi3"]) as z:
@@ -406,7 +437,11 @@ def test_cases_are_well_formed():
             assert set(r.baseline) <= set(truth.DEFAULTS)
             for channel in ("road_height", *r.channels):
                 aa = r.sensor.filter_of(channel)
-                assert aa is None or (100.0 <= aa[1] <= 500.0 and aa[0] in (2, 4))
+                # a DAQ's anti-alias filter, or a sensor's own low-pass (filtered_accel's 20 Hz)
+                low_pass = c.name == "filtered_accel" and channel == "body_accel"
+                assert aa is None or ((low_pass or 100.0 <= aa[1] <= 500.0) and aa[0] in (2, 4))
+            assert set(r.derived) <= set(r.channels)
+            assert all(source in r.channels for _, _, _, source in r.derived.values())
             assert set(truth.scored_truth(r)) == {s[0] if isinstance(s, tuple) else s for s in r.scored}
     # drawn cases are other cars for other seeds, within their ranges
     a, b = (truth.resolve(truth.CASE_BY_NAME["active"], s) for s in (1, 2))
