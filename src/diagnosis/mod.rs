@@ -155,6 +155,93 @@ pub fn context<'a>(rec: &Recording, cmp: &'a Comparison, split: &Split) -> Conte
     }
 }
 
+/// The estimates of a fit of `specs` with their standard errors and bounds.
+fn estimates_of(rec: &Recording, specs: &[fit::Spec], r: &fit::FitResult) -> Vec<Estimate> {
+    specs
+        .iter()
+        .enumerate()
+        .map(|(j, spec)| Estimate {
+            name: spec.name(rec),
+            value: r.x[j],
+            sd: r.sd[j],
+            at_bound: r.at_bound[j],
+            lower: spec.lower,
+            upper: spec.upper,
+        })
+        .collect()
+}
+
+/// A final model from an escalated calibration (`escalated`: its parameters, sensors and fit,
+/// the search having ended in `last` with `findings`), fitted again with the baseline's rates and
+/// the wear factors ([`calibrate::wear_instead`]), and why, when that is the better answer: the
+/// wear inside its physical range, and the rates the escalation freed buying less than a finding
+/// must (a tenth of the wear model's cost above the noise, or of the noise when it is at it). The
+/// wheel mass back at the baseline's sets the scale again, so the payload, held while it could
+/// not, is free.
+fn wear_after_all(
+    data: &Data,
+    baseline: &Params,
+    last: &State,
+    (params, sensors, fit): (&Params, &Sensors, &fit::FitResult),
+    parameters: &[&'static str],
+    findings: &[&str],
+) -> Result<Option<(Final, String)>, DiagnosisError> {
+    let Some((start, mut specs)) =
+        calibrate::wear_instead(baseline, params, &last.specs, parameters)
+    else {
+        return Ok(None);
+    };
+    let payload = fit::Target::Param("payload.mass");
+    let fixed: Vec<(&'static str, f64)> = last
+        .fixed
+        .iter()
+        .filter(|(n, _)| *n != "payload.mass")
+        .copied()
+        .collect();
+    if !specs.iter().any(|s| s.target == payload) {
+        specs.push(calibrate::payload_spec(&start));
+    }
+    let refit = calibrate::run(
+        data,
+        Part::Fit,
+        &start,
+        sensors,
+        fixed,
+        specs.clone(),
+        calibrate::ITERATIONS,
+    );
+    let Some((pw, sw, rw)) = refit else {
+        return Ok(None);
+    };
+    let estimates = estimates_of(data.rec, &specs, &rw);
+    let physical = estimates.iter().all(|e| {
+        !e.name.starts_with("degradation.")
+            || (e.at_bound.is_none()
+                && (calibrate::MIN_PHYSICAL_WEAR..=calibrate::MAX_PHYSICAL_WEAR).contains(&e.value))
+    });
+    let escalated = Comparison::new(params, sensors, data).map_err(|e| {
+        DiagnosisError::Model(format!(
+            "{}: the model cannot be simulated with the recorded road: {e}",
+            data.rec.file
+        ))
+    })?;
+    let (_, floor) = noise::selection_noise(data, &escalated);
+    let bought = rw.cost - fit.cost;
+    let earned = bought >= confirm::MIN_SELECTION_REDUCTION * (rw.cost - floor).max(floor);
+    if !physical || earned {
+        return Ok(None);
+    }
+    let why = format!(
+        "with {} the baseline's rates fit with the wear factors inside their physical range, and the freed rates took less than {:.0} % of that fit's cost above the noise away: the wear had left its range for the physics found, not for the manual",
+        findings.join(", "),
+        100.0 * confirm::MIN_SELECTION_REDUCTION
+    );
+    Ok(Some(((pw, sw, estimates), why)))
+}
+
+/// The final model's parameters, sensors and estimates.
+type Final = (Params, Sensors, Vec<Estimate>);
+
 /// The channels of the validation recording must be those of the fit recording.
 fn check_other(rec: &Recording, other: &Recording) -> Result<(), DiagnosisError> {
     if rec.names() != other.names() {
@@ -388,20 +475,6 @@ pub fn diagnose(
         outcome.last = kept.state;
     }
     // The final model: everything refitted together on the whole fit data.
-    let estimates_of = |specs: &[fit::Spec], r: &fit::FitResult| -> Vec<Estimate> {
-        specs
-            .iter()
-            .enumerate()
-            .map(|(j, spec)| Estimate {
-                name: spec.name(rec),
-                value: r.x[j],
-                sd: r.sd[j],
-                at_bound: r.at_bound[j],
-                lower: spec.lower,
-                upper: spec.upper,
-            })
-            .collect()
-    };
     let mut calibration = calibration;
     let (improved, improved_estimates) = if outcome.findings.is_empty() {
         (calibrated.clone(), calibration.estimates.clone())
@@ -417,57 +490,16 @@ pub fn diagnose(
             calibrate::ITERATIONS,
         )
         .ok_or_else(failed)?;
-        let mut best = (p, s, estimates_of(&last.specs, &r));
+        let mut best = (p, s, estimates_of(rec, &last.specs, &r));
         // An escalation the findings explain: the baseline's rates and the wear after all.
         if let Some(e) = calibration.escalated.as_mut() {
-            let wear = calibrate::wear_instead(baseline, &best.0, &last.specs, &e.parameters);
-            if let Some((start, mut specs)) = wear {
-                // The wheel mass back at the baseline's sets the scale again: the payload, held
-                // while it could not, is free.
-                let payload = fit::Target::Param("payload.mass");
-                let fixed: Vec<(&'static str, f64)> = last
-                    .fixed
-                    .iter()
-                    .filter(|(n, _)| *n != "payload.mass")
-                    .copied()
-                    .collect();
-                if !specs.iter().any(|s| s.target == payload) {
-                    specs.push(calibrate::payload_spec(&start));
-                }
-                let refit = calibrate::run(
-                    &data,
-                    Part::Fit,
-                    &start,
-                    &best.1,
-                    fixed,
-                    specs.clone(),
-                    calibrate::ITERATIONS,
-                );
-                if let Some((pw, sw, rw)) = refit {
-                    let estimates = estimates_of(&specs, &rw);
-                    let physical = estimates.iter().all(|e| {
-                        !e.name.starts_with("degradation.")
-                            || (e.at_bound.is_none()
-                                && (calibrate::MIN_PHYSICAL_WEAR..=calibrate::MAX_PHYSICAL_WEAR)
-                                    .contains(&e.value))
-                    });
-                    // The rates the escalation freed must earn their place as a finding does:
-                    // reduce the fit's cost by a tenth of its part above the noise at least.
-                    let escalated =
-                        Comparison::new(&best.0, &best.1, &data).map_err(model_error)?;
-                    let (_, floor) = noise::selection_noise(&data, &escalated);
-                    let bought = rw.cost - r.cost;
-                    let earned =
-                        bought >= confirm::MIN_SELECTION_REDUCTION * (r.cost - floor).max(0.0);
-                    if physical && !earned {
-                        e.withdrawn = Some(format!(
-                            "with {} the baseline's rates fit with the wear factors inside their physical range, and the freed rates gained less than {:.0} % of the fit's cost above the noise: the wear had left its range for the physics found, not for the manual",
-                            outcome.findings.iter().map(|f| f.effect).collect::<Vec<_>>().join(", "),
-                            100.0 * confirm::MIN_SELECTION_REDUCTION
-                        ));
-                        best = (pw, sw, estimates);
-                    }
-                }
+            let findings: Vec<&str> = outcome.findings.iter().map(|f| f.effect).collect();
+            let escalated = (&best.0, &best.1, &r);
+            if let Some((wear, why)) =
+                wear_after_all(&data, baseline, last, escalated, &e.parameters, &findings)?
+            {
+                e.withdrawn = Some(why);
+                best = wear;
             }
         }
         let (p, s, estimates) = best;
@@ -482,7 +514,10 @@ pub fn diagnose(
     let remaining = locate::locate(&data, &improved);
     let noise = noise::noise_levels(&data, &improved);
     // Unexplained: the named effects leave a structured mismatch (the generic correction was
-    // needed), or the final model's validation residual still exceeds the noise.
+    // needed, decided on the fit data), or the final model's validation residual still exceeds
+    // the noise. The second is read on the validation data on purpose: `unexplained` is a
+    // verdict measured on data that decided nothing, never a decision that changes the model
+    // (`improved.json` is the same whatever it says).
     let unexplained = corrected || locate::unexplained(&noise);
     let mismatch = locate::reported(&mismatch, &remaining, &noise.excess_bands_hz, unexplained);
     let ranking = ranked
@@ -1072,5 +1107,40 @@ mod tests {
         assert!((15.0..26.0).contains(&l.bandwidth_hz), "{l:?}");
         assert!(!d.unexplained, "{s}");
         assert!(d.findings().is_empty(), "{s}");
+    }
+
+    #[test]
+    fn a_friction_the_wear_took_for_damping_withdraws_the_escalation() {
+        // Much strut friction on a worn damper: without the friction the wear-only calibration
+        // drives k2 out of its range, which looks like a wrong manual; once the friction is found
+        // the manual's rates with the wear fit as well, and the wear is the answer.
+        let truth = Params {
+            friction_force: 200.0,
+            k2: 0.8,
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        let rec = Setup::car(truth, 30.0, 100.0, 0.02, 44).record();
+        let base = Params {
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        let d = diagnose(&rec, None, &base, &Options::default()).unwrap();
+        let s = summary(&d);
+        let e = d
+            .calibration
+            .escalated
+            .as_ref()
+            .unwrap_or_else(|| panic!("not escalated: {s}"));
+        assert!(e.withdrawn.is_some(), "{s}");
+        let f = d.findings();
+        assert!(f.len() == 1 && f[0].effect == "strut_friction", "{s}");
+        assert!((f[0].parameters[0].1 - 200.0).abs() < 0.1 * 200.0, "{s}");
+        assert!((d.improved.params.k2 - 0.8).abs() < 0.05, "{s}");
+        // The manual's rates are back, the wear on them.
+        assert_eq!(
+            (d.improved.params.c1, d.improved.params.x2),
+            (base.c1, base.x2)
+        );
     }
 }
