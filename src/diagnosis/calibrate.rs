@@ -410,14 +410,22 @@ pub fn calibrate(
     calibrate_from(data, part, base, calibrate, sensors, None)
 }
 
-/// [`calibrate`] with the sensors' gains and delays starting at `start` (a calibration before).
+/// Where a calibration after another starts: the sensors as that one left them, and the
+/// engineer's baseline, whose values the bounds of the calibrated parameters reach as well as
+/// the start's (a rate the wear-only fit bent far from the manual may be the manual's after all).
+pub struct After<'a> {
+    pub sensors: &'a Sensors,
+    pub baseline: &'a Params,
+}
+
+/// [`calibrate`] from where another calibration left off ([`After`]).
 pub fn calibrate_from(
     data: &Data,
     part: Part,
     base: &Params,
     calibrate: &[String],
     sensors: &Overrides,
-    start: Option<&Sensors>,
+    after: Option<After>,
 ) -> Result<Calibration, DiagnosisError> {
     let rec = data.rec;
     let Plan {
@@ -426,19 +434,35 @@ pub fn calibrate_from(
         mut held,
         priors,
     } = plan(rec, base, calibrate, sensors)?;
-    if let Some(start) = start {
+    if let Some(after) = after {
         for s in &mut specs {
             let value = match s.target {
-                Target::Gain(i) => start.gain[i],
-                Target::Delay(i) => start.delay_s[i],
-                Target::Param(_) => continue,
+                Target::Gain(i) => after.sensors.gain[i],
+                Target::Delay(i) => after.sensors.delay_s[i],
+                Target::Param(name) => {
+                    if calibrate.iter().any(|n| n.trim() == name) {
+                        let reference = calibrate_spec(name, after.baseline);
+                        s.lower = s.lower.min(reference.lower);
+                        s.upper = s.upper.max(reference.upper);
+                    }
+                    continue;
+                }
             };
             s.initial = value.clamp(s.lower, s.upper);
         }
     }
     let failed = || {
+        let foreign = foreign_nonlinear(base);
+        let hint = if foreign.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; the baseline's {} dominate this vehicle's rates (another vehicle's, kept from the defaults?): give them in the baseline file, 0 for a linear element",
+                foreign.join(", ")
+            )
+        };
         DiagnosisError::Model(format!(
-            "{}: calibrating the model failed (it cannot be simulated with the recorded road)",
+            "{}: calibrating the model failed (it cannot be simulated with the recorded road){hint}",
             rec.file
         ))
     };
@@ -563,9 +587,9 @@ pub fn calibrate_from(
 }
 
 /// The base rates the tool calibrates itself when the manual looks off (diagnosis.md,
-/// "Escalation"): the wheel mass and the spring's, the damper's and the tire's rates. The sprung
-/// mass is calibrated through the payload and the actuator whenever its command is recorded, as
-/// always.
+/// "Escalation"): the wheel mass and the spring's, the damper's and the tire's rates, and any
+/// nonlinear coefficient of another vehicle's ([`foreign_nonlinear`]). The sprung mass is
+/// calibrated through the payload and the actuator whenever its command is recorded, as always.
 pub const ESCALATED: [&str; 5] = ["m1", "spring.c1", "damper.x2", "damper.x3", "tire.c3"];
 /// A wear factor above this is a part better than new: not wear, a manual that is off.
 pub const MAX_PHYSICAL_WEAR: f64 = 1.2;
@@ -575,6 +599,40 @@ pub const MIN_PHYSICAL_WEAR: f64 = 0.3;
 /// A payload below this share of `m2` (a body a third lighter than its manual says) is a wrong
 /// manual, not a lighter load.
 pub const MIN_PHYSICAL_PAYLOAD_SHARE: f64 = -0.3;
+
+/// A nonlinear term whose part of its element's rate at the vehicle's own scale exceeds this
+/// share of the linear rate belongs to another vehicle (a car's tire law left in a rig's manual).
+pub const FOREIGN_NONLINEAR_SHARE: f64 = 0.5;
+
+/// The nonlinear coefficients of `base` that dominate their element at its own scale, which an
+/// escalated calibration frees beside the rates: the tire's `tire.c4` (`2 c4 D0` against `c3` at
+/// the static compression), the damper's `damper.x4` (`x4 v` against its slopes at the body
+/// mode's velocity), the spring's `spring.c2` (`3 c2 s0^2` against `c1` at the static deflection).
+pub fn foreign_nonlinear(base: &Params) -> Vec<&'static str> {
+    let Ok(eq) = crate::model::static_equilibrium(base) else {
+        return vec![];
+    };
+    let scales = Scales::of(base);
+    let velocity = scales.length * scales.omega;
+    let terms = [
+        ("tire.c4", (2.0 * base.c4 * eq.d0).abs(), base.c3.abs()),
+        (
+            "damper.x4",
+            (base.x4 * velocity).abs(),
+            base.x2.abs().min(base.x3.abs()),
+        ),
+        (
+            "spring.c2",
+            (3.0 * base.c2 * eq.s0 * eq.s0).abs(),
+            base.c1.abs(),
+        ),
+    ];
+    terms
+        .iter()
+        .filter(|(_, part, linear)| *part > FOREIGN_NONLINEAR_SHARE * linear)
+        .map(|(name, _, _)| *name)
+        .collect()
+}
 
 /// Why and how the calibration went beyond the wear: the base rates it calibrated itself.
 #[derive(Debug, Clone, PartialEq)]
@@ -738,16 +796,25 @@ pub fn calibrate_escalating(
     if reasons.is_empty() || parameters.is_empty() {
         return Ok(first);
     }
+    let start = folded(base, &first);
+    let mut parameters = parameters;
+    parameters.extend(
+        foreign_nonlinear(&start)
+            .into_iter()
+            .filter(|n| !named.contains(n)),
+    );
     let mut names: Vec<String> = requested.to_vec();
     names.extend(parameters.iter().map(|n| n.to_string()));
-    let start = folded(base, &first);
     let mut escalated = calibrate_from(
         data,
         Part::Fit,
         &start,
         &names,
         sensors,
-        Some(&first.sensors),
+        Some(After {
+            sensors: &first.sensors,
+            baseline: base,
+        }),
     )?;
     escalated.escalated = Some(Escalation {
         reasons,
@@ -947,5 +1014,23 @@ mod tests {
                 "{name}: {summary}"
             );
         }
+    }
+
+    #[test]
+    fn a_car_tire_law_in_a_rig_manual_is_foreign_and_a_car_keeps_its_own() {
+        // The plausible car's own nonlinear terms are a small part of its rates.
+        assert!(foreign_nonlinear(&Params::plausible()).is_empty());
+        // A rig's manual that names its masses, rates and damper and leaves the car's tire law
+        // (c4 = 1e6 N/m2) and quadratic damper (x4 = -300 N s2/m2) in place.
+        let rig = Params {
+            m1: 1.2,
+            m2: 2.6,
+            c1: 1100.0,
+            c3: 6000.0,
+            x2: 12.0,
+            x3: 12.0,
+            ..Params::plausible()
+        };
+        assert_eq!(foreign_nonlinear(&rig), ["tire.c4", "damper.x4"]);
     }
 }

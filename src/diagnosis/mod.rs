@@ -1017,15 +1017,19 @@ mod tests {
         // their physical range, so the tool calibrates the rates itself.
         let truth = rig();
         let rec = rig_recording(&truth, 200.0, 31);
+        // The manual names the rig's masses, rates and linear damper, all off, and leaves the
+        // car's nonlinear tire and spring terms in place (what a parameter file that names only
+        // what the manual prints keeps from the defaults).
         let manual = Params {
             m1: 0.7,
+            m2: truth.m2,
             c1: 2400.0,
             c3: 3000.0,
             x2: 40.0,
             x3: 40.0,
-            actuator_gain: 1.0,
-            actuator_lag: 0.0,
-            ..truth.clone()
+            x4: 0.0,
+            solver_step: truth.solver_step,
+            ..Params::plausible()
         };
         let d = diagnose(&rec, None, &manual, &Options::default()).unwrap();
         let s = summary(&d);
@@ -1038,6 +1042,8 @@ mod tests {
             !e.reasons.is_empty() && e.parameters.contains(&"spring.c1"),
             "{s}"
         );
+        // The car's tire law does not belong to the rig: freed as well.
+        assert!(e.parameters.contains(&"tire.c4"), "{s}");
         // Encoders count: their gains are not estimated.
         assert_eq!(d.improved.sensors.gain, vec![1.0, 1.0], "{s}");
         assert!(
@@ -1047,7 +1053,8 @@ mod tests {
             "{s}"
         );
         assert!(d.findings().is_empty(), "{s}");
-        // The model alone predicts the validation data as well as the truth does.
+        // The model alone predicts the validation data about as well as the truth does (the
+        // manual's leftover position term of the car's damper, damper.x6, stays in it).
         let data = Data {
             rec: &rec,
             other: None,
@@ -1061,7 +1068,7 @@ mod tests {
             .zip(&true_model.validation_nrmse)
         {
             assert!(
-                *got < 1.1 * floor,
+                *got < 1.2 * floor,
                 "{}: {got} against {floor}\n{s}",
                 c.name()
             );
