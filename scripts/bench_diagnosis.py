@@ -9,7 +9,8 @@ case with drawn values is another car or rig per seed), runs
 
 on each (the options the case's engineer would give, from truth.json), and scores the diagnosis
 against the truth, on data that decided nothing:
-- named: the set of library effects found equals the truth's; a control (nothing missing): no
+- named: the set of library effects found equals the truth's, besides extras the tool itself
+  reports as unconfirmed by the validation data (shown in the verdict); a control (nothing missing): no
   finding and `unexplained` false (an unexplained control is a false alarm); a case with physics
   outside the tool's model: named in kind (a library effect the case lists as modelling that
   physics, as a top mount models a lagging damper) or flagged `unexplained` with a located band,
@@ -62,6 +63,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from scipy.interpolate import CubicHermiteSpline
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "scripts"))
@@ -327,11 +329,16 @@ def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, er
         else:
             row["verdict"] = "missed" + (" (unexplained but not located)" if unexplained else "")
     else:
-        row["named"] = library_found == expected
-        missing, extra = expected - library_found, library_found - expected
-        row["verdict"] = "found" if row["named"] else "; ".join(
+        # an extra finding the validation data do not confirm is reported as such by the tool
+        # (`confirmed: false`): shown, not a wrong name; a confirmed extra is one
+        unconfirmed = {f["effect"] for f in findings
+                       if f.get("effect") in library_found - expected and f.get("confirmed") is False}
+        missing, extra = expected - library_found, library_found - expected - unconfirmed
+        row["named"] = not missing and not extra
+        row["verdict"] = ("found" if row["named"] else "; ".join(
             ([f"missed {', '.join(sorted(missing))}"] if missing else []) +
-            ([f"extra {', '.join(sorted(extra))}"] if extra else []))
+            ([f"extra {', '.join(sorted(extra))}"] if extra else []))) + (
+            f" (+ {', '.join(sorted(unconfirmed))}, unconfirmed)" if unconfirmed else "")
     # main parameters of the effects
     values = {}
     for f in findings:
@@ -391,9 +398,11 @@ def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, er
 
 
 # improved.json is run on the second recording's road and command resampled this many times
-# finer (linear between the samples, as the grey-box sees them): held over the recording's own
+# finer, each fine step holding the inputs' values at its midpoint: held over the recording's own
 # samples the inputs would lag the recorded ones by half a sample (1 ms at 500 Hz), an error of
-# the simulation's input, not of the model, that would dominate a model as good as the noise.
+# the simulation's input, not of the model, that would dominate a model as good as the noise; a
+# midpoint hold is the midpoint rule, without the lag (at 8 times finer with start values, the
+# sixteenth of a sample left was 1 % of a rig's wheel travel).
 UPSAMPLE = 8
 
 
@@ -409,10 +418,17 @@ def against_greybox(case_dir: Path, tr: dict) -> dict:
         return json.loads(cache.read_text())
     rec = greybox.read(case_dir / "validation.csv")
     road = out / "validation_road.csv"
-    columns = ["time", "road_height"] + (["actuator_force"] if "actuator_force" in rec else [])
     t = rec["time"]
     fine = np.linspace(t[0], t[-1], (len(t) - 1) * UPSAMPLE + 1)
-    np.savetxt(road, np.column_stack([fine] + [np.interp(fine, t, rec[c]) for c in columns[1:]]),
+    # held over the step from each fine sample: the midpoint's values (the last sample's own)
+    mid = np.minimum(fine + 0.5 * (fine[1] - fine[0]), t[-1])
+    # the road as the diagnosis reads it between samples: a cubic Hermite with central-difference
+    # tangents, its velocity that curve's derivative (a tire damping acts on it)
+    spline = CubicHermiteSpline(t, rec["road_height"], np.gradient(rec["road_height"], t))
+    columns = {"time": fine, "road_height": spline(mid), "road_velocity": spline.derivative()(mid)}
+    if "actuator_force" in rec:
+        columns["actuator_force"] = np.interp(mid, t, rec["actuator_force"])
+    np.savetxt(road, np.column_stack(list(columns.values())),
                delimiter=",", header=",".join(columns), comments="", fmt="%.12g")
     simulated = out / "validation_simulated.csv"
     proc = subprocess.run([str(QCAR_FOR_GREYBOX[0]), "simulate", "--params", str(out / "improved.json"),
@@ -444,6 +460,12 @@ def model_error(case_dir: Path | None, body: str) -> dict:
     shares). For a case validated on a second recording, on that recording."""
     if case_dir is None:
         return {}
+    try:
+        band_limited = json.loads((case_dir / "diagnosis" / "diagnosis.json").read_text())["recording"]["band_limited"]
+    except (OSError, ValueError, KeyError):
+        band_limited = {}
+    if body in band_limited:
+        return {}  # its predictions are judged in the channel's trusted band, the truth is not
     second = (case_dir / "validation.csv").exists()
     try:
         true = np.load(case_dir / ("true_validation.npz" if second else "true_signals.npz"))

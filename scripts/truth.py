@@ -1240,7 +1240,9 @@ CASES = [
          "no flag but --validate-with", {}, draw=_draw_rig(mass_scale=(0.15, 0.3)), **RIG_NO_FLAG),
     Case("rig_damper_law", "a rig whose damper is not eq. 5 (twice its slope to 2 cm/s, half beyond), "
          "its manual off, no flag but --validate-with", {}, draw=_draw_rig(outside=_rig_digressive_damper),
-         out_of_library="damper_law", acceptable=("strut_friction",), **RIG_NO_FLAG),
+         out_of_library="damper_law", acceptable=("strut_friction",),
+         # its damper has no eq. 5 slope to compare damper.x2 with
+         **{**RIG_NO_FLAG, "effective": ("m1", "spring.c1", "tire.c3")}),
     Case("rig_mixed_sensors", "the rig recorded by exact encoders beside accelerometers with gain errors "
          "of 0.92 to 1.08, no flag but --validate-with", {}, draw=_draw_mixed_sensors,
          **{**RIG_NO_FLAG, "channels": ("body_accel", "wheel_accel", "body_pos", "wheel_pos"),

@@ -9,7 +9,9 @@
 //! The prediction also passes the sensor's own response, so that the top of the trusted band
 //! is compared like for like: measured against the encoder where that is how the bandwidth was
 //! found, else a Butterworth magnitude fitted to the drop (one cut-off and an order: too little
-//! to absorb what a model gets wrong).
+//! to absorb what a model gets wrong), with the phase of the analogue Butterworth filter
+//! (a sensor's own low-pass is causal) or none (a linear-phase digital filter: a delay), as
+//! the measured cross-spectrum's phase says after the best delay of each.
 //!
 //! A channel's bandwidth is found two ways, the first wherever it applies:
 //! - **against its own mass's position** (`body_accel` beside `body_pos`, `wheel_accel` beside
@@ -19,7 +21,8 @@
 //! - **against the calibrated model**: the ratio of the channel's spectrum to the model's
 //!   prediction of it. A drop that the other recorded channels show as well at the same
 //!   frequencies is the input or the physics (a tire's footprint filters the road for every
-//!   channel), not this sensor, and is left to the diagnosis.
+//!   channel), not this sensor, and is left to the diagnosis; so is a drop where no other
+//!   channel is seen not to drop (none holds more than its noise there).
 //!
 //! Either way the channel is band-limited at `f_b` when its amplitude ratio is at most
 //! [`DROPPED`] in every evaluable third-octave band from `f_b` up (at least two of them), it is
@@ -42,18 +45,18 @@ pub const MAX_SHARE: f64 = 0.3;
 pub const TRUSTED_SHARE: f64 = 0.6;
 /// Least coherence of a position and an acceleration in a band compared against each other.
 pub const MIN_COHERENCE: f64 = 0.8;
-/// A band is evaluable against the model where the model's prediction holds at least this share
-/// of its largest band's power.
-pub const MIN_POWER_SHARE: f64 = 1e-5;
+/// A band is evaluable against the model where the model's prediction holds this many times the
+/// channel's noise there.
+pub const MIN_SIGNAL_OVER_NOISE: f64 = 4.0;
 
 /// How a band-limited channel is judged.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Band {
     /// Below this frequency only [Hz]: [`TRUSTED_SHARE`] of the bandwidth.
     pub trusted_hz: f64,
-    /// The sensor's amplitude response: (frequency [Hz], gain) points, ascending, that every
-    /// prediction of the channel passes (zero-phase; a delay is the sensor's delay nuisance).
-    pub response: Vec<(f64, f64)>,
+    /// The sensor's response: (frequency [Hz], gain, phase [rad]) points, ascending, that every
+    /// prediction of the channel passes (a pure delay is the sensor's delay nuisance).
+    pub response: Vec<(f64, f64, f64)>,
 }
 
 /// A band-limited channel.
@@ -83,7 +86,7 @@ pub fn margin(limits: &[BandLimit], rate_hz: f64) -> usize {
 
 /// The bands' amplitude ratios as a response table (the evaluable bands up to twice the
 /// bandwidth).
-fn measured_response(bands: &[(f64, Option<f64>)], bandwidth: f64) -> Vec<(f64, f64)> {
+fn measured_gain(bands: &[(f64, Option<f64>)], bandwidth: f64) -> Vec<(f64, f64)> {
     bands
         .iter()
         .filter(|(c, _)| *c <= 2.0 * bandwidth)
@@ -91,10 +94,32 @@ fn measured_response(bands: &[(f64, Option<f64>)], bandwidth: f64) -> Vec<(f64, 
         .collect()
 }
 
+/// A Butterworth low-pass of `order` at `fc` [Hz]: `1 / prod(i f / fc - p_k)` over its poles
+/// `p_k = exp(i pi (2k + order - 1) / (2 order))` on the left half of the unit circle.
+fn butterworth(f: f64, fc: f64, order: i32) -> Complex64 {
+    let s = Complex64::new(0.0, f / fc);
+    (1..=order).fold(Complex64::new(1.0, 0.0), |h, k| {
+        let angle = std::f64::consts::PI * (2 * k + order - 1) as f64 / (2 * order) as f64;
+        h / (s - Complex64::from_polar(1.0, angle))
+    })
+}
+
+/// The phase of [`butterworth`], unwrapped: `-sum arg(i f / fc - p_k)`, each term within a
+/// quarter turn (the poles lie left of the imaginary axis).
+fn butterworth_phase(f: f64, fc: f64, order: i32) -> f64 {
+    let s = Complex64::new(0.0, f / fc);
+    -(1..=order)
+        .map(|k| {
+            let angle = std::f64::consts::PI * (2 * k + order - 1) as f64 / (2 * order) as f64;
+            (s - Complex64::from_polar(1.0, angle)).arg()
+        })
+        .sum::<f64>()
+}
+
 /// The Butterworth magnitude `1 / sqrt(1 + (f / fc)^(2 order))` closest (in log amplitude) to
-/// the bands' ratios over their flat level up to twice the bandwidth, as a response table at
-/// their centres (the flat level is a gain, the sensor's gain nuisance's).
-fn fitted_response(bands: &[(f64, Option<f64>)], bandwidth: f64) -> Vec<(f64, f64)> {
+/// the bands' ratios over their flat level up to twice the bandwidth (the flat level is a gain,
+/// the sensor's gain nuisance's): `(fc, order)`.
+fn fitted_butterworth(bands: &[(f64, Option<f64>)], bandwidth: f64) -> (f64, i32) {
     let flat = median(
         bands
             .iter()
@@ -103,28 +128,64 @@ fn fitted_response(bands: &[(f64, Option<f64>)], bandwidth: f64) -> Vec<(f64, f6
             .collect(),
     )
     .unwrap_or(1.0);
-    let points: Vec<(f64, f64)> = measured_response(bands, bandwidth)
+    let points: Vec<(f64, f64)> = measured_gain(bands, bandwidth)
         .into_iter()
         .map(|(f, r)| (f, r / flat))
         .collect();
-    let magnitude = |f: f64, fc: f64, order: i32| 1.0 / (1.0 + (f / fc).powi(2 * order)).sqrt();
     let mut best = (f64::INFINITY, bandwidth, 2);
     for order in 1..=4 {
         for step in 0..=60 {
             let fc = bandwidth * 2f64.powf(-2.0 + step as f64 / 20.0);
             let cost: f64 = points
                 .iter()
-                .map(|&(f, r)| (r.max(1e-6).ln() - magnitude(f, fc, order).ln()).powi(2))
+                .map(|&(f, r)| (r.max(1e-6).ln() - butterworth(f, fc, order).norm().ln()).powi(2))
                 .sum();
             if cost < best.0 {
                 best = (cost, fc, order);
             }
         }
     }
-    let (_, fc, order) = best;
-    points
+    (best.1, best.2)
+}
+
+/// The squared misfit of phases `(f [Hz], phase [rad])` to `model(f) - 2 pi f tau` at the best
+/// delay `tau` (least squares).
+fn phase_misfit(phases: &[(f64, f64)], model: impl Fn(f64) -> f64) -> f64 {
+    let w: Vec<(f64, f64)> = phases
         .iter()
-        .map(|&(f, _)| (f, magnitude(f, fc, order)))
+        .map(|&(f, p)| (-2.0 * std::f64::consts::PI * f, p - model(f)))
+        .collect();
+    let den: f64 = w.iter().map(|(a, _)| a * a).sum();
+    let tau = if den > 0.0 {
+        w.iter().map(|(a, r)| a * r).sum::<f64>() / den
+    } else {
+        0.0
+    };
+    w.iter().map(|(a, r)| (r - a * tau).powi(2)).sum()
+}
+
+/// The sensor's response from its bands' amplitude ratios and its measured phases against the
+/// model (`(f, phase)` where evaluable, below the bandwidth): the fitted Butterworth's magnitude,
+/// with the analogue filter's phase where that fits the phases better than none, at the band
+/// centres up to twice the bandwidth.
+fn fitted_response(
+    bands: &[(f64, Option<f64>)],
+    phases: &[(f64, f64)],
+    bandwidth: f64,
+) -> Vec<(f64, f64, f64)> {
+    let (fc, order) = fitted_butterworth(bands, bandwidth);
+    let causal =
+        phase_misfit(phases, |f| butterworth_phase(f, fc, order)) < phase_misfit(phases, |_| 0.0);
+    measured_gain(bands, bandwidth)
+        .iter()
+        .map(|&(f, _)| {
+            let phase = if causal {
+                butterworth_phase(f, fc, order)
+            } else {
+                0.0
+            };
+            (f, butterworth(f, fc, order).norm(), phase)
+        })
         .collect()
 }
 
@@ -260,7 +321,10 @@ fn against_position(rec: &Recording, c: Channel, p: &[f64], a: &[f64]) -> Option
     let bandwidth = bandwidth_of(&bands, fs)?;
     let band = Band {
         trusted_hz: TRUSTED_SHARE * bandwidth,
-        response: measured_response(&bands, bandwidth),
+        response: measured_gain(&bands, bandwidth)
+            .into_iter()
+            .map(|(f, g)| (f, g, 0.0))
+            .collect(),
     };
     let trusted = band.trusted_hz;
     // The delay from the phase in the trusted band, weighted by frequency (a pure delay's phase
@@ -301,29 +365,30 @@ pub fn against_model(
     let Ok(mut welch) = Welch::new(welch_settings(range.len(), fs), fs) else {
         return vec![];
     };
-    // Per channel: band centres with the amplitude ratio measured / predicted.
+    // Per channel: band centres with the amplitude ratio measured / predicted, where the model
+    // expects the channel to hold more than its noise (the measured power not coherent with the
+    // road and the actuator's command): where the noise dominates, a ratio says nothing.
     let mut ratios: Vec<Vec<(f64, Option<f64>)>> = Vec::new();
     for (i, (_, m)) in rec.channels.iter().enumerate() {
-        let (Ok(gm), Ok(gp)) = (
-            welch.auto(&m[range.clone()]),
+        let (Some(parts), Ok(gp)) = (
+            super::noise::coherent_parts(rec, m, range.clone()),
             welch.auto(&cmp.fit.pred[i][range.clone()]),
         ) else {
             return vec![];
         };
-        let bands = third_octaves(&gm.frequency_hz, 0.5, 0.45 * fs);
-        let power: Vec<f64> = bands
-            .iter()
-            .map(|(_, b)| b.iter().map(|&k| gp.gxx[k]).sum())
-            .collect();
-        let largest = power.iter().copied().fold(0.0, f64::max);
+        // The ratio of the measured power coherent with the inputs to the prediction's: the
+        // sensor's response where the model is right, without the noise's bias in the bands
+        // the sensor has dropped.
+        let bands = third_octaves(&parts.frequency_hz, 0.5, 0.45 * fs);
         ratios.push(
             bands
                 .iter()
-                .zip(&power)
-                .map(|((centre, b), &p)| {
-                    let measured: f64 = b.iter().map(|&k| gm.gxx[k]).sum();
-                    let r =
-                        (p > MIN_POWER_SHARE * largest && p > 0.0).then(|| (measured / p).sqrt());
+                .map(|(centre, b)| {
+                    let coherent: f64 = b.iter().map(|&k| parts.explained[k]).sum();
+                    let noise: f64 = b.iter().map(|&k| parts.gyy[k] - parts.explained[k]).sum();
+                    let predicted: f64 = b.iter().map(|&k| gp.gxx[k]).sum();
+                    let r = (predicted > MIN_SIGNAL_OVER_NOISE * noise && predicted > 0.0)
+                        .then(|| (coherent / predicted).sqrt());
                     (*centre, r)
                 })
                 .collect(),
@@ -337,27 +402,60 @@ pub fn against_model(
         let Some(bandwidth) = bandwidth_of(&ratios[i], fs) else {
             continue;
         };
-        // The other channels over an octave and a half above: a shared drop is not this sensor.
-        let shared = ratios.iter().enumerate().any(|(j, r)| {
-            if j == i {
-                return false;
-            }
-            let above: Vec<f64> = r
-                .iter()
-                .filter(|(centre, _)| *centre >= bandwidth && *centre <= 3.0 * bandwidth)
-                .filter_map(|(_, r)| *r)
-                .collect();
-            above.len() >= 2 && median(above).is_some_and(|m| m <= DROPPED)
-        });
-        if shared {
+        // The other channels over an octave and a half above: a shared drop is not this sensor,
+        // and without another channel seen not to drop there (none evaluable: its noise above
+        // what the model expects) the sensor cannot be told from the physics.
+        let others: Vec<f64> = ratios
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .filter_map(|(_, r)| {
+                let above: Vec<f64> = r
+                    .iter()
+                    .filter(|(centre, _)| *centre >= bandwidth && *centre <= 3.0 * bandwidth)
+                    .filter_map(|(_, r)| *r)
+                    .collect();
+                if above.len() >= 2 {
+                    median(above)
+                } else {
+                    None
+                }
+            })
+            .collect();
+        let shared = others.iter().any(|&m| m <= DROPPED);
+        let seen_flat = others.iter().any(|&m| m > DROPPED);
+        if shared || !seen_flat {
             continue;
+        }
+        // The phase of the channel against its prediction in the evaluable bands below the
+        // bandwidth, unwrapped from the lowest band up.
+        let Ok(cross) = welch.cross(
+            &cmp.fit.pred[i][range.clone()],
+            &rec.channels[i].1[range.clone()],
+        ) else {
+            continue;
+        };
+        let mut phases: Vec<(f64, f64)> = Vec::new();
+        for ((centre, bins), (_, r)) in third_octaves(&cross.frequency_hz, 0.5, 0.45 * fs)
+            .iter()
+            .zip(&ratios[i])
+        {
+            if r.is_none() || *centre > bandwidth {
+                continue;
+            }
+            let sum: Complex64 = bins.iter().map(|&k| cross.gxy[k]).sum();
+            let mut phase = sum.arg();
+            if let Some(&(_, last)) = phases.last() {
+                phase -= std::f64::consts::TAU * ((phase - last) / std::f64::consts::TAU).round();
+            }
+            phases.push((*centre, phase));
         }
         out.push(BandLimit {
             channel: *c,
             bandwidth_hz: bandwidth,
             band: Band {
                 trusted_hz: TRUSTED_SHARE * bandwidth,
-                response: fitted_response(&ratios[i], bandwidth),
+                response: fitted_response(&ratios[i], &phases, bandwidth),
             },
             delay_s: None,
             how: format!(
@@ -371,6 +469,84 @@ pub fn against_model(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    type BandsAndPhases = (Vec<(f64, Option<f64>)>, Vec<(f64, f64)>);
+
+    /// Band ratios and phases of an analogue second-order Butterworth at `fc` behind a delay
+    /// `tau` [s], or of a zero-phase one when `causal` is false, in closed form.
+    fn second_order(fc: f64, tau: f64, causal: bool) -> BandsAndPhases {
+        let centres: Vec<f64> = (0..24).map(|j| 0.5 * 2f64.powf(j as f64 / 3.0)).collect();
+        let gain = |f: f64| 1.0 / (1.0 + (f / fc).powi(4)).sqrt();
+        let phase = |f: f64| {
+            let x = f / fc;
+            let own = if causal {
+                -(std::f64::consts::SQRT_2 * x).atan2(1.0 - x * x)
+            } else {
+                0.0
+            };
+            own - std::f64::consts::TAU * f * tau
+        };
+        let bands: Vec<(f64, Option<f64>)> = centres.iter().map(|&f| (f, Some(gain(f)))).collect();
+        let bandwidth = bandwidth_of(&bands, 500.0).unwrap();
+        let phases = centres
+            .iter()
+            .filter(|&&f| f <= bandwidth)
+            .map(|&f| (f, phase(f)))
+            .collect();
+        (bands, phases)
+    }
+
+    #[test]
+    fn a_sensors_response_has_its_filters_phase_when_the_phase_says_so() {
+        let fc = 20.0;
+        for (tau, causal) in [(0.004, true), (0.0, true), (0.01, false), (0.0, false)] {
+            let (bands, phases) = second_order(fc, tau, causal);
+            let bandwidth = bandwidth_of(&bands, 500.0).unwrap();
+            let response = fitted_response(&bands, &phases, bandwidth);
+            assert!(!response.is_empty());
+            for &(f, g, p) in &response {
+                let x = f / fc;
+                let true_gain = 1.0 / (1.0 + x.powi(4)).sqrt();
+                assert!(
+                    (g - true_gain).abs() < 0.05 * true_gain.max(0.1),
+                    "{f} Hz: {g} against {true_gain}"
+                );
+                let true_phase = if causal {
+                    -(std::f64::consts::SQRT_2 * x).atan2(1.0 - x * x)
+                } else {
+                    0.0
+                };
+                assert!(
+                    (p - true_phase).abs() < 0.1,
+                    "tau {tau}, causal {causal}, {f} Hz: {p} against {true_phase}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_response_table_shifts_a_sine_by_its_phase() {
+        // A 10 Hz sine through the table of the analogue second-order Butterworth at 20 Hz: in
+        // the middle of the record, the steady state |H| sin(w t + arg H) in closed form.
+        let (fs, f, fc) = (500.0, 10.0, 20.0);
+        let w = std::f64::consts::TAU * f;
+        let table: Vec<(f64, f64, f64)> = (0..40)
+            .map(|j| {
+                let v = 1.0 + j as f64;
+                let h = butterworth(v, fc, 2);
+                (v, h.norm(), butterworth_phase(v, fc, 2))
+            })
+            .collect();
+        let x: Vec<f64> = (0..5000).map(|k| (w * k as f64 / fs).sin()).collect();
+        let y = crate::diagnosis::signal::apply_response(&x, fs, &table);
+        // x = f / fc = 0.5: |H| = 1 / sqrt(1 + x^4), arg H = -atan2(sqrt(2) x, 1 - x^2).
+        let phi = -(std::f64::consts::SQRT_2 * 0.5).atan2(1.0 - 0.25);
+        for (k, &yk) in y.iter().enumerate().take(4000).skip(1000) {
+            let t = k as f64 / fs;
+            let expected = (1.0 / (1.0 + 0.0625f64).sqrt()) * (w * t + phi).sin();
+            assert!((yk - expected).abs() < 2e-3, "{k}: {yk} against {expected}");
+        }
+    }
 
     #[test]
     fn a_drop_to_the_top_of_the_band_is_a_bandwidth_and_a_dip_is_not() {

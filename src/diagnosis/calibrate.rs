@@ -398,6 +398,34 @@ fn hold_rank(name: &str) -> usize {
         .unwrap_or(HOLD_FIRST.len() + usize::from(by_name(name).is_none()))
 }
 
+/// Which parameter (a column of `jac`) to hold for the weak direction `weak`, `ranks` the
+/// columns' [`hold_rank`]: the most trusted whose holding resolves the direction (leaves a tenth
+/// of its collinearity index, or an identifiable rest), else the most trusted of its named
+/// members. A near-null direction's components say little about which member to hold: the
+/// scale of a rig whose every mass, rate and gain is free spreads over all of them, and the
+/// body mass's share may fall below a member's.
+fn to_hold(
+    jac: &nalgebra::DMatrix<f64>,
+    weak: &super::fit::Collinear,
+    ranks: &[usize],
+) -> Option<usize> {
+    let mut ranked: Vec<usize> = (0..ranks.len()).collect();
+    ranked.sort_by_key(|&j| ranks[j]);
+    let resolving = (weak.index > MAX_COLLINEARITY)
+        .then(|| {
+            ranked.iter().copied().find(|&j| {
+                super::fit::collinearity_without(jac, j) <= MAX_COLLINEARITY.max(0.1 * weak.index)
+            })
+        })
+        .flatten();
+    resolving.or_else(|| {
+        weak.members
+            .iter()
+            .map(|(j, _)| *j)
+            .min_by_key(|j| ranks[*j])
+    })
+}
+
 /// Calibrates `base` on the fit samples `part` of `data` (see the module documentation), the
 /// sensors starting ideal.
 pub fn calibrate(
@@ -491,11 +519,8 @@ pub fn calibrate_from(
             .iter()
             .map(|(j, _)| specs[*j].name(rec))
             .collect();
-        let Some(&(j, _)) = weak
-            .members
-            .iter()
-            .min_by_key(|(j, _)| hold_rank(&specs[*j].name(rec)))
-        else {
+        let ranks: Vec<usize> = specs.iter().map(|s| hold_rank(&s.name(rec))).collect();
+        let Some(j) = to_hold(&result.jacobian, &weak, &ranks) else {
             break;
         };
         let name = specs[j].name(rec);
@@ -843,6 +868,35 @@ mod tests {
             solver_step: 0.002,
             ..Params::plausible()
         }
+    }
+
+    #[test]
+    fn the_most_trusted_parameter_that_resolves_a_weak_direction_is_held() {
+        // Columns u, v and v + u / 10 (nearly): the near-null direction c2 - c1 - c0 / 10 names
+        // c1 and c2 (c0's component is below the naming share), yet holding the most trusted
+        // c0 leaves an identifiable pair; in the second Jacobian c0 is orthogonal to the
+        // direction and holding it resolves nothing.
+        let n = 200;
+        let u = |k: usize| ((k as f64) * 0.37).sin();
+        let v = |k: usize| ((k as f64) * 0.11).cos();
+        let z = |k: usize| ((k as f64) * 1.3).sin() * 1e-7;
+        let involved = nalgebra::DMatrix::from_fn(n, 3, |k, j| match j {
+            0 => u(k),
+            1 => v(k),
+            _ => v(k) + 0.1 * u(k) + z(k),
+        });
+        let ranks = [0, 5, 6];
+        let weak = crate::diagnosis::fit::weakest_direction(&involved, 1.0).unwrap();
+        assert!(weak.index > MAX_COLLINEARITY, "{weak:?}");
+        assert!(weak.members.iter().all(|(j, _)| *j != 0), "{weak:?}");
+        assert_eq!(to_hold(&involved, &weak, &ranks), Some(0));
+        let apart = nalgebra::DMatrix::from_fn(n, 3, |k, j| match j {
+            0 => u(k),
+            1 => v(k),
+            _ => v(k) + z(k),
+        });
+        let weak = crate::diagnosis::fit::weakest_direction(&apart, 1.0).unwrap();
+        assert_eq!(to_hold(&apart, &weak, &ranks), Some(1));
     }
 
     #[test]

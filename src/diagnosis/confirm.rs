@@ -195,12 +195,19 @@ pub fn judge(
     }
     let structured = (v0 - noise_floor).max(0.0);
     if v0 - v1 < MIN_SELECTION_REDUCTION * structured || v1 >= v0 {
-        reasons.push(format!(
-            "selection-block cost reduced by {:.1} % of its {:.4} above the noise (< {:.0} %)",
-            100.0 * (v0 - v1) / structured.max(1e-300),
-            structured,
-            100.0 * MIN_SELECTION_REDUCTION
-        ));
+        reasons.push(if structured > 0.0 {
+            format!(
+                "selection-block cost reduced by {:.1} % of its {:.4} above the noise (< {:.0} %)",
+                100.0 * (v0 - v1) / structured,
+                structured,
+                100.0 * MIN_SELECTION_REDUCTION
+            )
+        } else {
+            format!(
+                "selection-block cost {v0:.4} already at the noise ({noise_floor:.4}); changed by {:+.1e}",
+                v1 - v0
+            )
+        });
     }
     if b1 >= b0 {
         reasons.push("body-channel NRMSE on the selection blocks not reduced".into());

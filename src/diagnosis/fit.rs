@@ -165,7 +165,18 @@ impl<'a> Problem<'a> {
                 1.0 / (rms(&values).max(1e-300) * norm)
             })
             .collect();
-        let end = indices.last().map_or(2, |k| k + 1);
+        let last = indices.last().map_or(2, |k| k + 1);
+        // A band-limited channel's prediction is filtered over the extent its recorded channel
+        // was (to the filters' restart, or the end): a shorter series would end its filter on
+        // the fit's last samples.
+        let end = if rec.bands.iter().any(Option::is_some) {
+            match rec.filter_restart {
+                Some(b) if last <= b => b,
+                _ => rec.len(),
+            }
+        } else {
+            last
+        };
         Self {
             rec,
             indices,
@@ -710,6 +721,16 @@ pub fn weakest_direction(jac: &DMatrix<f64>, sigma2: f64) -> Option<Collinear> {
         sd: (sigma2 / information.max(1e-300)).sqrt(),
         members,
     })
+}
+
+/// The collinearity index of the weakest direction left when column `j` of the Jacobian is
+/// held out (see [`Collinear::index`]); infinite when what is left is still singular.
+pub fn collinearity_without(jac: &DMatrix<f64>, j: usize) -> f64 {
+    if jac.ncols() < 3 || j >= jac.ncols() {
+        return 0.0;
+    }
+    let rest = jac.clone().remove_column(j);
+    weakest_direction(&rest, 1.0).map_or(0.0, |w| w.index)
 }
 
 #[cfg(test)]

@@ -1117,6 +1117,82 @@ mod tests {
     }
 
     #[test]
+    fn an_accelerometer_behind_its_own_causal_low_pass_is_judged_in_its_band_only() {
+        // A car on a road of lines to 60 Hz recorded at 2 kHz, its body accelerometer behind an
+        // analogue second-order Butterworth low-pass at 20 Hz (integrated here as its own ODE,
+        // RK4 on the 2 kHz grid), then sampled at 200 Hz with 2 % noise; nothing is missing from
+        // the model.
+        let truth = Params {
+            k2: 0.8,
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        let fine = Setup {
+            road_top_hz: 60.0,
+            ..Setup::car(truth.clone(), 40.0, 2000.0, 0.0, 46)
+        }
+        .record();
+        let wc = 2.0 * std::f64::consts::PI * 20.0;
+        let h = 1.0 / fine.rate_hz;
+        let u = &fine.channels[0].1;
+        let rate = |y: [f64; 2], input: f64| {
+            [
+                y[1],
+                wc * wc * (input - y[0]) - std::f64::consts::SQRT_2 * wc * y[1],
+            ]
+        };
+        let mut y = [u[0], 0.0];
+        let mut filtered = vec![u[0]];
+        for k in 1..u.len() {
+            let (a, b) = (u[k - 1], u[k]);
+            let mid = 0.5 * (a + b);
+            let k1 = rate(y, a);
+            let k2 = rate([y[0] + 0.5 * h * k1[0], y[1] + 0.5 * h * k1[1]], mid);
+            let k3 = rate([y[0] + 0.5 * h * k2[0], y[1] + 0.5 * h * k2[1]], mid);
+            let k4 = rate([y[0] + h * k3[0], y[1] + h * k3[1]], b);
+            for j in 0..2 {
+                y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+            }
+            filtered.push(y[0]);
+        }
+        let every = 10;
+        let pick = |x: &[f64]| -> Vec<f64> { x.iter().step_by(every).copied().collect() };
+        let mut rng = crate::diagnosis::synthetic::Rng::new(91);
+        let mut channels: Vec<(Channel, Vec<f64>)> =
+            fine.channels.iter().map(|(c, x)| (*c, pick(x))).collect();
+        channels[0].1 = pick(&filtered);
+        for (_, x) in &mut channels {
+            let r = (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+            for v in x.iter_mut() {
+                *v += 0.02 * r * rng.normal();
+            }
+        }
+        let rec = Recording {
+            bands: vec![None; channels.len()],
+            time: pick(&fine.time),
+            road_height: pick(&fine.road_height),
+            actuator_force: pick(&fine.actuator_force),
+            rate_hz: fine.rate_hz / every as f64,
+            channels,
+            ..fine
+        };
+        let base = Params {
+            solver_step: 0.002,
+            ..Params::plausible()
+        };
+        let d = diagnose(&rec, None, &base, &Options::default()).unwrap();
+        let s = format!("{}\n{:?}", summary(&d), d.band_limits);
+        assert_eq!(d.band_limits.len(), 1, "{s}");
+        let l = &d.band_limits[0];
+        assert_eq!(l.channel, Channel::BodyAccel);
+        // Half amplitude of the filter at 20 * 3^(1/4) = 26.3 Hz.
+        assert!((21.0..32.0).contains(&l.bandwidth_hz), "{l:?}");
+        assert!(!d.unexplained, "{s}");
+        assert!(d.findings().is_empty(), "{s}");
+        assert!((d.improved.params.k2 - 0.8).abs() < 0.03, "{s}");
+    }
+
+    #[test]
     fn a_friction_the_wear_took_for_damping_withdraws_the_escalation() {
         // Much strut friction on a worn damper: without the friction the wear-only calibration
         // drives k2 out of its range, which looks like a wrong manual; once the friction is found

@@ -24,6 +24,76 @@ use crate::spectral::Welch;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// A series' spectrum split into the part linearly coherent with the recorded inputs and the
+/// rest, per bin of [`welch_settings`] over the range.
+pub struct CoherentParts {
+    pub frequency_hz: Vec<f64>,
+    /// The series' auto spectral density.
+    pub gyy: Vec<f64>,
+    /// Its part explained by the inputs, `g^H G^-1 g` (the multiple coherence times `gyy`).
+    pub explained: Vec<f64>,
+    /// Averages of the estimate.
+    pub averages: usize,
+    /// Inputs it was read against.
+    pub inputs: usize,
+}
+
+/// `y[range]` against the recording's inputs (the road, and the actuator command when
+/// recorded): [`CoherentParts`].
+pub fn coherent_parts(
+    rec: &Recording,
+    y: &[f64],
+    range: std::ops::Range<usize>,
+) -> Option<CoherentParts> {
+    let settings = welch_settings(range.len(), rec.rate_hz);
+    let mut welch = Welch::new(settings, rec.rate_hz).ok()?;
+    let y = &y[range.clone()];
+    let q = &rec.road_height[range.clone()];
+    let sq = welch.cross(q, y).ok()?;
+    let explained: Vec<f64> = if rec.has_actuator {
+        let u = &rec.actuator_force[range.clone()];
+        let su = welch.cross(u, y).ok()?;
+        let squ = welch.cross(q, u).ok()?;
+        (0..sq.gyy.len())
+            .map(|k| {
+                // Inputs x = (q, u): G = [[Gqq, Gqu], [Guq, Guu]], g = (Gqy, Guy).
+                let (gqq, guu) = (sq.gxx[k], su.gxx[k]);
+                let gqu = squ.gxy[k];
+                let (gqy, guy) = (sq.gxy[k], su.gxy[k]);
+                let det = gqq * guu - gqu.norm_sqr();
+                let gyy = sq.gyy[k];
+                if det > 1e-12 * gqq * guu && gyy > 0.0 {
+                    // g^H G^-1 g with G^-1 = [[Guu, -Gqu], [-Guq, Gqq]] / det
+                    let a = gqy.conj() * (gqy * guu - gqu * guy);
+                    let b = guy.conj() * (guy * gqq - gqu.conj() * gqy);
+                    ((a + b).re / det).clamp(0.0, gyy)
+                } else if gqq > 0.0 {
+                    (gqy.norm_sqr() / gqq).min(gyy)
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    } else {
+        (0..sq.gyy.len())
+            .map(|k| {
+                if sq.gxx[k] > 0.0 {
+                    (sq.gxy[k].norm_sqr() / sq.gxx[k]).min(sq.gyy[k])
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    };
+    Some(CoherentParts {
+        frequency_hz: sq.frequency_hz,
+        gyy: sq.gyy,
+        explained,
+        averages: sq.averages,
+        inputs: if rec.has_actuator { 2 } else { 1 },
+    })
+}
+
 /// One estimate of a channel's noise over `range`, from the recording itself: the rms of the
 /// part of the model's residual `residual` that is not linearly coherent with the recorded
 /// inputs (the road, and the actuator command when recorded), `sum Grr (1 - gamma^2) df` with the
@@ -36,54 +106,18 @@ pub fn incoherent_level(
     residual: &[f64],
     range: std::ops::Range<usize>,
 ) -> Option<f64> {
-    let n = range.len();
-    let settings = welch_settings(n, rec.rate_hz);
-    let mut welch = Welch::new(settings, rec.rate_hz).ok()?;
-    let y = &residual[range.clone()];
-    let q = &rec.road_height[range.clone()];
-    let sq = welch.cross(q, y).ok()?;
-    let df = if sq.frequency_hz.len() > 1 {
-        sq.frequency_hz[1] - sq.frequency_hz[0]
-    } else {
+    let parts = coherent_parts(rec, residual, range)?;
+    let f = &parts.frequency_hz;
+    if f.len() < 2 {
         return None;
-    };
-    let nd = sq.averages as f64;
-    let mut incoherent = 0.0;
-    if rec.has_actuator {
-        let u = &rec.actuator_force[range.clone()];
-        let su = welch.cross(u, y).ok()?;
-        let squ = welch.cross(q, u).ok()?;
-        for k in 1..sq.gyy.len() {
-            // Inputs x = (q, u): G = [[Gqq, Gqu], [Guq, Guu]], g = (Gqy, Guy).
-            let (gqq, guu) = (sq.gxx[k], su.gxx[k]);
-            let gqu = squ.gxy[k];
-            let (gqy, guy) = (sq.gxy[k], su.gxy[k]);
-            let det = gqq * guu - gqu.norm_sqr();
-            let gyy = sq.gyy[k];
-            let explained = if det > 1e-12 * gqq * guu && gyy > 0.0 {
-                // g^H G^-1 g with G^-1 = [[Guu, -Gqu], [-Guq, Gqq]] / det
-                let a = gqy.conj() * (gqy * guu - gqu * guy);
-                let b = guy.conj() * (guy * gqq - gqu.conj() * gqy);
-                ((a + b).re / det).clamp(0.0, gyy)
-            } else if gqq > 0.0 {
-                (gqy.norm_sqr() / gqq).min(gyy)
-            } else {
-                0.0
-            };
-            incoherent += (gyy - explained) * df;
-        }
-        incoherent *= nd / (nd - 2.0).max(1.0);
-    } else {
-        for k in 1..sq.gyy.len() {
-            let explained = if sq.gxx[k] > 0.0 {
-                (sq.gxy[k].norm_sqr() / sq.gxx[k]).min(sq.gyy[k])
-            } else {
-                0.0
-            };
-            incoherent += (sq.gyy[k] - explained) * df;
-        }
-        incoherent *= nd / (nd - 1.0).max(1.0);
     }
+    let df = f[1] - f[0];
+    let nd = parts.averages as f64;
+    let incoherent = (1..parts.gyy.len())
+        .map(|k| (parts.gyy[k] - parts.explained[k]) * df)
+        .sum::<f64>()
+        * nd
+        / (nd - parts.inputs as f64).max(1.0);
     (incoherent.is_finite() && incoherent > 0.0).then(|| incoherent.sqrt())
 }
 

@@ -192,7 +192,7 @@ impl Recording {
         let fs = self.rate_hz;
         let judge = |x: &[f64]| {
             let seen = if prediction {
-                super::signal::apply_gain(x, fs, &band.response)
+                super::signal::apply_response(x, fs, &band.response)
             } else {
                 x.to_vec()
             };

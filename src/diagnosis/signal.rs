@@ -3,6 +3,8 @@
 
 use std::f64::consts::PI;
 
+use crate::spectral::welch::Complex64;
+
 /// Cut-off of the low-pass before differentiating positions [Hz]: `min(40 Hz, 0.2 fs)`.
 pub fn derivation_cutoff_hz(rate_hz: f64) -> f64 {
     (0.2 * rate_hz).min(40.0)
@@ -90,11 +92,11 @@ pub fn trusted_band(x: &[f64], fc: f64, fs: f64) -> Vec<f64> {
     lowpass_reflected(&lowpass_reflected(x, fc, fs, false), fc, fs, false)
 }
 
-/// `x` (sampled at `fs`) through the zero-phase gain `table` ((frequency [Hz], gain) points,
-/// ascending; linear between them, the end values beyond): applied in the frequency domain to
+/// `x` (sampled at `fs`) through the response `table` ((frequency [Hz], gain, phase [rad])
+/// points, ascending; linear between them, the end values beyond; no phase: zero-phase): applied in the frequency domain to
 /// the series extended by odd reflections of half a second at both ends, so that the record's
 /// ends do not wrap onto each other.
-pub fn apply_gain(x: &[f64], fs: f64, table: &[(f64, f64)]) -> Vec<f64> {
+pub fn apply_response(x: &[f64], fs: f64, table: &[(f64, f64, f64)]) -> Vec<f64> {
     let n = x.len();
     if n < 3 || table.is_empty() {
         return x.to_vec();
@@ -112,19 +114,23 @@ pub fn apply_gain(x: &[f64], fs: f64, table: &[(f64, f64)]) -> Vec<f64> {
     forward
         .process(&mut ext, &mut spectrum)
         .expect("buffer lengths come from the plan");
-    let gain = |f: f64| {
-        let j = table.partition_point(|(t, _)| *t < f);
-        if j == 0 {
-            table[0].1
+    let response = |f: f64| {
+        let j = table.partition_point(|(t, _, _)| *t < f);
+        let (g, p) = if j == 0 {
+            // A phase starts from none at 0 Hz.
+            let (f0, g0, p0) = table[0];
+            (g0, if f0 > 0.0 { p0 * f / f0 } else { 0.0 })
         } else if j == table.len() {
-            table[j - 1].1
+            (table[j - 1].1, table[j - 1].2)
         } else {
-            let ((f0, g0), (f1, g1)) = (table[j - 1], table[j]);
-            g0 + (g1 - g0) * (f - f0) / (f1 - f0)
-        }
+            let ((f0, g0, p0), (f1, g1, p1)) = (table[j - 1], table[j]);
+            let s = (f - f0) / (f1 - f0);
+            (g0 + (g1 - g0) * s, p0 + (p1 - p0) * s)
+        };
+        Complex64::from_polar(g, p)
     };
     for (k, bin) in spectrum.iter_mut().enumerate() {
-        *bin *= gain(k as f64 * fs / m as f64) / m as f64;
+        *bin *= response(k as f64 * fs / m as f64) / m as f64;
     }
     spectrum[0].im = 0.0;
     if m.is_multiple_of(2) {

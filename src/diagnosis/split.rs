@@ -53,6 +53,10 @@ pub struct Split {
     pub block: usize,
     /// Set when the validation segment's excitation is not covered by the fit segment's.
     pub excitation_warning: Option<String>,
+    /// The samples a simulation of the fit recording must reach: all the segments use, before
+    /// any guard ([`Split::guarded`]) left the filters' edges out of them; a band-limited
+    /// channel's prediction is filtered over the same extent as the recorded channel.
+    pub simulated: usize,
 }
 
 impl Split {
@@ -79,6 +83,7 @@ impl Split {
             validation_s: [rec.time[fit_end], t_end],
             block: block_length(rec, fit_end - fit_start),
             excitation_warning: None,
+            simulated: n,
         };
         split.excitation_warning = excitation_not_covered(rec, &split);
         Ok(split)
@@ -99,6 +104,7 @@ impl Split {
             validation_s: [other.time[0], other.time[other.len() - 1]],
             block: block_length(rec, n - fit_start),
             excitation_warning: None,
+            simulated: n,
         }
     }
 
@@ -156,13 +162,9 @@ impl Split {
             .collect()
     }
 
-    /// The samples a simulation of the fit recording must reach.
+    /// The samples a simulation of the fit recording must reach ([`Split::simulated`]).
     pub fn simulated_end(&self) -> usize {
-        if self.separate() {
-            self.fit_end
-        } else {
-            self.validation_end
-        }
+        self.simulated
     }
 }
 

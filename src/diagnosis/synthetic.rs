@@ -29,23 +29,24 @@ impl Rng {
     }
 }
 
-/// A random-phase multisine (0.3 to 20 Hz lines every 0.1 Hz, amplitude ~ 1/f), faded in over
-/// 1 s, with `rms` and its derivative, as functions of time.
+/// A random-phase multisine (0.3 to 20 Hz lines every 0.1 Hz, or to a higher top, amplitude
+/// ~ 1/f), faded in over 1 s, with `rms` and its derivative, as functions of time.
 pub struct Multisine {
     lines: Vec<(f64, f64, f64)>,
 }
 
 impl Multisine {
     pub fn new(rms_value: f64, seed: u64) -> Self {
-        Self::between_lines(rms_value, seed, 0.0)
+        Self::between_lines(rms_value, seed, 0.0, 20.0)
     }
 
     /// Its lines shifted by `offset_hz` (half the spacing: a second input, as an actuator's
-    /// command, that no spectral estimate takes for coherent with the first).
-    pub fn between_lines(rms_value: f64, seed: u64, offset_hz: f64) -> Self {
+    /// command, that no spectral estimate takes for coherent with the first), up to `top_hz`.
+    pub fn between_lines(rms_value: f64, seed: u64, offset_hz: f64, top_hz: f64) -> Self {
         use std::f64::consts::PI;
         let mut rng = Rng::new(seed);
-        let mut lines: Vec<(f64, f64, f64)> = (3..=200)
+        let top = (10.0 * top_hz).round() as usize;
+        let mut lines: Vec<(f64, f64, f64)> = (3..=top)
             .map(|k| k as f64 * 0.1 + offset_hz)
             .map(|f| (f, 1.0 / f, 2.0 * PI * rng.uniform()))
             .collect();
@@ -89,6 +90,8 @@ pub struct Setup {
     /// rms of the actuator command (a second multisine), 0 for none.
     pub actuator_rms: f64,
     pub road_rms: f64,
+    /// The road multisine's highest line [Hz].
+    pub road_top_hz: f64,
     /// Humps on the road: (start [s], duration [s], height [m]) of `h sin^2(pi (t - start) /
     /// duration)`.
     pub humps: Vec<(f64, f64, f64)>,
@@ -111,6 +114,7 @@ impl Setup {
             ],
             actuator_rms: 0.0,
             road_rms: 0.008,
+            road_top_hz: 20.0,
             humps: vec![],
         }
     }
@@ -131,8 +135,8 @@ impl Setup {
 
     /// Simulates and measures.
     pub fn record(&self) -> Recording {
-        let road = Multisine::new(self.road_rms, self.seed);
-        let command = Multisine::between_lines(self.actuator_rms, self.seed ^ 0x5eed, 0.05);
+        let road = Multisine::between_lines(self.road_rms, self.seed, 0.0, self.road_top_hz);
+        let command = Multisine::between_lines(self.actuator_rms, self.seed ^ 0x5eed, 0.05, 20.0);
         let input = |t: f64| {
             let (q, v) = self.road_at(&road, t);
             Inputs {
