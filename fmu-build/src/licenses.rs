@@ -1,4 +1,5 @@
-//! `documentation/licenses/` of both FMUs: the license of every third-party crate linked into
+//! `documentation/licenses/` of both FMUs: the project's own licence texts (the repository's
+//! `LICENSE-MIT` and `LICENSE-APACHE`), and the license of every third-party crate linked into
 //! the model's shared library, taken from the dependency tree when the FMUs are built.
 //!
 //! The crates are the normal (not dev, not build) dependency closure of the `qcar` package for
@@ -30,6 +31,13 @@ pub const FOLDER: &str = "documentation/licenses";
 const STANDARD_TEXTS: [(&str, &str); 2] = [
     ("MIT", include_str!("../licenses/MIT.txt")),
     ("Apache-2.0", include_str!("../licenses/Apache-2.0.txt")),
+];
+
+/// The project's own licence files, from the repository's root: (file in the FMU's licenses
+/// folder, text). The package is `MIT OR Apache-2.0`, either at the user's option.
+pub const OWN: [(&str, &str); 2] = [
+    ("LICENSE-MIT.txt", include_str!("../../LICENSE-MIT")),
+    ("LICENSE-APACHE.txt", include_str!("../../LICENSE-APACHE")),
 ];
 
 /// Fewer characters than this are no license text (but, say, the path of one).
@@ -136,8 +144,12 @@ pub fn index_text_for(binary: &Binary, crates: &[Crate]) -> String {
          '{package}' for {TARGET}, without the project's own workspace packages, read from \
          `cargo metadata` when this FMU was built (procedural macros, build scripts and their \
          dependencies are not linked and not listed). Each crate's file holds its license \
-         expression and the license texts found in its source.\n\n",
-        crates.len()
+         expression and the license texts found in its source.\n\n\
+         The project's own licence texts, the repository's LICENSE-MIT and LICENSE-APACHE: {} \
+         and {} (license {license}: either, at your option).\n\n",
+        crates.len(),
+        OWN[0].0,
+        OWN[1].0
     );
     let width = crates
         .iter()
@@ -163,6 +175,10 @@ pub fn files(crates: &[Crate]) -> Vec<(String, String)> {
 /// [`files`] with another binary's index.
 pub fn files_with_index(index: String, crates: &[Crate]) -> Vec<(String, String)> {
     std::iter::once((format!("{FOLDER}/README.txt"), index))
+        .chain(
+            OWN.iter()
+                .map(|(file, text)| (format!("{FOLDER}/{file}"), text.to_string())),
+        )
         .chain(
             crates
                 .iter()

@@ -270,6 +270,8 @@ fn an_fmu_archive_reads_back_with_the_platform_folder_of_its_version() {
             "resources/plausible.json".to_string(),
             "resources/plausible.ssv".to_string(),
             "documentation/licenses/README.txt".to_string(),
+            "documentation/licenses/LICENSE-MIT.txt".to_string(),
+            "documentation/licenses/LICENSE-APACHE.txt".to_string(),
         ];
         expected.extend(
             linked
@@ -360,6 +362,18 @@ fn every_linked_crate_has_its_license_in_the_fmu() {
         String::from_utf8(e.data.clone()).unwrap()
     };
     let index = text_of("documentation/licenses/README.txt");
+    // The project's own licence: the repository's root files, as they are.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap();
+    for (root_file, file) in [
+        ("LICENSE-MIT", "LICENSE-MIT.txt"),
+        ("LICENSE-APACHE", "LICENSE-APACHE.txt"),
+    ] {
+        let on_disk = std::fs::read_to_string(root.join(root_file)).unwrap();
+        assert_eq!(text_of(&format!("documentation/licenses/{file}")), on_disk);
+        assert!(index.contains(file), "{file} not in the index");
+    }
     for c in linked {
         let file = format!("{}-{}.txt", c.name, c.version);
         assert!(

@@ -28,7 +28,7 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from conftest import DT, make_road, rms, run_python
+from conftest import DT, REPO, make_road, rms, run_python
 
 try:
     from libcosimpy.CosimExecution import CosimExecution
@@ -266,3 +266,7 @@ def test_the_fmus_carry_the_licenses_of_the_linked_crates(fmu2_path, fmu3_path):
             # ... e.g. the FFT and the JSON crates the library links
             assert any(f.startswith("rustfft-") for f in files)
             assert any(f.startswith("serde_json-") for f in files)
+            # and the project's own licence, the repository's root files
+            for own in ("LICENSE-MIT", "LICENSE-APACHE"):
+                text = z.read(f"documentation/licenses/{own}.txt").decode()
+                assert text == (REPO / own).read_text(), f"{fmu.name}: {own}"
