@@ -4,7 +4,8 @@
 #
 #   bash scripts/test.sh
 #
-# Stages: system packages, Python venv, cargo fmt, cargo clippy, cargo test, release build,
+# Stages: system packages, Python venv, cargo fmt, cargo clippy, rustdoc (no warnings), cargo
+# test, release build,
 # fmu-build (the QuarterCar and SkyhookController FMUs, the co-simulation .ssp archives),
 # the `qcar` Python module (python/, maturin, into .venv), pytest (tests/python: fmpy, ecospy,
 # libcosimpy, fmucontainer, the co-simulations, the sweep's two engines).
@@ -14,7 +15,7 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 ROOT=$(pwd)
 
-STAGES=(packages venv fmt clippy test build fmu module pytest)
+STAGES=(packages venv fmt clippy doc test build fmu module pytest)
 STAGE_INDEX=0
 CURRENT_STAGE=setup
 START=$SECONDS
@@ -44,6 +45,11 @@ cargo fmt --all -- --check
 
 stage clippy
 cargo clippy --workspace --all-targets -- -D warnings
+
+# The API documentation builds without a warning (a broken or ambiguous link fails it); the
+# dependencies' metadata is clippy's.
+stage doc
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace
 
 # The tests run optimized: the diagnosis tests calibrate and search on real simulations, which
 # take minutes unoptimized. The release build after them reuses every dependency.

@@ -34,7 +34,7 @@ pub struct Skyhook {
     pub c_sky: f64,
     /// `c_ground` [N s/m].
     pub c_ground: f64,
-    /// `force.max` [N].
+    /// `force.max` \[N\].
     pub force_max: f64,
 }
 
@@ -61,7 +61,7 @@ impl Skyhook {
         Ok(())
     }
 
-    /// The commanded actuator force [N] (positive pushes body and wheel apart, model.md).
+    /// The commanded actuator force \[N\] (positive pushes body and wheel apart, model.md).
     pub fn force(&self, body_vel: f64, wheel_vel: f64) -> f64 {
         (-self.c_sky * body_vel + self.c_ground * wheel_vel).clamp(-self.force_max, self.force_max)
     }

@@ -111,7 +111,7 @@ pub fn tick(v: f64, zero_below: f64, digits: usize) -> String {
     }
 }
 
-/// The sizes of a chart's frame [px]: caption, margin, label areas and fonts.
+/// The sizes of a chart's frame \[px\]: caption, margin, label areas and fonts.
 pub struct Frame {
     pub caption: u32,
     pub margin: u32,

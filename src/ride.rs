@@ -13,15 +13,15 @@ use crate::model::{static_equilibrium, ModelError, Params};
 #[derive(Debug, Clone, PartialEq)]
 pub struct RideMetrics {
     pub comfort: Comfort,
-    /// rms of the suspension travel about its mean [m].
+    /// rms of the suspension travel about its mean \[m\].
     pub rms_susp_travel: f64,
-    /// rms of the tire force about its mean: the dynamic tire load [N].
+    /// rms of the tire force about its mean: the dynamic tire load \[N\].
     pub rms_dynamic_tire_load: f64,
     /// Dynamic tire load over the static wheel load `(m1 + M2) g`.
     pub relative_dynamic_tire_load: f64,
     /// Share of samples with total tire force `<= 0`: the wheel would leave the road.
     pub lift_off_share: f64,
-    /// Modal natural frequencies of the linearization [Hz], body first (empty if overdamped).
+    /// Modal natural frequencies of the linearization \[Hz\], body first (empty if overdamped).
     pub mode_frequencies_hz: Vec<f64>,
     /// Their damping ratios.
     pub mode_damping_ratios: Vec<f64>,

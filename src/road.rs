@@ -34,11 +34,11 @@ pub fn class_gd0(class: char) -> Option<f64> {
 /// A discrete road event: a raised-cosine bump (height > 0) or pothole (height < 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RoadEvent {
-    /// Peak height [m]; negative for a pothole.
+    /// Peak height \[m\]; negative for a pothole.
     pub height: f64,
-    /// Length along the road [m].
+    /// Length along the road \[m\].
     pub length: f64,
-    /// Distance of the event's start from the record's start [m].
+    /// Distance of the event's start from the record's start \[m\].
     pub position: f64,
 }
 
@@ -48,15 +48,15 @@ pub struct RoadSpec {
     pub class: char,
     /// Vehicle speed [m/s].
     pub speed: f64,
-    /// Record length [s]; also the line spacing's inverse.
+    /// Record length \[s\]; also the line spacing's inverse.
     pub duration: f64,
-    /// Sampling rate [Hz].
+    /// Sampling rate \[Hz\].
     pub rate: f64,
     pub seed: u64,
-    /// Temporal frequency range of the lines [Hz].
+    /// Temporal frequency range of the lines \[Hz\].
     pub f_min: f64,
     pub f_max: f64,
-    /// Fade-in time [s]: a half-cosine ramp from 0 so the record starts at rest.
+    /// Fade-in time \[s\]: a half-cosine ramp from 0 so the record starts at rest.
     pub fade: f64,
     pub events: Vec<RoadEvent>,
 }
@@ -85,7 +85,7 @@ pub struct Line {
     pub phase: f64,
 }
 
-/// A sampled road: `road_height` [m] and `road_velocity` [m/s] at `time` [s].
+/// A sampled road: `road_height` \[m\] and `road_velocity` [m/s] at `time` \[s\].
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Road {
     pub time: Vec<f64>,

@@ -51,11 +51,11 @@ const MAX_ROUNDING: f64 = 0.01;
 /// Columns read from a time-series CSV.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Columns {
-    /// Sample times [s].
+    /// Sample times \[s\].
     pub time: Vec<f64>,
     /// The requested columns, in the order asked for.
     pub values: Vec<Vec<f64>>,
-    /// `(n - 1) / (t_last - t_first)` [Hz].
+    /// `(n - 1) / (t_last - t_first)` \[Hz\].
     pub rate_hz: f64,
     /// The `# key: value` comment lines before the header.
     pub comments: Vec<(String, String)>,
@@ -103,13 +103,13 @@ pub enum Sampling {
 /// A time-series CSV as read by [`parse_table`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Table {
-    /// Sample times [s].
+    /// Sample times \[s\].
     pub time: Vec<f64>,
     /// The required columns, in the order asked for.
     pub required: Vec<Vec<f64>>,
     /// The optional columns, in the order asked for; `None` where the file has no such column.
     pub optional: Vec<Option<Vec<f64>>>,
-    /// `(n - 1) / (t_last - t_first)` [Hz].
+    /// `(n - 1) / (t_last - t_first)` \[Hz\].
     pub rate_hz: f64,
     /// The `# key: value` comment lines before the header.
     pub comments: Vec<(String, String)>,

@@ -437,22 +437,22 @@ use Variability::{Fixed, Tunable};
 const POS: Option<f64> = Some(1e-9);
 const NONNEG: Option<f64> = Some(0.0);
 
-/// Declared minimum of `m1` and `m2` [kg]: 10 g is no vehicle, not even a scale model. Above it an
+/// Declared minimum of `m1` and `m2` \[kg\]: 10 g is no vehicle, not even a scale model. Above it an
 /// acceleration `F / m` is finite for every force below about 1e306 N (`5e-324` kg made
 /// `wheel_accel` -inf).
 pub const MIN_MASS: f64 = 0.01;
-/// Declared minimum of `solver.step` [s]: a 1 s communication step is then 10^6 RK4 substeps,
+/// Declared minimum of `solver.step` \[s\]: a 1 s communication step is then 10^6 RK4 substeps,
 /// about 0.25 s of CPU on the project's machine (measured; `1e-9` took over 100 s, a hang for an
 /// importer). The FMI layer's cap on substeps per call is the same 10^6.
 pub const MIN_SOLVER_STEP: f64 = 1e-6;
-/// Declared range of `road_height` [m], either sign: the road is measured from the static
+/// Declared range of `road_height` \[m\], either sign: the road is measured from the static
 /// equilibrium at initialization, and a road more than 1 km above or below it is not a road
 /// profile (`1e300` made every output NaN).
 pub const MAX_ROAD_HEIGHT: f64 = 1e3;
-/// Declared range of `actuator_force` [N], either sign: 1 MN (100 tonnes-force) between a quarter
+/// Declared range of `actuator_force` \[N\], either sign: 1 MN (100 tonnes-force) between a quarter
 /// car's body and wheel is no actuator.
 pub const MAX_ACTUATOR_COMMAND: f64 = 1e6;
-/// Declared range of `actuator.gain` [1], either sign. With [`MAX_ACTUATOR_COMMAND`] it bounds the
+/// Declared range of `actuator.gain` \[1\], either sign. With [`MAX_ACTUATOR_COMMAND`] it bounds the
 /// applied force `|gain * actuator_force|` by [`crate::model::integrator::MAX_APPLIED_FORCE`].
 pub const MAX_ACTUATOR_GAIN: f64 = 1e3;
 

@@ -14,7 +14,7 @@ pub struct Gains {
     pub c_sky: f64,
     /// `c_ground` [N s/m]: groundhook damping on the wheel's absolute velocity.
     pub c_ground: f64,
-    /// `force.max` [N]: the actuator's force limit, `|actuator_force| <= force.max`.
+    /// `force.max` \[N\]: the actuator's force limit, `|actuator_force| <= force.max`.
     pub force_max: f64,
 }
 

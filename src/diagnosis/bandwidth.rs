@@ -52,9 +52,9 @@ pub const MIN_SIGNAL_OVER_NOISE: f64 = 4.0;
 /// How a band-limited channel is judged.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Band {
-    /// Below this frequency only [Hz]: [`TRUSTED_SHARE`] of the bandwidth.
+    /// Below this frequency only \[Hz\]: [`TRUSTED_SHARE`] of the bandwidth.
     pub trusted_hz: f64,
-    /// The sensor's response: (frequency [Hz], gain, phase [rad]) points, ascending, that every
+    /// The sensor's response: (frequency \[Hz\], gain, phase \[rad\]) points, ascending, that every
     /// prediction of the channel passes (a pure delay is the sensor's delay nuisance).
     pub response: Vec<(f64, f64, f64)>,
 }
@@ -64,10 +64,10 @@ pub struct Band {
 pub struct BandLimit {
     /// The channel (its kind: the same on the validation recording).
     pub channel: Channel,
-    /// Where its amplitude ratio drops to [`DROPPED`] [Hz].
+    /// Where its amplitude ratio drops to [`DROPPED`] \[Hz\].
     pub bandwidth_hz: f64,
     pub band: Band,
-    /// Its delay against the position it was compared with [s], when measured so.
+    /// Its delay against the position it was compared with \[s\], when measured so.
     pub delay_s: Option<f64>,
     /// How the bandwidth was found, in words.
     pub how: String,

@@ -130,17 +130,17 @@ fn calibratable(name: &str) -> Result<&'static str, String> {
 /// calibration comes from them, so a 2 kg rig and a 4 t truck are calibrated alike.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Scales {
-    /// The body's weight `M2 g` [N].
+    /// The body's weight `M2 g` \[N\].
     pub weight: f64,
     /// The worn suspension rate `k1 c1` [N/m].
     pub rate: f64,
-    /// The spring's static deflection `M2 g / (k1 c1)` [m].
+    /// The spring's static deflection `M2 g / (k1 c1)` \[m\].
     pub length: f64,
     /// The body mode's angular frequency `sqrt(k1 c1 / M2)` [rad/s].
     pub omega: f64,
     /// The body mode's critical damping `2 sqrt(k1 c1 M2)` [N s/m].
     pub critical: f64,
-    /// The sprung mass [kg].
+    /// The sprung mass \[kg\].
     pub mass: f64,
 }
 

@@ -39,13 +39,13 @@ pub struct SimRun {
     pub wheel_pos: Vec<f64>,
     /// Suspension compression rate `sdot = v1 - v2` [m/s] (friction's argument).
     pub compression_rate: Vec<f64>,
-    /// Tire compression D (total) [m].
+    /// Tire compression D (total) \[m\].
     pub tire_compression: Vec<f64>,
     /// Tire compression rate `Ddot = qdot - v1` [m/s].
     pub tire_rate: Vec<f64>,
-    /// Total tire force [N].
+    /// Total tire force \[N\].
     pub tire_force: Vec<f64>,
-    /// The damper's force [N] (through the top mount when there is one).
+    /// The damper's force \[N\] (through the top mount when there is one).
     pub damper_force: Vec<f64>,
 }
 

@@ -30,7 +30,7 @@ pub enum Target {
     Param(&'static str),
     /// The gain of recorded channel `i`.
     Gain(usize),
-    /// The delay [s] of recorded channel `i` against the road.
+    /// The delay \[s\] of recorded channel `i` against the road.
     Delay(usize),
 }
 

@@ -27,14 +27,14 @@ pub struct Context<'a> {
     pub params: &'a Params,
     pub sim: &'a SimRun,
     pub range: std::ops::Range<usize>,
-    /// Suspension-force residual over `range` [N].
+    /// Suspension-force residual over `range` \[N\].
     pub susp_residual: Vec<f64>,
-    /// Tire-force residual over `range` [N], if wheel_accel is recorded.
+    /// Tire-force residual over `range` \[N\], if wheel_accel is recorded.
     pub tire_residual: Option<Vec<f64>>,
     /// Total tire force estimated from the measured accelerations over the whole recording
     /// (`m1 (a1 + g) + M2 (a2 + g)`, biases removed), if wheel_accel is recorded.
     pub tire_force_estimate: Option<Vec<f64>>,
-    /// Sampling interval [s].
+    /// Sampling interval \[s\].
     pub dt: f64,
 }
 
@@ -167,7 +167,7 @@ pub const FRICTION_MAX_ASYMMETRY: f64 = 2.0;
 
 /// The residual suspension force's step at zero velocity, fitted separately for compression and
 /// rebound (`tanh(sdot / v_eps)` on each side), beside terms in `sdot` and `sdot |sdot|` that
-/// take up a smooth change of the damper curve: (compression step, rebound step) [N], each
+/// take up a smooth change of the damper curve: (compression step, rebound step) \[N\], each
 /// positive for a force against the motion.
 pub fn friction_by_side(ctx: &Context) -> Option<(f64, f64)> {
     let v_eps = ctx.params.friction_v_eps;

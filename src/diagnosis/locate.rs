@@ -12,7 +12,7 @@ use crate::spectral::welch::Complex64;
 
 /// Relative FRF magnitude difference always tolerated (what a calibrated gain leaves).
 pub const FRF_TOLERANCE: f64 = 0.05;
-/// FRF phase difference always tolerated [rad] (the magnitude tolerance's counterpart, 3 degrees).
+/// FRF phase difference always tolerated \[rad\] (the magnitude tolerance's counterpart, 3 degrees).
 pub const FRF_PHASE_TOLERANCE: f64 = 0.05;
 /// Standard errors an FRF difference must exceed.
 pub const FRF_SIGMAS: f64 = 3.0;
@@ -35,7 +35,7 @@ pub struct Mismatch {
     pub frequency_bands_hz: Vec<[f64; 2]>,
     pub state_regions: Vec<StateRegion>,
     pub time_windows_s: Vec<[f64; 2]>,
-    /// Time delay of the body_accel channel relative to the road channel [s], a nuisance removed
+    /// Time delay of the body_accel channel relative to the road channel \[s\], a nuisance removed
     /// before the FRF phases are compared (acquisition filters and skew differ per channel).
     pub delay_s: f64,
     /// Where each state signal came from: `measured` (from the recording) or `simulated`.
@@ -84,7 +84,7 @@ fn combined_error(measured: &Frf, simulated: &Frf, k: usize) -> f64 {
     (measured.error[k].powi(2) + simulated.error[k].powi(2)).sqrt()
 }
 
-/// The delay of the measured output behind the measured road [s] that best explains the phase
+/// The delay of the measured output behind the measured road \[s\] that best explains the phase
 /// of `H_measured / H_simulated` over the compared bins: weighted least squares of the phase on
 /// `-2 pi f`, weights 1 / error^2, refitted twice without the bins whose phase then differs
 /// beyond the band test's limit (so a local physical phase change does not bend it). A pure delay

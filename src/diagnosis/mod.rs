@@ -11,7 +11,7 @@
 //!   the sensors, estimated before anything is called missing physics;
 //! - [`locate`]: frequency bands, state regions and time windows of the remaining mismatch, the
 //!   recording's own noise level;
-//! - [`library`]: the open library of candidate effects (signature, regressors, parameters);
+//! - [`library`](mod@library): the open library of candidate effects (signature, regressors, parameters);
 //! - [`rank`]: sparse regression of the residual forces on the candidates' terms;
 //! - [`confirm`]: refits with each candidate switched on, judged on the selection blocks;
 //! - [`report`]: diagnosis.json, report.md with plots, improved.json; [`cli`]: the command.

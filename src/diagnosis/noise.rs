@@ -13,7 +13,7 @@
 //! The road sensor's own noise reaches every channel through the model: its white level is
 //! estimated from the top of the recorded road's spectrum, and its effect on each channel by
 //! simulating the model once more with that much white noise added to the road
-//! ([`road_noise_effect`]). The noise level is the two together, in quadrature.
+//! (`road_noise_effect`). The noise level is the two together, in quadrature.
 
 use super::compare::{
     predict, rms, simulate, welch_settings, Comparison, Data, Evaluated, Sensors,

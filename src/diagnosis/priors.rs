@@ -55,7 +55,7 @@ pub enum DelayPrior {
 pub struct SensorPrior {
     pub gain: GainPrior,
     pub delay: DelayPrior,
-    /// The delay the prior's range is centred on [s]: 0, or the delay measured without a model
+    /// The delay the prior's range is centred on \[s\]: 0, or the delay measured without a model
     /// (a band-limited acceleration against its encoder, [`super::bandwidth`]).
     pub delay_centre_s: f64,
 }

@@ -9,9 +9,9 @@ use std::path::Path;
 use super::DiagnosisError;
 use crate::timeseries::{self, Sampling};
 
-/// Lowest accepted sampling rate [Hz].
+/// Lowest accepted sampling rate \[Hz\].
 pub const MIN_RATE_HZ: f64 = 50.0;
-/// Shortest accepted recording [s].
+/// Shortest accepted recording \[s\].
 pub const MIN_DURATION_S: f64 = 20.0;
 
 /// A measured output channel of the recording, named as in diagnosis.md and model.md.
@@ -92,7 +92,7 @@ pub struct Recording {
     /// validation segment is this recording's end): neither side's filter sees the other's
     /// samples.
     pub filter_restart: Option<usize>,
-    /// Sampling rate [Hz] from the nominal interval.
+    /// Sampling rate \[Hz\] from the nominal interval.
     pub rate_hz: f64,
 }
 
@@ -105,7 +105,7 @@ impl Recording {
         self.time.is_empty()
     }
 
-    /// Nominal sampling interval [s].
+    /// Nominal sampling interval \[s\].
     pub fn dt(&self) -> f64 {
         1.0 / self.rate_hz
     }

@@ -2,7 +2,7 @@
 //! `report.md` with its figures, `improved.json` (the final model: the baseline with the
 //! calibration and every finding's parameters, a parameter file `paramfile::parse` reads and the
 //! FMU takes as start values) and `signals.csv` (the recording beside the models). Everything is
-//! rendered in memory first; [`write`] then puts the files in place all or nothing.
+//! rendered in memory first; [`write()`] then puts the files in place all or nothing.
 
 use std::fmt::Write as _;
 use std::path::Path;

@@ -5,7 +5,7 @@ use std::f64::consts::PI;
 
 use crate::spectral::welch::Complex64;
 
-/// Cut-off of the low-pass before differentiating positions [Hz]: `min(40 Hz, 0.2 fs)`.
+/// Cut-off of the low-pass before differentiating positions \[Hz\]: `min(40 Hz, 0.2 fs)`.
 pub fn derivation_cutoff_hz(rate_hz: f64) -> f64 {
     (0.2 * rate_hz).min(40.0)
 }
@@ -92,7 +92,7 @@ pub fn trusted_band(x: &[f64], fc: f64, fs: f64) -> Vec<f64> {
     lowpass_reflected(&lowpass_reflected(x, fc, fs, false), fc, fs, false)
 }
 
-/// `x` (sampled at `fs`) through the response `table` ((frequency [Hz], gain, phase [rad])
+/// `x` (sampled at `fs`) through the response `table` ((frequency \[Hz\], gain, phase \[rad\])
 /// points, ascending; linear between them, the end values beyond; no phase: zero-phase): applied in the frequency domain to
 /// the series extended by odd reflections of half a second at both ends, so that the record's
 /// ends do not wrap onto each other.

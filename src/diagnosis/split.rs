@@ -15,11 +15,11 @@ use super::recording::Recording;
 use super::DiagnosisError;
 use crate::spectral::Welch;
 
-/// Warm-up excluded from the residuals [s] (at most a tenth of the fit segment).
+/// Warm-up excluded from the residuals \[s\] (at most a tenth of the fit segment).
 pub const WARM_UP_S: f64 = 2.0;
 /// Number of inner blocks the fit segment is cut into (at least [`MIN_BLOCK_S`] each).
 pub const INNER_BLOCKS: usize = 16;
-/// Shortest inner block [s].
+/// Shortest inner block \[s\].
 pub const MIN_BLOCK_S: f64 = 1.0;
 
 /// Which fit samples a residual uses.
@@ -46,10 +46,10 @@ pub struct Split {
     pub validation_end: usize,
     /// The validation recording's file, when it is not the fit recording.
     pub validation_file: Option<String>,
-    /// Times [s]: fit segment [t0, t_split]; validation segment (in its own file's time).
+    /// Times \[s\]: fit segment [t0, t_split]; validation segment (in its own file's time).
     pub fit_s: [f64; 2],
     pub validation_s: [f64; 2],
-    /// Length of an inner block [samples].
+    /// Length of an inner block \[samples\].
     pub block: usize,
     /// Set when the validation segment's excitation is not covered by the fit segment's.
     pub excitation_warning: Option<String>,

@@ -231,7 +231,7 @@ pub unsafe fn slice<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T
     }
 }
 
-/// The `n` elements at `ptr` as a mutable slice; NULL as for [`slice`].
+/// The `n` elements at `ptr` as a mutable slice; NULL as for [`slice()`].
 ///
 /// # Safety
 /// A non-NULL `ptr` must point to `n` writable elements.

@@ -32,11 +32,11 @@ pub const MOUNT_DEFLECTION: usize = 5;
 /// The model inputs of model.md at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Inputs<T = f64> {
-    /// `road_height` q [m].
+    /// `road_height` q \[m\].
     pub road_height: T,
     /// `road_velocity` qdot [m/s] (feeds tire damping only).
     pub road_velocity: T,
-    /// `actuator_force` u [N], the actuator's command: the applied force pushing body and wheel
+    /// `actuator_force` u \[N\], the actuator's command: the applied force pushing body and wheel
     /// apart is `actuator.gain * u` (through `actuator.lag`).
     pub actuator_force: T,
 }
@@ -61,9 +61,9 @@ impl Inputs<f64> {
 /// Static compressions found at initialization (model.md "Static equilibrium").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Equilibrium {
-    /// Static suspension compression s0 [m].
+    /// Static suspension compression s0 \[m\].
     pub s0: f64,
-    /// Static tire compression D0 [m].
+    /// Static tire compression D0 \[m\].
     pub d0: f64,
 }
 

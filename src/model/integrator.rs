@@ -10,14 +10,14 @@ use super::params::Params;
 use super::ModelError;
 use crate::variables::show;
 
-/// Largest displacement of body or wheel relative to the road under the tire [m] before a state
+/// Largest displacement of body or wheel relative to the road under the tire \[m\] before a state
 /// counts as diverged.
 pub const MAX_DISPLACEMENT: f64 = 1.0;
 /// Largest vertical speed of body or wheel [m/s] before a state counts as diverged: 1 km/s, three
 /// times the speed of sound in air, is no suspension motion whatever the parameters (the wheel
 /// hop of a 1 m displacement at 14 Hz is 90 m/s). Also the declared range of `road_velocity`.
 pub const MAX_VELOCITY: f64 = 1.0e3;
-/// Largest applied actuator force `|Fa|` [N] before the actuator state counts as diverged: the
+/// Largest applied actuator force `|Fa|` \[N\] before the actuator state counts as diverged: the
 /// largest `|actuator.gain * actuator_force|` the declared ranges allow (1e3 * 1e6 N).
 pub const MAX_APPLIED_FORCE: f64 =
     crate::variables::MAX_ACTUATOR_GAIN * crate::variables::MAX_ACTUATOR_COMMAND;

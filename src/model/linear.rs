@@ -23,11 +23,11 @@ pub const STATE_NAMES: [&str; 4] = ["wheel_pos", "wheel_vel", "body_pos", "body_
 /// One mode of the linearization.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mode {
-    /// Natural frequency `|lambda| / 2 pi` [Hz].
+    /// Natural frequency `|lambda| / 2 pi` \[Hz\].
     pub frequency_hz: f64,
     /// Damping ratio `-Re(lambda) / |lambda|`.
     pub damping_ratio: f64,
-    /// Damped frequency `Im(lambda) / 2 pi` [Hz].
+    /// Damped frequency `Im(lambda) / 2 pi` \[Hz\].
     pub damped_frequency_hz: f64,
     /// Displacement shape `[wheel, body]`, normalized to the largest magnitude = 1; complex as
     /// (magnitude, phase in degrees) relative to the largest component.

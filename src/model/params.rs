@@ -66,7 +66,7 @@ pub struct Params {
     /// and damping cm [N s/m] between the damper and the body.
     pub top_mount_stiffness: f64,
     pub top_mount_damping: f64,
-    /// A generic correction of the suspension force [N]: coefficients of d^2, d^3, sdot |sdot|,
+    /// A generic correction of the suspension force \[N\]: coefficients of d^2, d^3, sdot |sdot|,
     /// sdot^3, d sdot, max(sdot, 0) and the two knees tanh(max(sdot, 0) / v_k) and
     /// tanh(min(sdot, 0) / v_k) (d = z1 - z2, sdot its rate, v_k = [`KNEE_VELOCITY`]), and of the
     /// tire force: of Δ^2 and Δ^3 (Δ = q - z1, the dynamic tire compression). All 0 by default.

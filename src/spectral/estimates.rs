@@ -135,7 +135,7 @@ pub fn random_errors(gamma2: &[Option<f64>], nd: usize) -> RandomErrors {
     }
 }
 
-/// Equivalent noise bandwidth of the Hann window [Hz]: `1.5 * rate / nperseg`.
+/// Equivalent noise bandwidth of the Hann window \[Hz\]: `1.5 * rate / nperseg`.
 pub fn hann_noise_bandwidth(rate_hz: f64, nperseg: usize) -> f64 {
     1.5 * rate_hz / nperseg as f64
 }

@@ -31,17 +31,17 @@ use serde::Serialize;
 
 use super::estimates::psd_bias_error;
 
-/// Minimum prominence of a peak of |H1| [dB]: `20 log10(sqrt 2)`, the half-power level.
+/// Minimum prominence of a peak of |H1| \[dB\]: `20 log10(sqrt 2)`, the half-power level.
 pub const MIN_PROMINENCE_DB: f64 = 3.010_299_956_639_812;
 
 /// One resonance peak (the `peaks` objects of `spectra.json`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Peak {
-    /// Frequency of the peak bin [Hz].
+    /// Frequency of the peak bin \[Hz\].
     pub frequency_hz: f64,
     /// |H1| at the peak [output unit / input unit].
     pub magnitude: f64,
-    /// Half-power bandwidth Br [Hz].
+    /// Half-power bandwidth Br \[Hz\].
     pub bandwidth_hz: f64,
     /// Damping-ratio estimate `Br / (2 f)`.
     pub damping_ratio: Option<f64>,

@@ -2,7 +2,7 @@
 //! `DIR/spectra.csv` and the PNG figures, all or nothing.
 //!
 //! # Input
-//! A CSV with a header row holding `time` [s] and the signal columns (other columns are ignored),
+//! A CSV with a header row holding `time` \[s\] and the signal columns (other columns are ignored),
 //! optionally preceded by `# key: value` comment lines, as the simulators write it. Every value of
 //! the three columns used must be a finite number, `time` must increase strictly and uniformly:
 //! each step within [`UNIFORM_TOLERANCE`] (relative) of the median step. The sampling rate is
@@ -79,7 +79,7 @@ impl SpectraOptions {
 pub struct SpectraSummary {
     /// Samples read.
     pub samples: usize,
-    /// Sampling rate [Hz].
+    /// Sampling rate \[Hz\].
     pub rate_hz: f64,
     /// Number of averaged segments nd.
     pub averages: usize,
@@ -92,13 +92,13 @@ pub struct SpectraSummary {
 /// The two signals of a time-series file and its sampling rate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Signals {
-    /// Sample times [s].
+    /// Sample times \[s\].
     pub time: Vec<f64>,
     /// The input column x.
     pub input: Vec<f64>,
     /// The output column y.
     pub output: Vec<f64>,
-    /// `(n - 1) / (t_last - t_first)` [Hz].
+    /// `(n - 1) / (t_last - t_first)` \[Hz\].
     pub rate_hz: f64,
 }
 
@@ -130,7 +130,7 @@ pub fn parse_signals(
 /// Every estimate of `spectra.md` for one input/output pair.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Analysis {
-    /// Sampling rate [Hz].
+    /// Sampling rate \[Hz\].
     pub rate_hz: f64,
     /// Samples of each signal.
     pub samples: usize,
@@ -142,7 +142,7 @@ pub struct Analysis {
     pub coherence: Vec<Option<f64>>,
     /// |H1| per bin.
     pub h1_magnitude: Vec<Option<f64>>,
-    /// Phase of H1 [deg], unwrapped from the lowest bin.
+    /// Phase of H1 \[deg\], unwrapped from the lowest bin.
     pub h1_phase_deg: Vec<Option<f64>>,
     /// |H2| per bin.
     pub h2_magnitude: Vec<Option<f64>>,
@@ -150,7 +150,7 @@ pub struct Analysis {
     pub errors: RandomErrors,
     /// The normalized cross-correlation.
     pub xcorr: CrossCorrelation,
-    /// Hann equivalent noise bandwidth Be [Hz] (for the bias errors).
+    /// Hann equivalent noise bandwidth Be \[Hz\] (for the bias errors).
     pub noise_bandwidth_hz: f64,
     /// Resonance peaks of |H1|.
     pub peaks: Vec<Peak>,

@@ -94,7 +94,7 @@ impl WelchSettings {
 /// Averaged one-sided auto and cross spectral densities of an input `x` and an output `y`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CrossSpectra {
-    /// Bin frequencies [Hz], `k * rate / nperseg`.
+    /// Bin frequencies \[Hz\], `k * rate / nperseg`.
     pub frequency_hz: Vec<f64>,
     /// Input auto spectral density Gxx [unit_x^2/Hz].
     pub gxx: Vec<f64>,
@@ -109,7 +109,7 @@ pub struct CrossSpectra {
 /// Averaged one-sided auto spectral density of one signal (scipy's `welch`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct AutoSpectrum {
-    /// Bin frequencies [Hz].
+    /// Bin frequencies \[Hz\].
     pub frequency_hz: Vec<f64>,
     /// Auto spectral density [unit^2/Hz].
     pub gxx: Vec<f64>,
@@ -176,7 +176,7 @@ impl Welch {
         self.settings
     }
 
-    /// The sampling rate [Hz].
+    /// The sampling rate \[Hz\].
     pub fn rate_hz(&self) -> f64 {
         self.rate_hz
     }

@@ -22,7 +22,7 @@ pub const DIRECT_LIMIT: usize = 1 << 20;
 /// The normalized cross-correlation over `-L ..= L` samples.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CrossCorrelation {
-    /// Lags [s], `k / rate` for `k = -L ..= L`.
+    /// Lags \[s\], `k / rate` for `k = -L ..= L`.
     pub lag_s: Vec<f64>,
     /// r(k); all `None` when either signal is constant.
     pub r: Vec<Option<f64>>,

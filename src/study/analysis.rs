@@ -18,9 +18,9 @@ use crate::spectral::welch::{AutoSpectrum, Welch, WelchSettings};
 /// Input and output of the spectral analysis (the paper's Figures 4 to 7).
 pub const INPUT: &str = "road_height";
 pub const OUTPUT: &str = "body_accel";
-/// Cross-correlation lags, each side [s].
+/// Cross-correlation lags, each side \[s\].
 pub const MAX_LAG_S: f64 = 5.0;
-/// The time-history window shown [s] (after the 1 s fade-in of the road).
+/// The time-history window shown \[s\] (after the 1 s fade-in of the road).
 pub const TRACE_WINDOW_S: (f64, f64) = (2.0, 6.0);
 /// Columns read from a run.
 const RUN_COLUMNS: [&str; 4] = [INPUT, OUTPUT, "susp_travel", "tire_force"];
@@ -60,9 +60,9 @@ pub struct RunAnalysis {
     pub comfort: Comfort,
     /// rms of the body acceleration, unweighted [m/s^2].
     pub rms_body_accel: f64,
-    /// rms of the suspension travel about the static equilibrium [m].
+    /// rms of the suspension travel about the static equilibrium \[m\].
     pub rms_susp_travel: f64,
-    /// Standard deviation of the tire force (the dynamic tire load) [N].
+    /// Standard deviation of the tire force (the dynamic tire load) \[N\].
     pub rms_tire_load: f64,
     /// Largest |d / (3 sigma_dz)|, the argument of eq. 5's tanh (d = -susp_travel).
     pub max_tanh_argument: f64,
@@ -107,12 +107,12 @@ pub struct RoadAnalysis {
     /// ISO 8608 Gd(n0) of the class [m^3].
     pub gd0: f64,
     pub speed_mps: f64,
-    /// Line range of the multisine [Hz] (from the road file's comments; 0.1 to 50 if absent).
+    /// Line range of the multisine \[Hz\] (from the road file's comments; 0.1 to 50 if absent).
     pub f_min_hz: f64,
     pub f_max_hz: f64,
     pub rms_short_m: f64,
     pub rms_long_m: f64,
-    /// rms of the ISO 8608 PSD over the line range [m].
+    /// rms of the ISO 8608 PSD over the line range \[m\].
     pub rms_iso_m: f64,
 }
 

@@ -96,7 +96,7 @@ pub fn effective_averages(nd: usize, nperseg: usize, overlap: f64, window: Windo
 }
 
 impl Case {
-    /// The analysis bandwidth Be [Hz].
+    /// The analysis bandwidth Be \[Hz\].
     pub fn be_hz(&self) -> f64 {
         match self.window {
             Window::Rectangular => self.rate_hz / self.nperseg as f64,

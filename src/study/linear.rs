@@ -31,7 +31,7 @@ pub struct LinearPeak {
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinearModel {
     pub modes: Vec<Mode>,
-    /// (frequency [Hz], |H| [(m/s^2)/m]) on the grid.
+    /// (frequency \[Hz\], |H| [(m/s^2)/m]) on the grid.
     pub response: Vec<(f64, f64)>,
     /// Local maxima of |H|, by increasing frequency.
     pub peaks: Vec<LinearPeak>,
@@ -96,7 +96,7 @@ pub fn linear_model(p: &Params) -> Result<LinearModel, ModelError> {
 }
 
 /// The ISO 2631-1 weighted rms body acceleration of the linearization driven by a road of
-/// one-sided PSD `gq(f)` over `band` [Hz]: `a_w^2 = integral |Wk(f) H(f)|^2 Gq(f) df`
+/// one-sided PSD `gq(f)` over `band` \[Hz\]: `a_w^2 = integral |Wk(f) H(f)|^2 Gq(f) df`
 /// (trapezoid on the response grid).
 pub fn weighted_rms(model: &LinearModel, gq: impl Fn(f64) -> f64, band: (f64, f64)) -> f64 {
     let integrand: Vec<(f64, f64)> = model

@@ -87,9 +87,9 @@ impl Record {
 pub struct RoadEntry {
     /// File name, relative to the runs directory.
     pub file: String,
-    /// Record length [s].
+    /// Record length \[s\].
     pub duration_s: f64,
-    /// Sampling rate [Hz].
+    /// Sampling rate \[Hz\].
     pub rate_hz: f64,
 }
 

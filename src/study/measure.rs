@@ -8,15 +8,15 @@ use super::manifest::{ParamSet, Record};
 use super::resonance::{ModeRow, Status, WearRow};
 use super::tables::{col, Cell, Format, Table};
 
-/// Band of the short-record coherence dip [Hz] (the body mode's region).
+/// Band of the short-record coherence dip \[Hz\] (the body mode's region).
 pub const DIP_BAND_HZ: (f64, f64) = (0.5, 5.0);
-/// Band where the genuine nonlinear coherence loss shows [Hz].
+/// Band where the genuine nonlinear coherence loss shows \[Hz\].
 pub const HIGH_BAND_HZ: (f64, f64) = (10.0, 50.0);
-/// The whole band of the paper's figures that carries road excitation [Hz].
+/// The whole band of the paper's figures that carries road excitation \[Hz\].
 pub const FULL_BAND_HZ: (f64, f64) = (0.5, 50.0);
-/// Band of the phase comparison [Hz].
+/// Band of the phase comparison \[Hz\].
 pub const PHASE_BAND_HZ: (f64, f64) = (0.5, 20.0);
-/// Lags beyond which the cross-correlation counts as its tail [s].
+/// Lags beyond which the cross-correlation counts as its tail \[s\].
 pub const TAIL_LAG_S: f64 = 3.0;
 
 /// The keys of the measurements.

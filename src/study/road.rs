@@ -5,7 +5,7 @@ use super::analysis::Results;
 use super::tables::{col, Cell, Format, Table};
 use crate::road::temporal_psd;
 
-/// Band of the PSD comparison [Hz].
+/// Band of the PSD comparison \[Hz\].
 pub const COMPARE_BAND_HZ: (f64, f64) = (1.0, 20.0);
 
 /// Geometric mean, smallest and largest of Welch / ISO over [`COMPARE_BAND_HZ`].

@@ -28,7 +28,7 @@ pub const STRONG_CHANGE_PCT: f64 = 10.0;
 pub const ERROR_TOLERANCE: f64 = 0.02;
 /// A PSD random error above this is not "small" (20 % standard deviation).
 pub const SMALL_ERROR: f64 = 0.20;
-/// Smallest phase difference [deg] that counts.
+/// Smallest phase difference \[deg\] that counts.
 pub const MIN_PHASE_DEG: f64 = 1.0;
 /// The paper's figures.
 pub const PAPER_COHERENCE_MIN: f64 = 0.65;

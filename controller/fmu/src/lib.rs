@@ -166,7 +166,7 @@ pub unsafe fn slice<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T
     }
 }
 
-/// The `n` elements at `ptr`, writable (NULL as for [`slice`]).
+/// The `n` elements at `ptr`, writable (NULL as for [`slice()`]).
 ///
 /// # Safety
 /// A non-NULL `ptr` must point to `n` writable elements.
