@@ -45,6 +45,10 @@ pub fn parse_inputs(text: &str, origin: &str) -> Result<InputSeries, CsvError> {
 /// Largest relative deviation of a time step from the median step for "uniform sampling"
 /// (diagnosis.md: relative jitter below 1e-6).
 pub const UNIFORM_TOLERANCE: f64 = 1e-6;
+/// The largest magnitude a value of a time series may have. No recording or road in SI units
+/// comes near it, and a value beyond it would overflow the sums of squares every fit, rms and
+/// spectrum takes (f64's largest is 1.8e308: 1e100 squared over 10^8 samples is 1e208).
+pub const MAX_MAGNITUDE: f64 = 1e100;
 /// Largest rounding of the printed times, relative to the step, allowed for on top of it.
 const MAX_ROUNDING: f64 = 0.01;
 
@@ -377,6 +381,15 @@ pub fn parse_table(
                 return Err(err(
                     line,
                     format!("column {name}: {} is not finite", quote(field)),
+                ));
+            }
+            if v.abs() > MAX_MAGNITUDE {
+                return Err(err(
+                    line,
+                    format!(
+                        "column {name}: {} is beyond ±{MAX_MAGNITUDE:e}, which no recording holds",
+                        quote(field)
+                    ),
                 ));
             }
             out.push(v);
@@ -856,7 +869,16 @@ mod tests {
         );
         // Another column may repeat.
         assert!(parse_columns("time,a,b,b\n0,1,2,2\n1,1,2,2\n", "r.csv", &["a"]).is_ok());
+        // Times whose difference overflowed are refused as values first ...
         let e = parse_inputs("time,road_height\n-1.7e308,0\n1.7e308,0\n", "r.csv")
+            .unwrap_err()
+            .0;
+        assert!(
+            e.starts_with("r.csv:2: column 'time'") && e.contains("beyond"),
+            "{e}"
+        );
+        // ... and a step too small for its rate to be a number is refused by the rate.
+        let e = parse_inputs("time,road_height\n0,0\n1e-320,0\n", "r.csv")
             .unwrap_err()
             .0;
         assert!(

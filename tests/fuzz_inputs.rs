@@ -299,6 +299,12 @@ fn check_table(t: &Table) -> Result<(), TestCaseError> {
     for column in columns {
         prop_assert_eq!(column.len(), n, "a column shorter or longer than time");
         prop_assert!(column.iter().all(|v| v.is_finite()), "a non-finite value");
+        prop_assert!(
+            column
+                .iter()
+                .all(|v| v.abs() <= qcar::timeseries::MAX_MAGNITUDE),
+            "a value beyond the largest magnitude"
+        );
     }
     prop_assert!(t.time.iter().all(|v| v.is_finite()));
     prop_assert!(

@@ -131,12 +131,12 @@ def test_invalid_utf8_names_its_line(qcar_bin, tmp_path):
 
 def test_a_huge_column_is_refused_naming_it(qcar_bin, tmp_path):
     """1.7976931348623157e308 is a finite number: its spectra are not, and used to come out as
-    null arrays with exit status 0."""
+    null arrays with exit status 0. The reader refuses it, at its line (the first row, line 3)."""
     r = [f"{k / FS!r},1.7976931348623157e308,{v.split(',')[2]}" for k, v in enumerate(rows())]
     r[3] = r[3].replace(",1.79", ",-1.79")
     path = write(tmp_path / "big.csv", text_of(r))
     out = tmp_path / "out"
-    check_refused(spectra(qcar_bin, path, out), out, str(path), "column 'x'", "too large")
+    check_refused(spectra(qcar_bin, path, out), out, f"{path}:3:", "column 'x'", "beyond")
 
 
 def test_a_byte_order_mark_is_accepted(qcar_bin, tmp_path):
@@ -291,3 +291,47 @@ def test_mutated_inputs_never_panic_hang_or_write_partly(qcar_bin, tmp_path):
     print(f"\n{cases} mutated inputs: {outcome[0]} accepted, {outcome[2]} refused, slowest run "
           f"{slowest:.2f} s")
     assert outcome[2] > 0 and outcome[0] > 0  # both kinds of outcome were exercised
+
+
+# --------------------------------------------------------------------- huge finite values
+
+def _series(header, columns, n):
+    """A file of `n` rows of plausible values for `columns` after `time` (at 200 Hz)."""
+    rng = np.random.default_rng(7)
+    rows = [[repr(k / 200.0)] + [repr(0.01 * float(v)) for v in rng.standard_normal(len(columns))]
+            for k in range(n)]
+    return header, rows
+
+
+COMMANDS = {
+    # command: (header, columns after time, rows, arguments after the file, output directory)
+    "spectra": ("time,x,y", ["x", "y"], 400,
+                lambda f, out: ["spectra", f, "--input", "x", "--output", "y", "--nperseg", 64, "--out", out]),
+    "simulate": ("time,road_height", ["road_height"], 400,
+                 lambda f, out: ["simulate", "--params", "plausible", "--road", f, "--out", out / "run.csv"]),
+    "metrics": ("time,body_accel,susp_travel,tire_force", ["body_accel", "susp_travel", "tire_force"], 400,
+                lambda f, out: ["metrics", f, "--params", "plausible"]),
+    "diagnose": ("time,road_height,body_accel,wheel_accel", ["road_height", "body_accel", "wheel_accel"], 4001,
+                 lambda f, out: ["diagnose", f, "--baseline", "plausible", "--out", out]),
+}
+
+
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+@pytest.mark.parametrize("value", ["1.7e308", "-1e200", "1e101"])
+def test_a_huge_finite_value_is_refused_in_every_column(qcar_bin, tmp_path, command, value):
+    """A finite value too large for any sum of squares (issue 22: 1.8e308 in wheel_accel made
+    `qcar diagnose` panic) is refused naming the file, its line and its column, in every column
+    of every command's input, before anything runs."""
+    header, columns, n, args = COMMANDS[command]
+    _, rows = _series(header, columns, n)
+    for j, column in enumerate(columns, start=1):
+        bad = [list(r) for r in rows]
+        k = 37 + 11 * j
+        bad[k][j] = value
+        path = tmp_path / f"{command}-{column}.csv"
+        path.write_text(header + "\n" + "".join(",".join(r) + "\n" for r in bad))
+        out = tmp_path / f"out-{command}-{column}"
+        out.mkdir()
+        proc = run(qcar_bin, *args(path, out))
+        # the header is line 1, row k is line k + 2
+        check_refused(proc, out, f"{path}:{k + 2}:", f"column '{column}'", max_len=300 + len(str(path)))
