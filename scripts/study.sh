@@ -23,7 +23,9 @@ stage() {
 
 stage build
 cargo build --release --workspace
-cargo run --release -q -p fmu-build
+# The workspace build's own fmu-build binary: `cargo run -p fmu-build` would resolve fmu-build's
+# features alone and build qcar and its dependencies again (minutes on two cores).
+"${CARGO_TARGET_DIR:-target}/release/fmu-build"
 
 stage simulate
 SIM_START=$SECONDS
