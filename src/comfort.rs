@@ -12,7 +12,6 @@
 use std::f64::consts::{PI, SQRT_2};
 
 use nalgebra::Complex;
-use realfft::RealFftPlanner;
 
 const F1: f64 = 0.4;
 const F2: f64 = 100.0;
@@ -38,33 +37,13 @@ pub fn wk_response(f: f64) -> Complex<f64> {
 
 /// The Wk-weighted acceleration of `accel` sampled at `rate` Hz (record taken as periodic).
 pub fn wk_weighted(accel: &[f64], rate: f64) -> Vec<f64> {
-    let n = accel.len();
-    if n < 2 {
-        return vec![0.0; n];
+    if accel.len() < 2 {
+        return vec![0.0; accel.len()];
     }
-    let mut planner = RealFftPlanner::<f64>::new();
-    let forward = planner.plan_fft_forward(n);
-    let inverse = planner.plan_fft_inverse(n);
-    let mut input = accel.to_vec();
-    let mut spectrum = forward.make_output_vec();
-    forward
-        .process(&mut input, &mut spectrum)
-        .expect("buffer lengths come from the plan");
-    for (k, bin) in spectrum.iter_mut().enumerate() {
-        let w = wk_response(k as f64 * rate / n as f64);
-        *bin = *bin * realfft::num_complex::Complex::new(w.re, w.im) / n as f64;
-    }
-    // The Nyquist and DC bins of a real signal must stay real.
-    spectrum[0].im = 0.0;
-    if n.is_multiple_of(2) {
-        let last = spectrum.len() - 1;
-        spectrum[last].im = 0.0;
-    }
-    let mut out = inverse.make_output_vec();
-    inverse
-        .process(&mut spectrum, &mut out)
-        .expect("buffer lengths come from the plan");
-    out
+    crate::spectral::filter_periodic(accel, rate, |f| {
+        let w = wk_response(f);
+        realfft::num_complex::Complex::new(w.re, w.im)
+    })
 }
 
 /// ISO 2631-1 comfort figures of one acceleration record.

@@ -93,9 +93,9 @@ pub fn trusted_band(x: &[f64], fc: f64, fs: f64) -> Vec<f64> {
 }
 
 /// `x` (sampled at `fs`) through the response `table` ((frequency \[Hz\], gain, phase \[rad\])
-/// points, ascending; linear between them, the end values beyond; no phase: zero-phase): applied in the frequency domain to
-/// the series extended by odd reflections of half a second at both ends, so that the record's
-/// ends do not wrap onto each other.
+/// points, ascending; linear between them, the end values beyond): applied in the frequency
+/// domain ([`crate::spectral::filter_periodic`]) to the series extended by odd reflections of
+/// half a second at both ends, so that the record's ends do not wrap onto each other.
 pub fn apply_response(x: &[f64], fs: f64, table: &[(f64, f64, f64)]) -> Vec<f64> {
     let n = x.len();
     if n < 3 || table.is_empty() {
@@ -106,14 +106,6 @@ pub fn apply_response(x: &[f64], fs: f64, table: &[(f64, f64, f64)]) -> Vec<f64>
     ext.extend((1..=pad).rev().map(|k| 2.0 * x[0] - x[k]));
     ext.extend_from_slice(x);
     ext.extend((1..=pad).map(|k| 2.0 * x[n - 1] - x[n - 1 - k]));
-    let m = ext.len();
-    let mut planner = realfft::RealFftPlanner::<f64>::new();
-    let forward = planner.plan_fft_forward(m);
-    let inverse = planner.plan_fft_inverse(m);
-    let mut spectrum = forward.make_output_vec();
-    forward
-        .process(&mut ext, &mut spectrum)
-        .expect("buffer lengths come from the plan");
     let response = |f: f64| {
         let j = table.partition_point(|(t, _, _)| *t < f);
         let (g, p) = if j == 0 {
@@ -129,18 +121,7 @@ pub fn apply_response(x: &[f64], fs: f64, table: &[(f64, f64, f64)]) -> Vec<f64>
         };
         Complex64::from_polar(g, p)
     };
-    for (k, bin) in spectrum.iter_mut().enumerate() {
-        *bin *= response(k as f64 * fs / m as f64) / m as f64;
-    }
-    spectrum[0].im = 0.0;
-    if m.is_multiple_of(2) {
-        let last = spectrum.len() - 1;
-        spectrum[last].im = 0.0;
-    }
-    let mut out = inverse.make_output_vec();
-    inverse
-        .process(&mut spectrum, &mut out)
-        .expect("buffer lengths come from the plan");
+    let out = crate::spectral::filter_periodic(&ext, fs, response);
     out[pad..pad + n].to_vec()
 }
 

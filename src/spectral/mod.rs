@@ -43,6 +43,40 @@ pub enum SpectraError {
     Output(String),
 }
 
+/// `x` (sampled at `rate` Hz, taken as periodic) through the complex frequency `response` \[Hz\],
+/// in the frequency domain: the DC and Nyquist bins of the real result kept real.
+pub fn filter_periodic(
+    x: &[f64],
+    rate: f64,
+    response: impl Fn(f64) -> welch::Complex64,
+) -> Vec<f64> {
+    let n = x.len();
+    if n < 2 {
+        return x.to_vec();
+    }
+    let mut planner = realfft::RealFftPlanner::<f64>::new();
+    let forward = planner.plan_fft_forward(n);
+    let inverse = planner.plan_fft_inverse(n);
+    let mut input = x.to_vec();
+    let mut spectrum = forward.make_output_vec();
+    forward
+        .process(&mut input, &mut spectrum)
+        .expect("buffer lengths come from the plan");
+    for (k, bin) in spectrum.iter_mut().enumerate() {
+        *bin *= response(k as f64 * rate / n as f64) / n as f64;
+    }
+    spectrum[0].im = 0.0;
+    if n.is_multiple_of(2) {
+        let last = spectrum.len() - 1;
+        spectrum[last].im = 0.0;
+    }
+    let mut out = inverse.make_output_vec();
+    inverse
+        .process(&mut spectrum, &mut out)
+        .expect("buffer lengths come from the plan");
+    out
+}
+
 /// Deterministic test signals shared by the unit tests of the spectral modules.
 #[cfg(test)]
 pub(crate) mod testutil {
