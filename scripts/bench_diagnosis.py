@@ -40,7 +40,7 @@ against the truth, on data that decided nothing:
 
 Writes out/bench/diagnosis.md (one row per case and seed, and the missed targets),
 out/bench/diagnosis.json (the raw scores) and out/bench/readme_table.md (one row per case, over the
-seeds: the README's table; `--readme` puts it into README.md between its markers). Generated cases
+seeds: the table of docs/benchmarks.md; `--readme` puts it there between its markers). Generated cases
 are cached in out/bench/cases/NAME-sSEED/ and reused while truth.py, the seed, duration and rate are
 unchanged; --rescore scores the diagnoses already there without running qcar. Exits 0 even when
 targets are missed (it is a benchmark) and lists the missed targets.
@@ -672,10 +672,10 @@ def readme_table(rows):
 
 
 def write_readme(table: str, summary: str):
-    path = REPO / "README.md"
+    path = REPO / "docs" / "benchmarks.md"
     text = path.read_text()
     if README_BEGIN not in text or README_END not in text:
-        raise SystemExit(f"README.md has no {README_BEGIN} ... {README_END} markers")
+        raise SystemExit(f"{path}: no {README_BEGIN} ... {README_END} markers")
     head, rest = text.split(README_BEGIN, 1)
     _, tail = rest.split(README_END, 1)
     path.write_text(f"{head}{README_BEGIN}\n{table}\n\n{summary}\n{README_END}{tail}")
@@ -695,7 +695,7 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=1, help="parallel case generation (the machine is shared)")
     ap.add_argument("--rescore", action="store_true",
                     help="score the diagnoses already in the case directories, without running qcar")
-    ap.add_argument("--readme", action="store_true", help="write the per-case table into README.md")
+    ap.add_argument("--readme", action="store_true", help="write the per-case table into docs/benchmarks.md")
     args = ap.parse_args(argv)
 
     names = args.cases.split(",") if args.cases else [c.name for c in truth.CASES]
@@ -765,7 +765,7 @@ def main(argv=None):
     print(f"written: {out / 'diagnosis.md'}, {out / 'diagnosis.json'}, {out / 'readme_table.md'}")
     if args.readme:
         write_readme(per_case, summary)
-        print("README.md: table replaced")
+        print("docs/benchmarks.md: table replaced")
     return 0
 
 

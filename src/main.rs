@@ -57,9 +57,9 @@ enum Command {
         #[arg(long, default_value = "plausible")]
         params: String,
     },
-    /// Spectral analysis of a time series (../shared/spec/spectra.md).
+    /// Spectral analysis of a time series (docs/guide/spectra.md).
     Spectra(qcar::spectral::cli::SpectraArgs),
-    /// Diagnose a recording against the model: where they disagree, which physics is missing, an improved model (../shared/spec/diagnosis.md).
+    /// Diagnose a recording against the model: where they disagree, which physics is missing, an improved model (docs/guide/diagnose.md).
     Diagnose(qcar::diagnosis::cli::DiagnoseArgs),
     /// The study's report from a runs directory: report.md/html, figures, tables, spectra.
     StudyReport(qcar::study::cli::StudyReportArgs),

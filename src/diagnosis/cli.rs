@@ -10,7 +10,8 @@ use crate::paramfile;
 
 use super::{diagnose, priors, recording, report, Options};
 
-/// Diagnose the mismatch between a recording and the model (../shared/spec/diagnosis.md).
+/// Diagnose the mismatch between a recording and the model (docs/guide/diagnose.md; every field
+/// of diagnosis.json: docs/reference/diagnosis-json.md).
 #[derive(clap::Args, Debug)]
 pub struct DiagnoseArgs {
     /// Recording CSV: time, road_height, body_accel or body_pos [, wheel_accel, susp_travel, actuator_force, wheel_pos].

@@ -167,7 +167,7 @@ pub fn cases(m: &Measured) -> Vec<Case> {
             br_hz: m.br_long_hz,
             br_source: measured_br.into(),
             gamma2: Some(SEED_GAMMA2),
-            gamma2_source: "0.72 (seed-findings)".into(),
+            gamma2_source: "0.72 (seed findings, docs/model.md)".into(),
         },
         Case {
             label: "paper's record as analysed here: 1024 points, nperseg 256".into(),
@@ -187,16 +187,16 @@ pub fn cases(m: &Measured) -> Vec<Case> {
         (
             Window::Rectangular,
             Some(SEED_BR_HZ),
-            "1.03 Hz (seed-findings)".to_string(),
+            "1.03 Hz (seed findings, docs/model.md)".to_string(),
             Some(SEED_GAMMA2),
-            "0.72 (seed-findings)".to_string(),
+            "0.72 (seed findings, docs/model.md)".to_string(),
         ),
         (
             Window::Hann,
             Some(SEED_BR_HZ),
-            "1.03 Hz (seed-findings)".to_string(),
+            "1.03 Hz (seed findings, docs/model.md)".to_string(),
             Some(SEED_GAMMA2),
-            "0.72 (seed-findings)".to_string(),
+            "0.72 (seed findings, docs/model.md)".to_string(),
         ),
         (
             Window::Rectangular,

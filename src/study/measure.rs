@@ -1026,10 +1026,10 @@ pub fn seed_check_table(m: &Measurements, wear: &[WearRow]) -> Table {
     use key::*;
     let mut t = Table::new(
         "seed_check",
-        "This study against the measured facts of seed-findings.md",
+        "This study against the seed findings (what the paper's printed parameters give, measured: docs/model.md)",
         vec![
             col("quantity", "quantity", "", Format::Int),
-            col("seed_value", "seed-findings", "", Format::Sig(3)),
+            col("seed_value", "seed findings", "", Format::Sig(3)),
             col("this_study", "this study", "", Format::Sig(3)),
             col("unit", "unit", "", Format::Int),
             col("tolerance", "tolerance", "", Format::Sig(2)),

@@ -261,7 +261,7 @@ fn markdown(
     let mut s = String::new();
     s.push_str("# The paper's study, re-run: a quarter car new and after 200 000 km\n\n");
     s.push_str(&format!(
-        "The seed paper (`shared/seed/paper.md`) simulates a quarter car with the parameters of \
+        "The seed paper (the quarter-car study this project re-runs; `docs/model.md` of the repository) simulates a quarter car with the parameters of \
          its Table 1 before (group 1) and after 200 000 km of wear (group 2, k = 0.95 spring, \
          0.83 damper, 0.70 tire), driven over a good road at 30 m/s, and reads coherence, \
          cross-correlation and transfer function from one record of 1024 points. This report \
@@ -473,7 +473,7 @@ fn markdown(
          ISO 8608 road (a_w² = ∫ |Wk H|² Gq df):\n\n",
     );
     s.push_str(&table_block(&t.attribution));
-    s.push_str("Against the measured facts of `shared/spec/seed-findings.md`:\n\n");
+    s.push_str("Against the seed findings, what the paper's printed parameters give when measured (`docs/model.md`):\n\n");
     s.push_str(&table_block(&t.seed_check));
 
     s.push_str("## 5. Statistical errors (Bendat and Piersol)\n\n");
