@@ -30,12 +30,18 @@ pub fn parse_inputs(text: &str, origin: &str) -> Result<InputSeries, CsvError> {
     )?;
     let optional = |i: usize, k: usize| table.optional[i].as_ref().map_or(0.0, |c| c[k]);
     let inputs = (0..table.time.len())
-        .map(|k| Inputs {
-            road_height: table.required[0][k],
-            road_velocity: optional(0, k),
-            actuator_force: optional(1, k),
+        .map(|k| {
+            let inputs = Inputs {
+                road_height: table.required[0][k],
+                road_velocity: optional(0, k),
+                actuator_force: optional(1, k),
+            };
+            // The model refuses an input beyond its declared range too, but without the line.
+            crate::variables::check_inputs(&inputs)
+                .map(|()| inputs)
+                .map_err(|e| CsvError(format!("{origin}:{}: {e}", table.lines[k])))
         })
-        .collect();
+        .collect::<Result<_, _>>()?;
     Ok(InputSeries {
         time: table.time,
         inputs,
@@ -624,6 +630,22 @@ mod tests {
         assert_eq!(s.time, vec![0.0, 0.01]);
         assert_eq!(s.inputs[1].road_height, 0.002);
         assert_eq!(s.inputs[1].road_velocity, 0.0);
+    }
+
+    #[test]
+    fn an_input_beyond_its_declared_range_is_refused_at_its_line() {
+        let max = crate::variables::MAX_ROAD_HEIGHT;
+        let text = format!(
+            "# speed_mps: 30\ntime,road_height\n0,0\n0.01,{}\n",
+            2.0 * max
+        );
+        let e = parse_inputs(&text, "r.csv").unwrap_err().0;
+        assert!(e.starts_with("r.csv:4: road_height"), "{e}");
+        assert!(parse_inputs(
+            &format!("time,road_height\n0,{max}\n0.01,-{max}\n"),
+            "r.csv"
+        )
+        .is_ok());
     }
 
     #[test]
