@@ -3,9 +3,9 @@
 # and the Python venv in .venv with tests/python/requirements.txt (pip, only if changed).
 # Sourced, not run: the caller defines ROOT and a `stage NAME` function that announces a stage.
 # Environment: PYTHON (default python3) makes the venv; QCAR_SKIP_SETUP=1 skips apt and pip.
-# After it: VPY is the venv's python, and `install_python_module` builds the `qcar` Python module
-# (python/, the sweep's native engine) into the venv (call it after `cargo build --release`: it
-# reuses that build).
+# After it: VPY is the venv's python, `install_python_module` builds the `qcar` Python module
+# (python/, the sweep's native engine) into the venv, and `export_pyo3_settings` hands maturin's
+# pyo3 settings to the cargo builds after it (one build of qcar and pyo3 for all of them).
 
 # The Rust toolchain may be installed for this user only.
 if ! command -v cargo >/dev/null 2>&1 && [ -f "$HOME/.cargo/env" ]; then
@@ -99,10 +99,27 @@ fi
 "$VPY" -c 'import fmpy, numpy, scipy, pytest; print("fmpy", fmpy.__version__, "numpy", numpy.__version__, "scipy", scipy.__version__, "pytest", pytest.__version__)'
 
 
-# The `qcar` Python module (python/, PyO3) built by maturin and installed into the venv; after a
-# release build of the workspace only the module's own crate is linked again (seconds).
+# The `qcar` Python module (python/, PyO3) built by maturin in release and installed into the
+# venv; it resolves the workspace's one feature set, so `cargo build --release` shares its build.
 install_python_module() {
     VIRTUAL_ENV="$VENV" "$VENV/bin/maturin" develop --release --quiet \
         --manifest-path "$ROOT/python/Cargo.toml"
     "$VPY" -c 'import qcar; print("qcar module:", qcar.__file__)'
+}
+
+# The pyo3 settings maturin gave the cargo build it ran, for the cargo commands after it: pyo3's
+# build scripts rerun when one of them changes, and pyo3 and the module would be compiled again,
+# once for `cargo build --workspace` and once more for the next maturin run.
+export_pyo3_settings() {
+    local target=${CARGO_TARGET_DIR:-target} config
+    config=$(ls -t "$target"/maturin/pyo3-config-*.txt 2>/dev/null | head -1 || true)
+    if [ -z "$config" ]; then
+        echo "no pyo3 configuration from maturin in $target/maturin: pyo3 will be compiled again" >&2
+        return 0
+    fi
+    export PYO3_BUILD_EXTENSION_MODULE=1 PYO3_CONFIG_FILE="$(cd "$(dirname "$config")" && pwd)/$(basename "$config")"
+    export PYO3_PYTHON="$VPY"
+    PYO3_ENVIRONMENT_SIGNATURE=$("$VPY" -c "import platform, struct; v = platform.python_version_tuple(); print('%s-%s.%s-%dbit' % (platform.python_implementation().lower(), v[0], v[1], 8 * struct.calcsize('P')))")
+    export PYO3_ENVIRONMENT_SIGNATURE
+    echo "pyo3 settings: $PYO3_CONFIG_FILE, $PYO3_ENVIRONMENT_SIGNATURE"
 }

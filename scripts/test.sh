@@ -4,18 +4,21 @@
 #
 #   bash scripts/test.sh
 #
-# Stages: system packages, Python venv, cargo fmt, cargo clippy, rustdoc (no warnings), cargo
-# test, release build,
-# fmu-build (the QuarterCar and SkyhookController FMUs, the co-simulation .ssp archives),
-# the `qcar` Python module (python/, maturin, into .venv), pytest (tests/python: fmpy, ecospy,
-# libcosimpy, fmucontainer, the co-simulations, the sweep's two engines).
+# Stages: system packages, Python venv, cargo fmt, cargo clippy, rustdoc (no warnings), the `qcar`
+# Python module (python/, maturin, into .venv), the release build, fmu-build (the QuarterCar and
+# SkyhookController FMUs, the co-simulation .ssp archives), cargo test, pytest (tests/python on
+# both cores: fmpy, ecospy, libcosimpy, fmucontainer, the co-simulations, the sweep's engines).
+#
+# One release build serves them all: the module, the binaries, fmu-build and the tests resolve one
+# feature set (Cargo.toml: the dev-dependencies add no feature to qcar's graph), so qcar and its
+# dependencies are compiled once; the tests add only their harnesses.
 # Environment: PYTHON (default python3) makes the venv; QCAR_SKIP_SETUP=1 skips apt and pip.
 set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 ROOT=$(pwd)
 
-STAGES=(packages venv fmt clippy doc test build fmu module pytest)
+STAGES=(packages venv fmt clippy doc module build fmu test pytest)
 STAGE_INDEX=0
 CURRENT_STAGE=setup
 START=$SECONDS
@@ -51,13 +54,13 @@ cargo clippy --workspace --all-targets -- -D warnings
 stage doc
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace
 
-# The tests run optimized: the diagnosis tests calibrate and search on real simulations, which
-# take minutes unoptimized. The release build after them reuses every dependency.
-stage test
-cargo test --workspace --release
+# The Python module first: maturin builds qcar and its dependencies in release with its pyo3
+# settings; the cargo commands after it see the same settings, so none rebuilds pyo3 either.
+stage module
+install_python_module
+export_pyo3_settings
 
-# One release build of the whole workspace (the cdylib inside the FMUs, the qcar binary and
-# fmu-build); fmu-build then finds everything up to date.
+# The rest of the release build (the cdylibs inside the FMUs, the qcar binary, fmu-build).
 stage build
 cargo build --release --workspace
 
@@ -70,13 +73,15 @@ FMU_DIR="${CARGO_TARGET_DIR:-target}/fmu"
 ls -l "$FMU_DIR"/QuarterCar-fmi{2,3}.fmu "$FMU_DIR"/SkyhookController-fmi{2,3}.fmu \
     "$FMU_DIR"/QuarterCarSkyhook-fmi{2,3}.ssp
 
-# The sweep's native engine; reuses the release build above.
-stage module
-install_python_module
+# The tests run optimized (the diagnosis tests calibrate and search on real simulations, which
+# take minutes unoptimized), on the release build above.
+stage test
+cargo test --workspace --release
 
 # ---------------------------------------------------------------- Python tests
+# Both cores (pytest-xdist); a module's tests stay on one worker, so its fixtures run once.
 stage pytest
-"$VPY" -m pytest tests/python -q
+"$VPY" -m pytest tests/python -q -n 2 --dist loadscope
 
 CURRENT_STAGE=done
 echo
