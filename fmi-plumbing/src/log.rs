@@ -1,19 +1,21 @@
 //! Logging through the importer's callback with the standard log categories.
 //!
-//! Policy (both versions): messages with status Error and Warning always reach the logger,
-//! whatever the debug-logging setting: a returned `Error`/`Warning` promises the importer that
-//! the logger has been called with the explanation. Event and Discard messages are debug
+//! Policy (both versions, both FMUs): messages with status Error and Warning always reach the
+//! logger, whatever the debug-logging setting: a returned `Error`/`Warning` promises the importer
+//! that the logger has been called with the explanation. Event and Discard messages are debug
 //! messages: they are sent only while their category is enabled (`loggingOn` at instantiation
 //! enables every category; `SetDebugLogging` changes them). FMI 2's logger is variadic: the
 //! message is always passed as the argument of a `"%s"` format, never as the format itself.
 //! Interior NULs are replaced, so no message can fail to be sent.
 
-use std::ffi::{c_char, CString};
+use std::cell::RefCell;
+use std::ffi::{c_char, CStr, CString};
+use std::rc::Rc;
 
 use fmi_sys::fmi2::{fmi2CallbackLogger, fmi2ComponentEnvironment};
 use fmi_sys::fmi3::{fmi3InstanceEnvironment, fmi3LogMessageCallback};
 
-use super::{Status, Version};
+use crate::{Status, Version};
 
 /// The standard log categories (FMI 2 defines all of them, FMI 3 the first five).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -53,7 +55,7 @@ impl Category {
     }
 
     /// The names of the FMI 2.0 specification (section 2.2.4), which FMI 3.0 keeps.
-    fn c_name(self) -> &'static std::ffi::CStr {
+    fn c_name(self) -> &'static CStr {
         match self {
             Category::Events => c"logEvents",
             Category::StatusWarning => c"logStatusWarning",
@@ -62,24 +64,6 @@ impl Category {
             Category::StatusFatal => c"logStatusFatal",
             Category::StatusPending => c"logStatusPending",
             Category::All => c"logAll",
-        }
-    }
-
-    /// The category's description in the version's modelDescription.
-    pub fn description(self, version: Version) -> String {
-        let prefix = match version {
-            Version::Fmi2 => "fmi2",
-            Version::Fmi3 => "fmi3",
-        };
-        let status = |name: &str| format!("Calls that return {prefix}{name}");
-        match self {
-            Category::Events => "Initialization, steps, state changes and parameter changes".into(),
-            Category::StatusWarning => status("Warning"),
-            Category::StatusDiscard => status("Discard"),
-            Category::StatusError => status("Error"),
-            Category::StatusFatal => status("Fatal"),
-            Category::StatusPending => status("Pending"),
-            Category::All => "Every message".into(),
         }
     }
 
@@ -111,13 +95,11 @@ enum Sink {
         ),
         environment: fmi3InstanceEnvironment,
     },
-    #[cfg(test)]
     Capture(Captured),
 }
 
-/// Messages recorded by a test log: status, category, text.
-#[cfg(test)]
-pub(crate) type Captured = std::rc::Rc<std::cell::RefCell<Vec<(Status, &'static str, String)>>>;
+/// Messages recorded by a capturing log ([`Log::capture`]): status, category, text.
+pub type Captured = Rc<RefCell<Vec<(Status, &'static str, String)>>>;
 
 /// An instance's logger and its enabled categories.
 pub struct Log {
@@ -176,16 +158,12 @@ impl Log {
         Self::new(sink, Version::Fmi3, logging_on)
     }
 
-    /// A log that records every message sent, for unit tests.
-    #[cfg(test)]
-    pub(crate) fn capture(version: Version, logging_on: bool) -> (Self, Captured) {
-        let messages = std::rc::Rc::default();
+    /// A log that records every message sent, for the FMUs' unit tests (not behind `cfg(test)`:
+    /// those are other crates' tests).
+    pub fn capture(version: Version, logging_on: bool) -> (Self, Captured) {
+        let messages = Rc::default();
         (
-            Self::new(
-                Sink::Capture(std::rc::Rc::clone(&messages)),
-                version,
-                logging_on,
-            ),
+            Self::new(Sink::Capture(Rc::clone(&messages)), version, logging_on),
             messages,
         )
     }
@@ -274,7 +252,6 @@ impl Log {
                     )
                 }
             }
-            #[cfg(test)]
             Sink::Capture(messages) => {
                 messages
                     .borrow_mut()
