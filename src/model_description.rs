@@ -267,6 +267,24 @@ fn unit_definitions(xml: &mut Xml) {
     xml.close("UnitDefinitions");
 }
 
+/// A log category's description in the version's modelDescription.
+fn category_description(category: Category, version: Version) -> String {
+    let prefix = match version {
+        Version::Fmi2 => "fmi2",
+        Version::Fmi3 => "fmi3",
+    };
+    let status = |name: &str| format!("Calls that return {prefix}{name}");
+    match category {
+        Category::Events => "Initialization, steps, state changes and parameter changes".into(),
+        Category::StatusWarning => status("Warning"),
+        Category::StatusDiscard => status("Discard"),
+        Category::StatusError => status("Error"),
+        Category::StatusFatal => status("Fatal"),
+        Category::StatusPending => status("Pending"),
+        Category::All => "Every message".into(),
+    }
+}
+
 fn log_categories(xml: &mut Xml, version: Version) {
     xml.open("LogCategories", vec![]);
     for category in Category::of(version) {
@@ -274,7 +292,7 @@ fn log_categories(xml: &mut Xml, version: Version) {
             "Category",
             attrs(&[
                 ("name", category.name()),
-                ("description", &category.description(version)),
+                ("description", &category_description(*category, version)),
             ]),
         );
     }

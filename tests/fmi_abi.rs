@@ -1,15 +1,10 @@
 //! The exported FMI 2.0 / 3.0 functions called directly through the rlib, as an importer would,
-//! with Rust logger callbacks that record every message per instance.
-//!
-//! FMI 2's logger is variadic, which stable Rust cannot define. The FMU always calls it with the
-//! format `"%s"` and exactly one string argument, so a non-variadic callback with that one extra
-//! argument receives the same registers under the x86_64 System V ABI (the only platform this
-//! FMU supports); the test also checks that the format is `"%s"`.
+//! with Rust logger callbacks that record every message per instance (the ABI test harness of
+//! `qcar_fmi_plumbing::harness`, which explains how FMI 2's variadic logger is received; the
+//! test also checks that the format is `"%s"`).
 #![cfg(all(target_os = "linux", target_arch = "x86_64"))]
 
-use std::ffi::{c_char, c_void, CStr};
 use std::ptr;
-use std::sync::Mutex;
 
 use fmi_sys::fmi2 as f2;
 use fmi_sys::fmi3 as f3;
@@ -17,74 +12,7 @@ use qcar::fmi::fmi2::*;
 use qcar::fmi::fmi3::*;
 use qcar::model::{simulate, InputSeries, Inputs, Params};
 use qcar::variables::INSTANTIATION_TOKEN;
-
-type Messages = Mutex<Vec<(u32, String, String)>>;
-
-fn record(env: *mut c_void, status: u32, category: *const c_char, message: String) {
-    // SAFETY: env is the `Messages` box of the instance's test wrapper.
-    let messages = unsafe { &*(env as *const Messages) };
-    let category = unsafe { CStr::from_ptr(category) }
-        .to_string_lossy()
-        .into_owned();
-    messages.lock().unwrap().push((status, category, message));
-}
-
-unsafe extern "C" fn log2(
-    env: f2::fmi2ComponentEnvironment,
-    _instance_name: f2::fmi2String,
-    status: f2::fmi2Status,
-    category: f2::fmi2String,
-    format: f2::fmi2String,
-    arg: *const c_char,
-) {
-    let format = CStr::from_ptr(format).to_string_lossy();
-    let message = if format == "%s" {
-        CStr::from_ptr(arg).to_string_lossy().into_owned()
-    } else {
-        format!("BAD FORMAT {format}")
-    };
-    record(env, status, category, message);
-}
-
-unsafe extern "C" fn log3(
-    env: f3::fmi3InstanceEnvironment,
-    status: f3::fmi3Status,
-    category: f3::fmi3String,
-    message: f3::fmi3String,
-) {
-    record(
-        env,
-        status,
-        category,
-        CStr::from_ptr(message).to_string_lossy().into_owned(),
-    );
-}
-
-fn fmi2_logger() -> f2::fmi2CallbackLogger {
-    type Fixed = unsafe extern "C" fn(
-        f2::fmi2ComponentEnvironment,
-        f2::fmi2String,
-        f2::fmi2Status,
-        f2::fmi2String,
-        f2::fmi2String,
-        *const c_char,
-    );
-    type Variadic = unsafe extern "C" fn(
-        f2::fmi2ComponentEnvironment,
-        f2::fmi2String,
-        f2::fmi2Status,
-        f2::fmi2String,
-        f2::fmi2String,
-        ...
-    );
-    // SAFETY: see the module documentation.
-    Some(unsafe { std::mem::transmute::<Fixed, Variadic>(log2 as Fixed) })
-}
-
-const OK2: u32 = f2::fmi2Status_fmi2OK;
-const ERR2: u32 = f2::fmi2Status_fmi2Error;
-const OK3: u32 = f3::fmi3Status_fmi3OK;
-const ERR3: u32 = f3::fmi3Status_fmi3Error;
+use qcar_fmi_plumbing::harness::{log3, Recorder, ERR2, ERR3, OK2, OK3};
 
 // Value references (from the variable table).
 const BODY_ACCEL: u32 = 1;
@@ -108,19 +36,13 @@ fn road(t: f64) -> f64 {
 /// An FMI 2 instance with its recorded messages.
 struct Fmu2 {
     c: f2::fmi2Component,
-    messages: Box<Messages>,
+    messages: Recorder,
 }
 
 impl Fmu2 {
     fn new(kind: f2::fmi2Type) -> Self {
-        let messages = Box::<Messages>::default();
-        let callbacks = f2::fmi2CallbackFunctions {
-            logger: fmi2_logger(),
-            allocateMemory: None,
-            freeMemory: None,
-            stepFinished: None,
-            componentEnvironment: &*messages as *const Messages as *mut c_void,
-        };
+        let messages = Recorder::default();
+        let callbacks = messages.fmi2_callbacks();
         let guid = std::ffi::CString::new(INSTANTIATION_TOKEN).unwrap();
         let c = unsafe {
             fmi2Instantiate(
@@ -142,16 +64,11 @@ impl Fmu2 {
     }
 
     fn last(&self) -> String {
-        self.messages
-            .lock()
-            .unwrap()
-            .last()
-            .map(|m| m.2.clone())
-            .unwrap_or_default()
+        self.messages.last()
     }
 
     fn count(&self) -> usize {
-        self.messages.lock().unwrap().len()
+        self.messages.count()
     }
 
     fn init(&self) {
@@ -213,13 +130,13 @@ impl Drop for Fmu2 {
 /// An FMI 3 instance with its recorded messages.
 struct Fmu3 {
     c: f3::fmi3Instance,
-    messages: Box<Messages>,
+    messages: Recorder,
 }
 
 impl Fmu3 {
     fn cs() -> Self {
-        let messages = Box::<Messages>::default();
-        let env = &*messages as *const Messages as *mut c_void;
+        let messages = Recorder::default();
+        let env = messages.environment();
         let token = std::ffi::CString::new(INSTANTIATION_TOKEN).unwrap();
         let c = unsafe {
             fmi3InstantiateCoSimulation(
@@ -242,8 +159,8 @@ impl Fmu3 {
     }
 
     fn me() -> Self {
-        let messages = Box::<Messages>::default();
-        let env = &*messages as *const Messages as *mut c_void;
+        let messages = Recorder::default();
+        let env = messages.environment();
         let token = std::ffi::CString::new(INSTANTIATION_TOKEN).unwrap();
         let c = unsafe {
             fmi3InstantiateModelExchange(
@@ -261,12 +178,7 @@ impl Fmu3 {
     }
 
     fn last(&self) -> String {
-        self.messages
-            .lock()
-            .unwrap()
-            .last()
-            .map(|m| m.2.clone())
-            .unwrap_or_default()
+        self.messages.last()
     }
 
     fn init(&self) {
@@ -851,23 +763,10 @@ fn model_exchange_derivatives_and_directional_derivatives() {
 
 #[test]
 fn instantiation_checks_token_interface_and_tolerates_null_callbacks() {
-    let messages = Box::<Messages>::default();
-    let env = &*messages as *const Messages as *mut c_void;
-    let callbacks = f2::fmi2CallbackFunctions {
-        logger: fmi2_logger(),
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: env,
-    };
-    let last = || {
-        messages
-            .lock()
-            .unwrap()
-            .last()
-            .map(|m| m.2.clone())
-            .unwrap_or_default()
-    };
+    let messages = Recorder::default();
+    let env = messages.environment();
+    let callbacks = messages.fmi2_callbacks();
+    let last = || messages.last();
     unsafe {
         let c = fmi2Instantiate(
             c"x".as_ptr(),

@@ -27,13 +27,11 @@
 #![cfg(all(target_os = "linux", target_arch = "x86_64"))]
 
 use std::collections::BTreeSet;
-use std::ffi::{c_char, c_void, CStr, CString};
+use std::ffi::{c_void, CString};
 use std::ptr;
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use fmi_sys::fmi2 as f2;
-use fmi_sys::fmi3 as f3;
 use proptest::prelude::*;
 use proptest::sample::select;
 use proptest::strategy::ValueTree;
@@ -42,6 +40,7 @@ use qcar::fmi::fmi2::*;
 use qcar::fmi::fmi3::*;
 use qcar::fmi::{Instance, Mode};
 use qcar::variables::{start_value, INSTANTIATION_TOKEN, VARIABLES};
+use qcar_fmi_plumbing::harness::{fmi3_logger, Message, Recorder};
 
 fn config() -> Config {
     // PROPTEST_CASES (default 256) sets the number of cases; no regression files in the tree:
@@ -58,70 +57,6 @@ const MAX_CALL: Duration = Duration::from_secs(1);
 const OK: u32 = 0;
 const WARNING: u32 = 1;
 const ERROR: u32 = 3;
-
-// ---------------------------------------------------------------------------------------------
-// Logging (FMI 2's variadic logger: see tests/fmi_abi.rs)
-// ---------------------------------------------------------------------------------------------
-
-type Messages = Mutex<Vec<(u32, String)>>;
-
-fn record(env: *mut c_void, status: u32, message: String) {
-    // SAFETY: env is the harness's `Messages` box.
-    let messages = unsafe { &*(env as *const Messages) };
-    messages.lock().unwrap().push((status, message));
-}
-
-unsafe extern "C" fn log2(
-    env: f2::fmi2ComponentEnvironment,
-    _instance_name: f2::fmi2String,
-    status: f2::fmi2Status,
-    _category: f2::fmi2String,
-    format: f2::fmi2String,
-    arg: *const c_char,
-) {
-    let format = CStr::from_ptr(format).to_string_lossy();
-    let message = if format == "%s" {
-        CStr::from_ptr(arg).to_string_lossy().into_owned()
-    } else {
-        format!("BAD FORMAT {format}")
-    };
-    record(env, status, message);
-}
-
-unsafe extern "C" fn log3(
-    env: f3::fmi3InstanceEnvironment,
-    status: f3::fmi3Status,
-    _category: f3::fmi3String,
-    message: f3::fmi3String,
-) {
-    record(
-        env,
-        status,
-        CStr::from_ptr(message).to_string_lossy().into_owned(),
-    );
-}
-
-fn fmi2_logger() -> f2::fmi2CallbackLogger {
-    type Fixed = unsafe extern "C" fn(
-        f2::fmi2ComponentEnvironment,
-        f2::fmi2String,
-        f2::fmi2Status,
-        f2::fmi2String,
-        f2::fmi2String,
-        *const c_char,
-    );
-    type Variadic = unsafe extern "C" fn(
-        f2::fmi2ComponentEnvironment,
-        f2::fmi2String,
-        f2::fmi2Status,
-        f2::fmi2String,
-        f2::fmi2String,
-        ...
-    );
-    // SAFETY: the FMU always calls the logger with the format "%s" and one string argument, which
-    // a non-variadic callback with that extra argument receives in the same registers (x86_64 SysV).
-    Some(unsafe { std::mem::transmute::<Fixed, Variadic>(log2 as Fixed) })
-}
 
 // ---------------------------------------------------------------------------------------------
 // The calls
@@ -295,7 +230,7 @@ struct Harness {
     me: bool,
     event_mode_used: bool,
     c: *mut c_void,
-    messages: Box<Messages>,
+    messages: Recorder,
     /// The mode the standard's state machine says the instance is in.
     mode: Mode,
     saved: *mut c_void,
@@ -307,19 +242,13 @@ struct Harness {
 
 impl Harness {
     fn new(version: Version, me: bool, event_mode_used: bool, logging: bool) -> Self {
-        let messages = Box::<Messages>::default();
-        let env = &*messages as *const Messages as *mut c_void;
+        let messages = Recorder::default();
+        let env = messages.environment();
         let token = CString::new(INSTANTIATION_TOKEN).unwrap();
         let c = unsafe {
             match version {
                 Version::Fmi2 => {
-                    let callbacks = f2::fmi2CallbackFunctions {
-                        logger: fmi2_logger(),
-                        allocateMemory: None,
-                        freeMemory: None,
-                        stepFinished: None,
-                        componentEnvironment: env,
-                    };
+                    let callbacks = messages.fmi2_callbacks();
                     let kind = if me {
                         f2::fmi2Type_fmi2ModelExchange
                     } else {
@@ -342,7 +271,7 @@ impl Harness {
                     false,
                     logging,
                     env,
-                    Some(log3),
+                    fmi3_logger(),
                 ),
                 Version::Fmi3 => fmi3InstantiateCoSimulation(
                     c"fuzz".as_ptr(),
@@ -355,7 +284,7 @@ impl Harness {
                     ptr::null(),
                     0,
                     env,
-                    Some(log3),
+                    fmi3_logger(),
                     None,
                 ),
             }
@@ -399,15 +328,15 @@ impl Harness {
         f: impl FnOnce(*mut c_void) -> u32,
     ) -> Result<u32, TestCaseError> {
         self.trace.push(name.to_string());
-        let before = self.messages.lock().unwrap().len();
+        let before = self.messages.count();
         let start = Instant::now();
         let status = f(self.c);
         let took = start.elapsed();
-        let new: Vec<(u32, String)> = self.messages.lock().unwrap()[before..].to_vec();
+        let new: Vec<Message> = self.messages.since(before);
         prop_assert!(took < MAX_CALL, "{name} took {took:?}; {}", self.context());
         prop_assert!(
             new.iter()
-                .all(|(_, m)| !m.contains("panic") && !m.starts_with("BAD FORMAT")),
+                .all(|(_, _, m)| !m.contains("panic") && !m.starts_with("BAD FORMAT")),
             "{name}: {new:?}; {}",
             self.context()
         );
@@ -418,7 +347,8 @@ impl Harness {
         );
         if status == ERROR {
             prop_assert!(
-                new.iter().any(|(s, m)| *s == ERROR && !m.trim().is_empty()),
+                new.iter()
+                    .any(|(s, _, m)| *s == ERROR && !m.trim().is_empty()),
                 "{name} returned Error without an error message; {}",
                 self.context()
             );
@@ -437,7 +367,7 @@ impl Harness {
         }
         let failed = new
             .iter()
-            .any(|(_, m)| m.contains("now accepts only getters"));
+            .any(|(_, _, m)| m.contains("now accepts only getters"));
         let next = if status == OK || status == WARNING {
             match kind {
                 Kind::EnterInit => Mode::InitializationMode,

@@ -18,16 +18,16 @@ use std::ptr;
 use fmi_sys::fmi2::*;
 
 use super::shared::{
-    deserialize_fmu_state, free_fmu_state, free_instance, get_boolean, get_fmu_state, get_integer,
-    get_real, no_variables_of, serialize_fmu_state, set_boolean, set_debug_logging, set_integer,
-    set_real, snapshot,
+    deserialize_fmu_state, free_fmu_state, get_boolean, get_fmu_state, get_integer, get_real,
+    no_variables_of, serialize_fmu_state, set_boolean, set_integer, set_real, snapshot,
 };
 use super::state::SERIALIZED_SIZE;
 use super::{
-    check_token, guard, put, refuse, shield, slice, slice_mut, text, Failure, Instance, Interface,
-    Log,
+    check_token, free_instance, guard, put, refuse, set_debug_logging, shield, slice, slice_mut,
+    text, Failure, Instance, Interface, Log,
 };
 use super::{Status, Version};
+use crate::variables::INSTANTIATION_TOKEN;
 
 /// The allowed-state table: one row per function.
 mod table {
@@ -154,7 +154,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     categories: *const fmi2String,
 ) -> fmi2Status {
     guard(c, &table::SET_DEBUG_LOGGING, |inst| {
-        set_debug_logging(inst, loggingOn != 0, nCategories, categories)
+        set_debug_logging(&mut inst.base.log, loggingOn != 0, nCategories, categories)
     })
     .fmi2()
 }
@@ -185,12 +185,13 @@ pub unsafe extern "C" fn fmi2Instantiate(
             log.error(&format!("fmi2Instantiate: unknown fmuType {fmuType}"));
             return ptr::null_mut();
         };
-        if let Err(message) = check_token(text(fmuGUID).as_deref(), "fmuGUID") {
+        if let Err(message) = check_token(text(fmuGUID).as_deref(), INSTANTIATION_TOKEN, "fmuGUID")
+        {
             log.error(&format!("fmi2Instantiate: {message}"));
             return ptr::null_mut();
         }
         let inst = Instance::new(Version::Fmi2, interface, log);
-        inst.log.event(&format!(
+        inst.base.log.event(&format!(
             "fmi2Instantiate: '{name}' for {}",
             interface.name()
         ));
@@ -200,7 +201,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    free_instance(c, Version::Fmi2)
+    free_instance::<Instance>(c, Version::Fmi2)
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -20,16 +20,16 @@ use fmi_sys::fmi3::*;
 
 use super::instance::{N_EVENT_INDICATORS, N_STATES};
 use super::shared::{
-    deserialize_fmu_state, free_fmu_state, free_instance, get_boolean, get_fmu_state, get_integer,
-    get_real, no_variables_of, serialize_fmu_state, set_boolean, set_debug_logging, set_integer,
-    set_real, snapshot,
+    deserialize_fmu_state, free_fmu_state, get_boolean, get_fmu_state, get_integer, get_real,
+    no_variables_of, serialize_fmu_state, set_boolean, set_integer, set_real, snapshot,
 };
 use super::state::SERIALIZED_SIZE;
 use super::{
-    check_token, guard, put, refuse, shield, slice, slice_mut, text, Failure, Instance, Interface,
-    Log,
+    check_token, free_instance, guard, put, refuse, set_debug_logging, shield, slice, slice_mut,
+    text, Failure, Instance, Interface, Log,
 };
 use super::{Status, Version};
+use crate::variables::INSTANTIATION_TOKEN;
 
 /// The allowed-state table: one row per function.
 mod table {
@@ -44,15 +44,8 @@ mod table {
         Call::new(name, Fmi3, Modes::ANY)
     }
 
-    const GETTERS: &[Mode] = &[
-        Instantiated,
-        InitializationMode,
-        EventMode,
-        ContinuousTimeMode,
-        StepMode,
-        Terminated,
-        Error,
-    ];
+    // FMI 3 allows the getters in every mode this FMU has.
+    const GETTERS: &[Mode] = &Mode::ALL;
     const SETTERS: &[Mode] = &[
         Instantiated,
         InitializationMode,
@@ -187,7 +180,7 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
     categories: *const fmi3String,
 ) -> fmi3Status {
     guard(instance, &table::SET_DEBUG_LOGGING, |inst| {
-        set_debug_logging(inst, loggingOn, nCategories, categories)
+        set_debug_logging(&mut inst.base.log, loggingOn, nCategories, categories)
     })
     .fmi3()
 }
@@ -203,12 +196,16 @@ unsafe fn instantiate(
 ) -> fmi3Instance {
     let name = text(instance_name).unwrap_or_default();
     // Resources are not needed: any resource path (NULL or empty included) is fine.
-    if let Err(message) = check_token(text(instantiation_token).as_deref(), "instantiationToken") {
+    if let Err(message) = check_token(
+        text(instantiation_token).as_deref(),
+        INSTANTIATION_TOKEN,
+        "instantiationToken",
+    ) {
         log.error(&format!("{function}: {message}"));
         return ptr::null_mut();
     }
     let inst = Instance::new(Version::Fmi3, interface, log).with_event_mode(event_mode_used);
-    inst.log.event(&format!("{function}: '{name}'"));
+    inst.base.log.event(&format!("{function}: '{name}'"));
     Box::into_raw(Box::new(inst)).cast::<c_void>()
 }
 
@@ -288,7 +285,7 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
-    free_instance(instance, Version::Fmi3)
+    free_instance::<Instance>(instance, Version::Fmi3)
 }
 
 // ---------------------------------------------------------------------------------------------

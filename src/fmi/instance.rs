@@ -15,7 +15,7 @@ use crate::variables::{
 
 use super::jacobian::{self, Known, Unknown};
 use super::state::Snapshot;
-use super::{refuse, Failure, Log, Outcome, Status};
+use super::{refuse, Base, Category, Failure, Guarded, Log, Outcome, Status};
 
 /// Number of continuous states (`[wheel_pos, wheel_vel, body_pos, body_vel,
 /// actuator_applied_force]`).
@@ -27,106 +27,7 @@ pub const N_EVENT_INDICATORS: usize = 0;
 /// call of a legal communication step size (h = 1e10 s, 1e300 s) hangs the importer.
 pub const MAX_SUBSTEPS_PER_STEP: usize = 1_000_000;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Version {
-    Fmi2,
-    Fmi3,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Interface {
-    ModelExchange,
-    CoSimulation,
-}
-
-impl Interface {
-    pub fn name(self) -> &'static str {
-        match self {
-            Interface::ModelExchange => "Model Exchange",
-            Interface::CoSimulation => "Co-Simulation",
-        }
-    }
-}
-
-/// The states of the FMI state machines. FMI 2 Co-Simulation's `stepComplete` is `StepMode`;
-/// `stepInProgress`, `stepFailed` and `stepCanceled` never occur (no asynchronous steps, no
-/// Discard). `Error` is entered when the model fails or a call panics.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Mode {
-    Instantiated,
-    InitializationMode,
-    EventMode,
-    ContinuousTimeMode,
-    StepMode,
-    Terminated,
-    Error,
-}
-
-impl Mode {
-    pub const ALL: [Mode; 7] = [
-        Mode::Instantiated,
-        Mode::InitializationMode,
-        Mode::EventMode,
-        Mode::ContinuousTimeMode,
-        Mode::StepMode,
-        Mode::Terminated,
-        Mode::Error,
-    ];
-
-    /// The state's name in the version's standard text.
-    pub fn name(self, version: Version) -> &'static str {
-        match (self, version) {
-            (Mode::Instantiated, _) => "Instantiated",
-            (Mode::InitializationMode, _) => "Initialization Mode",
-            (Mode::EventMode, _) => "Event Mode",
-            (Mode::ContinuousTimeMode, _) => "Continuous-Time Mode",
-            (Mode::StepMode, Version::Fmi2) => "stepComplete",
-            (Mode::StepMode, Version::Fmi3) => "Step Mode",
-            (Mode::Terminated, _) => "Terminated",
-            (Mode::Error, _) => "Error",
-        }
-    }
-
-    /// Stable code in the serialized FMU state.
-    pub fn code(self) -> u8 {
-        self as u8
-    }
-
-    pub fn from_code(code: u8) -> Option<Mode> {
-        Mode::ALL.get(usize::from(code)).copied()
-    }
-}
-
-/// A set of modes (one row of an allowed-state table).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Modes(u8);
-
-impl Modes {
-    pub const ANY: Modes = Modes::of(&Mode::ALL);
-
-    pub const fn of(modes: &[Mode]) -> Modes {
-        let mut bits = 0u8;
-        let mut i = 0;
-        while i < modes.len() {
-            bits |= 1 << modes[i] as u8;
-            i += 1;
-        }
-        Modes(bits)
-    }
-
-    pub fn contains(self, mode: Mode) -> bool {
-        self.0 & (1 << mode as u8) != 0
-    }
-
-    pub fn names(self, version: Version) -> String {
-        let names: Vec<_> = Mode::ALL
-            .iter()
-            .filter(|m| self.contains(**m))
-            .map(|m| m.name(version))
-            .collect();
-        names.join(", ")
-    }
-}
+pub use qcar_fmi_plumbing::{Interface, Mode, Modes, Version};
 
 /// The quarter car inside an instance.
 #[derive(Debug, Clone, PartialEq)]
@@ -147,18 +48,10 @@ impl Core {
     }
 }
 
-/// Marks a live instance, so that a freed or foreign pointer (or one of the other FMI version)
-/// is refused rather than used where this can be detected.
-const LIVE_FMI2: u64 = u64::from_le_bytes(*b"QCARfmi2");
-const LIVE_FMI3: u64 = u64::from_le_bytes(*b"QCARfmi3");
-
 /// One FMU instance (see the module documentation).
 pub struct Instance {
-    live: u64,
-    version: Version,
-    interface: Interface,
-    mode: Mode,
-    pub(crate) log: Log,
+    /// Live mark, version, interface, mode and log (the plumbing's guard checks them).
+    pub(crate) base: Base,
     core: Core,
     start_time: f64,
     stop_time: Option<f64>,
@@ -168,16 +61,8 @@ pub struct Instance {
 
 impl Instance {
     pub fn new(version: Version, interface: Interface, log: Log) -> Self {
-        let live = match version {
-            Version::Fmi2 => LIVE_FMI2,
-            Version::Fmi3 => LIVE_FMI3,
-        };
         Self {
-            live,
-            version,
-            interface,
-            mode: Mode::Instantiated,
-            log,
+            base: Base::new(Self::LIVE, version, interface, log),
             core: Core::start(),
             start_time: 0.0,
             stop_time: None,
@@ -187,37 +72,20 @@ impl Instance {
 
     /// FMI 3 Co-Simulation: `eventModeUsed` of `fmi3InstantiateCoSimulation`.
     pub fn with_event_mode(mut self, used: bool) -> Self {
-        self.event_mode_used = used && self.interface == Interface::CoSimulation;
+        self.event_mode_used = used && self.base.interface() == Interface::CoSimulation;
         self
     }
 
-    pub(crate) fn is_live(&self, version: Version) -> bool {
-        self.live
-            == match version {
-                Version::Fmi2 => LIVE_FMI2,
-                Version::Fmi3 => LIVE_FMI3,
-            }
-    }
-
-    /// Called right before the instance is freed.
-    pub(crate) fn kill(&mut self) {
-        self.live = 0;
-    }
-
     pub fn version(&self) -> Version {
-        self.version
+        self.base.version()
     }
 
     pub fn interface(&self) -> Interface {
-        self.interface
+        self.base.interface()
     }
 
     pub fn mode(&self) -> Mode {
-        self.mode
-    }
-
-    pub(crate) fn enter_error_mode(&mut self) {
-        self.mode = Mode::Error;
+        self.base.mode
     }
 
     /// The running model, if initialized.
@@ -284,7 +152,7 @@ impl Instance {
         self.core = Core::start();
         self.start_time = 0.0;
         self.stop_time = None;
-        self.mode = Mode::Instantiated;
+        self.base.mode = Mode::Instantiated;
         Ok(Status::Ok)
     }
 
@@ -306,7 +174,7 @@ impl Instance {
     }
 
     pub fn enter_initialization_mode(&mut self) -> Outcome {
-        self.mode = Mode::InitializationMode;
+        self.base.mode = Mode::InitializationMode;
         Ok(Status::Ok)
     }
 
@@ -320,15 +188,15 @@ impl Instance {
         };
         let model = Model::initialize(params.clone(), self.start_time, *inputs)
             .map_err(|e| Failure::Failed(e.to_string()))?;
-        if self.log.enabled(super::Category::Events) {
+        if self.base.log.enabled(Category::Events) {
             let eq = model.equilibrium();
-            self.log.event(&format!(
+            self.base.log.event(&format!(
                 "initialized at t = {} s: static suspension compression s0 = {:.6} m, tire compression D0 = {:.6} m",
                 self.start_time, eq.s0, eq.d0
             ));
         }
         self.core = Core::Running(model);
-        self.mode = match self.interface {
+        self.base.mode = match self.base.interface() {
             Interface::ModelExchange => Mode::EventMode,
             Interface::CoSimulation if self.event_mode_used => Mode::EventMode,
             Interface::CoSimulation => Mode::StepMode,
@@ -337,34 +205,34 @@ impl Instance {
     }
 
     pub fn terminate(&mut self) -> Outcome {
-        self.mode = Mode::Terminated;
+        self.base.mode = Mode::Terminated;
         Ok(Status::Ok)
     }
 
     pub fn enter_event_mode(&mut self) -> Outcome {
-        if self.interface == Interface::CoSimulation && !self.event_mode_used {
+        if self.base.interface() == Interface::CoSimulation && !self.event_mode_used {
             return refuse(
                 "Event Mode is not used by this Co-Simulation instance (eventModeUsed = false)",
             );
         }
-        self.mode = Mode::EventMode;
+        self.base.mode = Mode::EventMode;
         Ok(Status::Ok)
     }
 
     pub fn enter_continuous_time_mode(&mut self) -> Outcome {
-        self.mode = Mode::ContinuousTimeMode;
+        self.base.mode = Mode::ContinuousTimeMode;
         Ok(Status::Ok)
     }
 
     pub fn enter_step_mode(&mut self) -> Outcome {
-        self.mode = Mode::StepMode;
+        self.base.mode = Mode::StepMode;
         Ok(Status::Ok)
     }
 
     // ----- variables -----
 
     fn type_name(&self, ty: VarType) -> &'static str {
-        match (ty, self.version) {
+        match (ty, self.base.version()) {
             (VarType::Real, Version::Fmi2) => "Real",
             (VarType::Real, Version::Fmi3) => "Float64",
             (VarType::Integer, Version::Fmi2) => "Integer",
@@ -471,7 +339,7 @@ impl Instance {
                             what()
                         ));
                     }
-                    if self.mode == Mode::ContinuousTimeMode {
+                    if self.base.mode == Mode::ContinuousTimeMode {
                         return refuse(format!(
                             "{} is a tunable parameter: it can only be changed in Event Mode, not in Continuous-Time Mode",
                             what()
@@ -588,7 +456,7 @@ impl Instance {
         };
         match warning {
             Some(w) => {
-                self.log.warning(&w);
+                self.base.log.warning(&w);
                 Status::Warning
             }
             None => Status::Ok,
@@ -679,7 +547,7 @@ impl Instance {
         let model = self.model_mut()?;
         model.completed_integrator_step().map_err(model_failure)?;
         if let Some(message) = model.take_warning() {
-            self.log.warning(&message);
+            self.base.log.warning(&message);
             return Ok(Status::Warning);
         }
         Ok(Status::Ok)
@@ -767,26 +635,28 @@ impl Instance {
     // ----- FMU state -----
 
     pub fn snapshot(&self) -> Snapshot {
-        Snapshot::new(self.mode, self.core.clone(), self.start_time)
+        Snapshot::new(self.base.mode, self.core.clone(), self.start_time)
     }
 
     /// Restores a snapshot taken from any instance of this FMU (or deserialized). The
     /// instance keeps its own stop time.
     pub fn restore(&mut self, s: &Snapshot) -> Outcome {
         let fits = match s.mode() {
-            Mode::StepMode => self.interface == Interface::CoSimulation,
-            Mode::ContinuousTimeMode => self.interface == Interface::ModelExchange,
-            Mode::EventMode => self.interface == Interface::ModelExchange || self.event_mode_used,
+            Mode::StepMode => self.base.interface() == Interface::CoSimulation,
+            Mode::ContinuousTimeMode => self.base.interface() == Interface::ModelExchange,
+            Mode::EventMode => {
+                self.base.interface() == Interface::ModelExchange || self.event_mode_used
+            }
             _ => true,
         };
         if !fits {
             return refuse(format!(
                 "the FMU state was taken in {}, which a {} instance does not have",
-                s.mode().name(self.version),
-                self.interface.name()
+                s.mode().name(self.base.version()),
+                self.base.interface().name()
             ));
         }
-        self.mode = s.mode();
+        self.base.mode = s.mode();
         self.core = s.core().clone();
         self.start_time = s.start_time();
         Ok(Status::Ok)
@@ -794,6 +664,21 @@ impl Instance {
 }
 
 /// A model error during a step: divergence fails the instance, anything else refuses the call.
+impl Guarded for Instance {
+    const LIVE: [u64; 2] = [
+        u64::from_le_bytes(*b"QCARfmi2"),
+        u64::from_le_bytes(*b"QCARfmi3"),
+    ];
+
+    fn base(&self) -> &Base {
+        &self.base
+    }
+
+    fn base_mut(&mut self) -> &mut Base {
+        &mut self.base
+    }
+}
+
 fn model_failure(e: ModelError) -> Failure {
     match e {
         ModelError::BadInput(_) => Failure::Refused(e.to_string()),

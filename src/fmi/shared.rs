@@ -1,51 +1,12 @@
-//! Pieces of the C API that both FMI versions share word for word: debug-logging categories
-//! from C strings, freeing an instance, the bodies of the typed getters and setters, and the FMU
-//! state pointer functions.
+//! Pieces of the C API that both FMI versions share word for word: the bodies of the typed
+//! getters and setters, and the FMU state pointer functions.
 
-use std::ffi::{c_char, c_void};
+use std::ffi::c_void;
 use std::ptr;
 
 use super::state::{Snapshot, SERIALIZED_SIZE};
-use super::{refuse, shield, slice, slice_mut, text, Failure, Instance, Outcome, Status, Version};
+use super::{refuse, slice, slice_mut, Failure, Instance, Outcome, Status};
 use crate::variables::VarType;
-
-/// `SetDebugLogging` with C category names.
-///
-/// # Safety
-/// Pointer arguments as the FMI standard defines them.
-pub unsafe fn set_debug_logging(
-    inst: &mut Instance,
-    on: bool,
-    n: usize,
-    categories: *const *const c_char,
-) -> Result<Status, Failure> {
-    let names = slice(categories, n, "categories")?;
-    let names = names
-        .iter()
-        .map(|&p| text(p).ok_or_else(|| Failure::Refused("a category name is NULL".into())))
-        .collect::<Result<Vec<_>, _>>()?;
-    let names: Vec<&str> = names.iter().map(|s| s.as_ref()).collect();
-    inst.log
-        .set_debug_logging(on, &names)
-        .map_err(Failure::Refused)?;
-    Ok(Status::Ok)
-}
-
-/// Frees an instance (NULL and foreign pointers are ignored).
-///
-/// # Safety
-/// Pointer arguments as the FMI standard defines them.
-pub unsafe fn free_instance(c: *mut c_void, version: Version) {
-    shield((), || {
-        let inst = c as *mut Instance;
-        if let Some(i) = inst.as_mut() {
-            if i.is_live(version) {
-                i.kill();
-                drop(Box::from_raw(inst));
-            }
-        }
-    })
-}
 
 // The bodies of the typed getters and setters: FMI 2 Real is FMI 3 Float64, Integer is Int32, and
 // a Boolean is an fmi2Boolean int or an fmi3Boolean read as a byte.

@@ -15,10 +15,12 @@ use std::ptr;
 
 use fmi_sys::fmi2::*;
 
-use crate::instance::Mode::{self, *};
+use qcar_controller::variables::INSTANTIATION_TOKEN;
+
+use crate::Mode::{self, *};
 use crate::{
-    check_token, free_instance, guard, put, refuse, shield, slice, slice_mut, text, Call, Failure,
-    Instance, Log, Status, Version,
+    check_token, free_instance, guard, put, refuse, set_debug_logging, shield, slice, slice_mut,
+    text, Call, Failure, Instance, Log, Modes, Status, Version,
 };
 
 const ANY: &[Mode] = &[
@@ -32,12 +34,8 @@ const GETTERS: &[Mode] = &[InitializationMode, StepMode, Terminated, Error];
 const SETTERS: &[Mode] = &[Instantiated, InitializationMode, StepMode];
 const STATUS: &[Mode] = &[StepMode, Terminated, Error];
 
-const fn call(name: &'static str, modes: &'static [Mode]) -> Call {
-    Call {
-        name,
-        version: Version::Fmi2,
-        modes,
-    }
+const fn call(name: &'static str, modes: &[Mode]) -> Call {
+    Call::new(name, Version::Fmi2, Modes::of(modes))
 }
 
 #[no_mangle]
@@ -58,14 +56,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     categories: *const fmi2String,
 ) -> fmi2Status {
     guard(c, &call("fmi2SetDebugLogging", ANY), |inst| {
-        let names = slice(categories, nCategories, "categories")?
-            .iter()
-            .map(|&p| text(p).ok_or_else(|| Failure::Refused("a category name is NULL".into())))
-            .collect::<Result<Vec<_>, _>>()?;
-        inst.log
-            .set_debug_logging(loggingOn != 0, &names)
-            .map_err(Failure::Refused)?;
-        Ok(Status::Ok)
+        set_debug_logging(&mut inst.base.log, loggingOn != 0, nCategories, categories)
     })
     .fmi2()
 }
@@ -92,12 +83,14 @@ pub unsafe extern "C" fn fmi2Instantiate(
             ));
             return ptr::null_mut();
         }
-        if let Err(message) = check_token(text(fmuGUID).as_deref(), "fmuGUID") {
+        if let Err(message) = check_token(text(fmuGUID).as_deref(), INSTANTIATION_TOKEN, "fmuGUID")
+        {
             log.error(&format!("fmi2Instantiate: {message}"));
             return ptr::null_mut();
         }
         let inst = Instance::new(Version::Fmi2, log);
-        inst.log
+        inst.base
+            .log
             .event(&format!("fmi2Instantiate: '{name}' for Co-Simulation"));
         Box::into_raw(Box::new(inst)).cast::<c_void>()
     })
@@ -105,7 +98,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    free_instance(c, Version::Fmi2)
+    free_instance::<Instance>(c, Version::Fmi2)
 }
 
 #[no_mangle]
@@ -125,32 +118,35 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
-    const NAME: &str = "fmi2EnterInitializationMode";
-    guard(c, &call(NAME, &[Instantiated]), |inst| {
-        inst.enter_initialization_mode(NAME)
-    })
+    guard(
+        c,
+        &call("fmi2EnterInitializationMode", &[Instantiated]),
+        |inst| inst.enter_initialization_mode(),
+    )
     .fmi2()
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-    const NAME: &str = "fmi2ExitInitializationMode";
-    guard(c, &call(NAME, &[InitializationMode]), |inst| {
-        inst.exit_initialization_mode(NAME)
-    })
+    guard(
+        c,
+        &call("fmi2ExitInitializationMode", &[InitializationMode]),
+        |inst| inst.exit_initialization_mode(),
+    )
     .fmi2()
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
-    const NAME: &str = "fmi2Terminate";
-    guard(c, &call(NAME, &[StepMode]), |inst| inst.terminate(NAME)).fmi2()
+    guard(c, &call("fmi2Terminate", &[StepMode]), |inst| {
+        inst.terminate()
+    })
+    .fmi2()
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
-    const NAME: &str = "fmi2Reset";
-    guard(c, &call(NAME, ANY), |inst| inst.reset(NAME)).fmi2()
+    guard(c, &call("fmi2Reset", ANY), |inst| inst.reset()).fmi2()
 }
 
 #[no_mangle]

@@ -16,10 +16,12 @@ use std::ptr;
 
 use fmi_sys::fmi3::*;
 
-use crate::instance::Mode::{self, *};
+use qcar_controller::variables::INSTANTIATION_TOKEN;
+
+use crate::Mode::{self, *};
 use crate::{
-    check_token, free_instance, guard, put, refuse, shield, slice, slice_mut, text, Call, Failure,
-    Instance, Log, Status, Version,
+    check_token, free_instance, guard, put, refuse, set_debug_logging, shield, slice, slice_mut,
+    text, Call, Failure, Instance, Log, Modes, Status, Version,
 };
 
 const ANY: &[Mode] = &[
@@ -38,12 +40,8 @@ const GETTERS: &[Mode] = &[
 ];
 const SETTERS: &[Mode] = &[Instantiated, InitializationMode, StepMode];
 
-const fn call(name: &'static str, modes: &'static [Mode]) -> Call {
-    Call {
-        name,
-        version: Version::Fmi3,
-        modes,
-    }
+const fn call(name: &'static str, modes: &[Mode]) -> Call {
+    Call::new(name, Version::Fmi3, Modes::of(modes))
 }
 
 #[no_mangle]
@@ -59,14 +57,7 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
     categories: *const fmi3String,
 ) -> fmi3Status {
     guard(instance, &call("fmi3SetDebugLogging", ANY), |inst| {
-        let names = slice(categories, nCategories, "categories")?
-            .iter()
-            .map(|&p| text(p).ok_or_else(|| Failure::Refused("a category name is NULL".into())))
-            .collect::<Result<Vec<_>, _>>()?;
-        inst.log
-            .set_debug_logging(loggingOn, &names)
-            .map_err(Failure::Refused)?;
-        Ok(Status::Ok)
+        set_debug_logging(&mut inst.base.log, loggingOn, nCategories, categories)
     })
     .fmi3()
 }
@@ -89,8 +80,11 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     shield(ptr::null_mut(), || {
         let name = text(instanceName).unwrap_or_default();
         let log = Log::fmi3(logMessage, instanceEnvironment, loggingOn);
-        if let Err(message) = check_token(text(instantiationToken).as_deref(), "instantiationToken")
-        {
+        if let Err(message) = check_token(
+            text(instantiationToken).as_deref(),
+            INSTANTIATION_TOKEN,
+            "instantiationToken",
+        ) {
             log.error(&format!("fmi3InstantiateCoSimulation: {message}"));
             return ptr::null_mut();
         }
@@ -101,7 +95,7 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
             return ptr::null_mut();
         }
         let inst = Instance::new(Version::Fmi3, log);
-        inst.log.event(&format!(
+        inst.base.log.event(&format!(
             "fmi3InstantiateCoSimulation: '{name}' for Co-Simulation"
         ));
         Box::into_raw(Box::new(inst)).cast::<c_void>()
@@ -149,7 +143,7 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
-    free_instance(instance, Version::Fmi3)
+    free_instance::<Instance>(instance, Version::Fmi3)
 }
 
 #[no_mangle]
@@ -161,36 +155,38 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
     _stopTimeDefined: fmi3Boolean,
     _stopTime: fmi3Float64,
 ) -> fmi3Status {
-    const NAME: &str = "fmi3EnterInitializationMode";
-    guard(instance, &call(NAME, &[Instantiated]), |inst| {
-        inst.set_start_time(startTime)?;
-        inst.enter_initialization_mode(NAME)
-    })
+    guard(
+        instance,
+        &call("fmi3EnterInitializationMode", &[Instantiated]),
+        |inst| {
+            inst.set_start_time(startTime)?;
+            inst.enter_initialization_mode()
+        },
+    )
     .fmi3()
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
-    const NAME: &str = "fmi3ExitInitializationMode";
-    guard(instance, &call(NAME, &[InitializationMode]), |inst| {
-        inst.exit_initialization_mode(NAME)
-    })
+    guard(
+        instance,
+        &call("fmi3ExitInitializationMode", &[InitializationMode]),
+        |inst| inst.exit_initialization_mode(),
+    )
     .fmi3()
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3Terminate(instance: fmi3Instance) -> fmi3Status {
-    const NAME: &str = "fmi3Terminate";
-    guard(instance, &call(NAME, &[StepMode]), |inst| {
-        inst.terminate(NAME)
+    guard(instance, &call("fmi3Terminate", &[StepMode]), |inst| {
+        inst.terminate()
     })
     .fmi3()
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
-    const NAME: &str = "fmi3Reset";
-    guard(instance, &call(NAME, ANY), |inst| inst.reset(NAME)).fmi3()
+    guard(instance, &call("fmi3Reset", ANY), |inst| inst.reset()).fmi3()
 }
 
 /// The value references and values of a scalar getter or setter (one value per reference).

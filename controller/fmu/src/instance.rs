@@ -3,58 +3,38 @@
 use qcar_controller::law::{actuator_force, Gains};
 use qcar_controller::variables::{by_vr, gain, set_gain, Causality, Slot};
 
-use crate::{refuse, Failure, Log, Outcome, Status, Version};
+use crate::{refuse, Base, Failure, Guarded, Interface, Log, Mode, Outcome, Status, Version};
 
-/// Marks a live instance of each version (a freed or foreign pointer does not carry it).
-const LIVE_FMI2: u64 = 0x5348_4b59_464d_4932; // "SHKYFMI2"
-const LIVE_FMI3: u64 = 0x5348_4b59_464d_4933; // "SHKYFMI3"
-
-/// The interface states a Co-Simulation instance goes through.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Mode {
-    Instantiated,
-    InitializationMode,
-    StepMode,
-    Terminated,
-    /// After a panic: only getters, Reset and FreeInstance.
-    Error,
-}
-
-impl Mode {
-    /// The state's name in the version's standard.
-    pub fn name(self, version: Version) -> &'static str {
-        match (self, version) {
-            (Mode::Instantiated, _) => "Instantiated",
-            (Mode::InitializationMode, _) => "Initialization Mode",
-            (Mode::StepMode, Version::Fmi2) => "slaveInitialized (step mode)",
-            (Mode::StepMode, Version::Fmi3) => "Step Mode",
-            (Mode::Terminated, _) => "Terminated",
-            (Mode::Error, _) => "Error",
-        }
-    }
-}
-
+/// The instance of this Co-Simulation-only FMU: Instantiated, Initialization Mode, Step Mode,
+/// Terminated, and Error after a panic (only getters, Reset and FreeInstance).
 pub struct Instance {
-    live: u64,
-    version: Version,
-    pub log: Log,
-    mode: Mode,
+    /// Live mark, version, interface, mode and log (the plumbing's guard checks them).
+    pub base: Base,
     gains: Gains,
     body_vel: f64,
     wheel_vel: f64,
     time: f64,
 }
 
+impl Guarded for Instance {
+    const LIVE: [u64; 2] = [
+        0x5348_4b59_464d_4932, // "SHKYFMI2"
+        0x5348_4b59_464d_4933, // "SHKYFMI3"
+    ];
+
+    fn base(&self) -> &Base {
+        &self.base
+    }
+
+    fn base_mut(&mut self) -> &mut Base {
+        &mut self.base
+    }
+}
+
 impl Instance {
     pub fn new(version: Version, log: Log) -> Self {
         let mut inst = Self {
-            live: match version {
-                Version::Fmi2 => LIVE_FMI2,
-                Version::Fmi3 => LIVE_FMI3,
-            },
-            version,
-            log,
-            mode: Mode::Instantiated,
+            base: Base::new(Self::LIVE, version, Interface::CoSimulation, log),
             gains: Gains::default(),
             body_vel: 0.0,
             wheel_vel: 0.0,
@@ -71,41 +51,16 @@ impl Instance {
         self.time = 0.0;
     }
 
-    pub fn is_live(&self, version: Version) -> bool {
-        self.live
-            == match version {
-                Version::Fmi2 => LIVE_FMI2,
-                Version::Fmi3 => LIVE_FMI3,
-            }
-    }
-
-    pub fn kill(&mut self) {
-        self.live = 0;
-    }
-
     pub fn version(&self) -> Version {
-        self.version
+        self.base.version()
     }
 
     pub fn mode(&self) -> Mode {
-        self.mode
+        self.base.mode
     }
 
     pub fn time(&self) -> f64 {
         self.time
-    }
-
-    pub fn enter_error_mode(&mut self) {
-        self.mode = Mode::Error;
-    }
-
-    fn set_mode(&mut self, call: &str, mode: Mode) {
-        self.log.event(&format!(
-            "{call}: {} -> {}",
-            self.mode.name(self.version),
-            mode.name(self.version)
-        ));
-        self.mode = mode;
     }
 
     /// The start time (FMI 2 SetupExperiment, FMI 3 EnterInitializationMode).
@@ -117,25 +72,27 @@ impl Instance {
         Ok(Status::Ok)
     }
 
-    pub fn enter_initialization_mode(&mut self, call: &str) -> Outcome {
-        self.set_mode(call, Mode::InitializationMode);
+    pub fn enter_initialization_mode(&mut self) -> Outcome {
+        self.base.mode = Mode::InitializationMode;
         Ok(Status::Ok)
     }
 
-    pub fn exit_initialization_mode(&mut self, call: &str) -> Outcome {
-        self.set_mode(call, Mode::StepMode);
+    pub fn exit_initialization_mode(&mut self) -> Outcome {
+        self.base.mode = Mode::StepMode;
         Ok(Status::Ok)
     }
 
-    pub fn terminate(&mut self, call: &str) -> Outcome {
-        self.set_mode(call, Mode::Terminated);
+    pub fn terminate(&mut self) -> Outcome {
+        self.base.mode = Mode::Terminated;
         Ok(Status::Ok)
     }
+
+    // The mode changes below are logged by the guard (logEvents).
 
     /// Back to Instantiated with every start value.
-    pub fn reset(&mut self, call: &str) -> Outcome {
+    pub fn reset(&mut self) -> Outcome {
         self.set_start_values();
-        self.set_mode(call, Mode::Instantiated);
+        self.base.mode = Mode::Instantiated;
         Ok(Status::Ok)
     }
 
@@ -216,7 +173,7 @@ impl Instance {
         self.body_vel = body_vel;
         self.wheel_vel = wheel_vel;
         if !changed.is_empty() {
-            self.log.event(&format!(
+            self.base.log.event(&format!(
                 "parameters set: {} (c_sky = {}, c_ground = {}, force.max = {})",
                 changed.join(", "),
                 gains.c_sky,

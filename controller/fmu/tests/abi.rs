@@ -2,81 +2,19 @@
 //! would: the life cycle, the law on the outputs, refused values that change nothing, illegal
 //! call sequences, foreign pointers and the messages the logger receives.
 //!
-//! FMI 2's logger is variadic; the FMU always calls it with the format `"%s"` and one string
-//! argument, so a non-variadic callback with that one extra argument receives the same registers
-//! under the x86_64 System V ABI (the only platform the FMU is built for), as in the QuarterCar's
-//! `tests/fmi_abi.rs`.
+//! The loggers are the ABI test harness the QuarterCar's `tests/fmi_abi.rs` uses too
+//! (`qcar_fmi_plumbing::harness`, which explains how FMI 2's variadic logger is received).
 #![cfg(all(target_os = "linux", target_arch = "x86_64"))]
 
-use std::ffi::{c_char, c_void, CStr, CString};
+use std::ffi::{c_void, CString};
 use std::ptr;
-use std::sync::Mutex;
 
 use fmi_sys::fmi2 as f2;
-use fmi_sys::fmi3 as f3;
 use qcar_controller::law::{actuator_force, DEFAULT_GAINS};
 use qcar_controller::variables::INSTANTIATION_TOKEN;
+use qcar_fmi_plumbing::harness::{log3, Recorder, ERR2, ERR3, OK2, OK3};
 use skyhook_controller::fmi2::*;
 use skyhook_controller::fmi3::*;
-
-type Messages = Mutex<Vec<(u32, String, String)>>;
-
-fn record(env: *mut c_void, status: u32, category: *const c_char, message: String) {
-    // SAFETY: env is the test's `Messages` box.
-    let messages = unsafe { &*(env as *const Messages) };
-    let category = unsafe { CStr::from_ptr(category) }
-        .to_string_lossy()
-        .into_owned();
-    messages.lock().unwrap().push((status, category, message));
-}
-
-unsafe extern "C" fn log2(
-    env: f2::fmi2ComponentEnvironment,
-    _instance_name: f2::fmi2String,
-    status: f2::fmi2Status,
-    category: f2::fmi2String,
-    format: f2::fmi2String,
-    arg: *const c_char,
-) {
-    let format = CStr::from_ptr(format).to_string_lossy();
-    let message = if format == "%s" {
-        CStr::from_ptr(arg).to_string_lossy().into_owned()
-    } else {
-        format!("BAD FORMAT {format}")
-    };
-    record(env, status, category, message);
-}
-
-unsafe extern "C" fn log3(
-    env: f3::fmi3InstanceEnvironment,
-    status: f3::fmi3Status,
-    category: f3::fmi3String,
-    message: f3::fmi3String,
-) {
-    let message = CStr::from_ptr(message).to_string_lossy().into_owned();
-    record(env, status, category, message);
-}
-
-fn fmi2_logger() -> f2::fmi2CallbackLogger {
-    type Fixed = unsafe extern "C" fn(
-        f2::fmi2ComponentEnvironment,
-        f2::fmi2String,
-        f2::fmi2Status,
-        f2::fmi2String,
-        f2::fmi2String,
-        *const c_char,
-    );
-    type Variadic = unsafe extern "C" fn(
-        f2::fmi2ComponentEnvironment,
-        f2::fmi2String,
-        f2::fmi2Status,
-        f2::fmi2String,
-        f2::fmi2String,
-        ...
-    );
-    // SAFETY: see the module documentation.
-    Some(unsafe { std::mem::transmute::<Fixed, Variadic>(log2 as Fixed) })
-}
 
 const BODY_VEL: u32 = 1;
 const WHEEL_VEL: u32 = 2;
@@ -85,31 +23,10 @@ const C_SKY: u32 = 10;
 const C_GROUND: u32 = 11;
 const FORCE_MAX: u32 = 12;
 
-const OK2: u32 = f2::fmi2Status_fmi2OK;
-const ERR2: u32 = f2::fmi2Status_fmi2Error;
-const OK3: u32 = f3::fmi3Status_fmi3OK;
-const ERR3: u32 = f3::fmi3Status_fmi3Error;
-
-fn errors(messages: &Messages) -> Vec<String> {
-    messages
-        .lock()
-        .unwrap()
-        .iter()
-        .filter(|m| m.1 == "logStatusError")
-        .map(|m| m.2.clone())
-        .collect()
-}
-
 #[test]
 fn fmi2_computes_the_law_and_refuses_bad_values_without_changing_anything() {
-    let messages = Box::<Messages>::default();
-    let callbacks = f2::fmi2CallbackFunctions {
-        logger: fmi2_logger(),
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: &*messages as *const Messages as *mut c_void,
-    };
+    let messages = Recorder::default();
+    let callbacks = messages.fmi2_callbacks();
     let guid = CString::new(INSTANTIATION_TOKEN).unwrap();
     unsafe {
         // Model Exchange and a foreign GUID are refused with a message.
@@ -133,7 +50,7 @@ fn fmi2_computes_the_law_and_refuses_bad_values_without_changing_anything() {
             0,
         );
         assert!(wrong.is_null());
-        assert_eq!(errors(&messages).len(), 2, "{:?}", errors(&messages));
+        assert_eq!(messages.errors().len(), 2, "{:?}", messages.errors());
 
         let c = fmi2Instantiate(
             c"c".as_ptr(),
@@ -148,7 +65,8 @@ fn fmi2_computes_the_law_and_refuses_bad_values_without_changing_anything() {
         // Getters are not allowed before initialization (FMI 2).
         let mut out = [0.0];
         assert_eq!(fmi2GetReal(c, &FORCE, 1, out.as_mut_ptr()), ERR2);
-        assert!(errors(&messages)
+        assert!(messages
+            .errors()
             .last()
             .unwrap()
             .contains("illegal call sequence"));
@@ -171,10 +89,10 @@ fn fmi2_computes_the_law_and_refuses_bad_values_without_changing_anything() {
         assert_eq!(out[0], -2500.0 * 0.1 - 400.0 * 0.2);
 
         // A negative gain in a batch with a good input: refused, nothing applied.
-        let n = errors(&messages).len();
+        let n = messages.errors().len();
         let vrs = [BODY_VEL, C_SKY];
         assert_eq!(fmi2SetReal(c, vrs.as_ptr(), 2, [0.5, -1.0].as_ptr()), ERR2);
-        assert!(errors(&messages)[n].contains("c_sky"));
+        assert!(messages.errors()[n].contains("c_sky"));
         let mut both = [0.0; 2];
         assert_eq!(fmi2GetReal(c, vrs.as_ptr(), 2, both.as_mut_ptr()), OK2);
         assert_eq!(both, [0.1, DEFAULT_GAINS.c_sky]);
@@ -192,7 +110,7 @@ fn fmi2_computes_the_law_and_refuses_bad_values_without_changing_anything() {
         // Unsupported functions say so.
         let mut state: f2::fmi2FMUstate = ptr::null_mut();
         assert_eq!(fmi2GetFMUstate(c, &mut state), ERR2);
-        assert!(errors(&messages).last().unwrap().contains("not supported"));
+        assert!(messages.errors().last().unwrap().contains("not supported"));
 
         // Reset restores every start value.
         assert_eq!(fmi2Terminate(c), OK2);
@@ -229,8 +147,8 @@ fn fmi2_computes_the_law_and_refuses_bad_values_without_changing_anything() {
 
 #[test]
 fn fmi3_runs_the_life_cycle_and_steps_the_time() {
-    let messages = Box::<Messages>::default();
-    let env = &*messages as *const Messages as *mut c_void;
+    let messages = Recorder::default();
+    let env = messages.environment();
     let token = CString::new(INSTANTIATION_TOKEN).unwrap();
     unsafe {
         let me = fmi3InstantiateModelExchange(
@@ -308,7 +226,8 @@ fn fmi3_runs_the_life_cycle_and_steps_the_time() {
             ),
             ERR3
         );
-        assert!(errors(&messages)
+        assert!(messages
+            .errors()
             .last()
             .unwrap()
             .contains("illegal call sequence"));
