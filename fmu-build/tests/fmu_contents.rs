@@ -320,7 +320,9 @@ fn cargo_tree_crates() -> HashMap<String, String> {
     String::from_utf8(out.stdout)
         .unwrap()
         .lines()
-        .filter(|l| !l.trim().is_empty() && !l.starts_with("qcar "))
+        // cargo tree names the workspace's own packages (qcar, qcar-fmi-plumbing) with their
+        // path: those are not third-party.
+        .filter(|l| !l.trim().is_empty() && !l.split('|').next().unwrap_or("").contains('('))
         .map(|l| {
             let (package, license) = l.split_once('|').expect("name version|license");
             let mut words = package.split_whitespace();
