@@ -14,6 +14,11 @@
 //!   current state must return Error and leave the mode alone; in particular after an Error that
 //!   failed the instance it accepts only getters, the FMU state functions and Reset. Where the
 //!   standard's tables leave room (FMI 3 getters in Instantiated, ...) any status is accepted.
+//!   Which Errors fail the instance is the standard's too ([`fails_instance`]), decided from the
+//!   call and the arguments the test generated, never from the FMU's messages;
+//! - a refused set changes nothing: after a setter (values, continuous states, time) returns
+//!   Error, every variable of the table, and the continuous states and derivatives where the
+//!   mode allows reading them, read back bit for bit as before the call.
 //!
 //! A coverage test runs the same generator and checks that it reaches every mode, successful
 //! steps and integrator steps, refused calls and failed instances, so the properties are not
@@ -38,8 +43,9 @@ use proptest::strategy::ValueTree;
 use proptest::test_runner::{Config, TestCaseError, TestRunner};
 use qcar::fmi::fmi2::*;
 use qcar::fmi::fmi3::*;
+use qcar::fmi::instance::MAX_SUBSTEPS_PER_STEP;
 use qcar::fmi::{Instance, Mode};
-use qcar::variables::{start_value, INSTANTIATION_TOKEN, VARIABLES};
+use qcar::variables::{start_value, VarType, INSTANTIATION_TOKEN, VARIABLES};
 use qcar_fmi_plumbing::harness::{fmi3_logger, Message, Recorder};
 
 fn config() -> Config {
@@ -209,6 +215,107 @@ fn allowed(v: Version, me: bool, kind: Kind, mode: Mode) -> bool {
     }
 }
 
+/// Whether an Error of `op`, called where the state machine allows it, fails the instance.
+///
+/// The standards: FMI 2.0 section 2.1.3 and FMI 3.0 section 2.2.3 (Status Returned by Functions):
+/// after `fmi2Error` / `fmi3Error` "the simulation cannot be continued" with the instance; it can
+/// continue only from an FMU state saved before (SetFMUState) or after Reset, and FreeInstance is
+/// allowed (the error state of FMI 2.0's tables, sections 3.2.3 and 4.2.4, also allows the getters
+/// and the FMU state functions). FMI 3.0 adds: "When detecting illegal arguments or a function
+/// call not allowed in the current state according to the respective state machine, the FMU must
+/// return fmi3Error". Refusing illegal arguments while keeping the mode is more lenient than
+/// "cannot be continued", and it is what this FMU does with every setter, getter and FMU state
+/// function (each checks all its arguments before it applies anything) and with the arguments
+/// below; an Error of any other call fails the instance.
+fn fails_instance(op: &Op, step: &StepContext) -> bool {
+    match op {
+        Op::Setup { start, stop } => legal_experiment(*start, *stop),
+        // FMI 2's EnterInitializationMode has no arguments (its experiment is SetupExperiment's).
+        Op::EnterInit { start, stop } => !step.v3 || legal_experiment(*start, *stop),
+        Op::DoStep { t, h } => step.legal(t.unwrap_or(step.time), *h),
+        // Co-Simulation without eventModeUsed has no Event Mode to enter, and Event Mode is
+        // entered from Continuous-Time or Step Mode (from Event Mode itself the table above only
+        // leaves room): refused.
+        Op::EnterEvent => {
+            (step.me || step.event_mode_used)
+                && matches!(step.mode, Mode::ContinuousTimeMode | Mode::StepMode)
+        }
+        Op::ExitInit
+        | Op::Terminate
+        | Op::Reset
+        | Op::EnterContinuousTime
+        | Op::EnterStep
+        | Op::DiscreteStates
+        | Op::CompletedIntegratorStep => true,
+        Op::SetReal(_)
+        | Op::GetReal(_)
+        | Op::SetInt(..)
+        | Op::GetInt(_)
+        | Op::SetBool(..)
+        | Op::GetBool(_)
+        | Op::SetTime(_)
+        | Op::SetStates(..)
+        | Op::GetStates(_)
+        | Op::GetDerivatives(_)
+        | Op::GetNominals(_)
+        | Op::Derivative { .. }
+        | Op::GetFmuState
+        | Op::SetFmuState
+        | Op::FreeFmuState
+        | Op::SerializeRoundTrip
+        | Op::GetRealStatus
+        | Op::LengthMismatch(_) => false,
+    }
+}
+
+/// A finite start time and a stop time (if any) not before it.
+fn legal_experiment(start: f64, stop: Option<f64>) -> bool {
+    start.is_finite() && stop.is_none_or(|stop| stop >= start)
+}
+
+/// What decides whether a call's arguments are legal, besides the arguments: the instance.
+struct StepContext {
+    v3: bool,
+    /// The mode the standard's state machine says the instance is in.
+    mode: Mode,
+    me: bool,
+    event_mode_used: bool,
+    /// The instance's time (the default communication point).
+    time: f64,
+    /// The stop time the test set up, if any.
+    stop: Option<f64>,
+    /// The model's RK4 substep, if initialized.
+    substep: Option<f64>,
+}
+
+impl StepContext {
+    /// A finite point, a finite positive step ending at a finite time not beyond the stop time,
+    /// and within the per-call limit the FMU declares (`MAX_SUBSTEPS_PER_STEP` RK4 substeps).
+    fn legal(&self, t: f64, h: f64) -> bool {
+        let within_stop = self
+            .stop
+            .is_none_or(|stop| t + h <= stop + 1e-9 * stop.abs().max(1.0));
+        let within_limit = self
+            .substep
+            .is_none_or(|step| h / step <= MAX_SUBSTEPS_PER_STEP as f64 + 1e-6);
+        t.is_finite()
+            && h > 0.0
+            && h.is_finite()
+            && (t + h).is_finite()
+            && within_stop
+            && within_limit
+    }
+}
+
+/// Everything an importer can read back: each variable by value reference (`None` where its
+/// getter refuses), and the continuous states and derivatives where the mode allows them.
+#[derive(Debug, PartialEq)]
+struct Readback {
+    values: Vec<(u32, Option<u64>)>,
+    states: Option<Vec<u64>>,
+    derivatives: Option<Vec<u64>>,
+}
+
 // ---------------------------------------------------------------------------------------------
 // The harness: one instance, its messages, the reference mode and one saved FMU state
 // ---------------------------------------------------------------------------------------------
@@ -223,6 +330,7 @@ struct Coverage {
     refused: usize,
     failed: usize,
     forbidden: usize,
+    refused_sets: usize,
 }
 
 struct Harness {
@@ -235,6 +343,10 @@ struct Harness {
     mode: Mode,
     saved: *mut c_void,
     saved_mode: Mode,
+    /// The stop time of the last accepted SetupExperiment / EnterInitializationMode.
+    stop: Option<f64>,
+    /// Whether an Error of the call being made fails the instance ([`fails_instance`]).
+    fails_on_error: bool,
     coverage: Coverage,
     /// Every call so far, for failure messages.
     trace: Vec<String>,
@@ -299,6 +411,8 @@ impl Harness {
             mode: Mode::Instantiated,
             saved: ptr::null_mut(),
             saved_mode: Mode::Instantiated,
+            stop: None,
+            fails_on_error: false,
             coverage: Coverage::default(),
             trace: Vec::new(),
         }
@@ -365,9 +479,7 @@ impl Harness {
                 self.context()
             );
         }
-        let failed = new
-            .iter()
-            .any(|(_, _, m)| m.contains("now accepts only getters"));
+        let failed = status == ERROR && legal && self.fails_on_error;
         let next = if status == OK || status == WARNING {
             match kind {
                 Kind::EnterInit => Mode::InitializationMode,
@@ -388,11 +500,6 @@ impl Harness {
             self.coverage.refused += 1;
             self.mode
         };
-        prop_assert!(
-            !(failed && (status != ERROR || !legal)),
-            "{name}: a failure message with status {status}; {}",
-            self.context()
-        );
         prop_assert_eq!(
             self.instance().mode(),
             next,
@@ -418,26 +525,134 @@ impl Harness {
         Ok(())
     }
 
+    fn step_context(&self) -> StepContext {
+        StepContext {
+            v3: self.version == Version::Fmi3,
+            mode: self.mode,
+            me: self.me,
+            event_mode_used: self.event_mode_used,
+            time: self.instance().time(),
+            stop: self.stop,
+            substep: self.instance().model().map(|m| m.prepared().substep()),
+        }
+    }
+
     fn run(&mut self, op: &Op) -> Result<(), TestCaseError> {
+        self.fails_on_error = fails_instance(op, &self.step_context());
+        let setter = matches!(
+            op,
+            Op::SetReal(_) | Op::SetInt(..) | Op::SetBool(..) | Op::SetStates(..) | Op::SetTime(_)
+        );
+        let before = setter.then(|| self.read_back());
+        let (mode, errors) = (self.mode, self.coverage.refused);
+        self.apply(op)?;
+        if let Some(before) = before {
+            // A refused set: the status was Error and the mode stayed.
+            if self.coverage.refused > errors && self.mode == mode {
+                self.coverage.refused_sets += 1;
+                let after = self.read_back();
+                prop_assert_eq!(
+                    &after,
+                    &before,
+                    "a refused set changed what reads back; {}",
+                    self.context()
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads every variable one by one with its type's getter, then the continuous states and
+    /// derivatives, straight through the exports (not a call of the sequence: getters change
+    /// nothing, and a refused one is recorded as `None`).
+    fn read_back(&self) -> Readback {
+        let v3 = self.version == Version::Fmi3;
+        let c = self.c;
+        let get = |vr: u32, ty: VarType| -> Option<u64> {
+            let (status, bits) = unsafe {
+                match (ty, v3) {
+                    (VarType::Real, _) => {
+                        let mut x = f64::NAN;
+                        let s = if v3 {
+                            fmi3GetFloat64(c, &vr, 1, &mut x, 1)
+                        } else {
+                            fmi2GetReal(c, &vr, 1, &mut x)
+                        };
+                        (s, x.to_bits())
+                    }
+                    (VarType::Integer, true) => {
+                        let mut x = 0;
+                        (fmi3GetInt32(c, &vr, 1, &mut x, 1), x as u64)
+                    }
+                    (VarType::Integer, false) => {
+                        let mut x = 0;
+                        (fmi2GetInteger(c, &vr, 1, &mut x), x as u64)
+                    }
+                    (VarType::Boolean, true) => {
+                        let mut x = false;
+                        (fmi3GetBoolean(c, &vr, 1, &mut x, 1), u64::from(x))
+                    }
+                    (VarType::Boolean, false) => {
+                        let mut x = 0;
+                        (fmi2GetBoolean(c, &vr, 1, &mut x), x as u64)
+                    }
+                }
+            };
+            (status == OK || status == WARNING).then_some(bits)
+        };
+        let values = VARIABLES.iter().map(|v| (v.vr, get(v.vr, v.ty))).collect();
+        let readable = allowed(
+            self.version,
+            self.me,
+            Kind::GetStatesOrDerivatives,
+            self.mode,
+        );
+        let vector = |derivatives: bool| -> Option<Vec<u64>> {
+            let mut x = [f64::NAN; 6];
+            let status = unsafe {
+                match (derivatives, v3) {
+                    (false, true) => fmi3GetContinuousStates(c, x.as_mut_ptr(), 6),
+                    (false, false) => fmi2GetContinuousStates(c, x.as_mut_ptr(), 6),
+                    (true, true) => fmi3GetContinuousStateDerivatives(c, x.as_mut_ptr(), 6),
+                    (true, false) => fmi2GetDerivatives(c, x.as_mut_ptr(), 6),
+                }
+            };
+            (status == OK).then(|| x.iter().map(|v| v.to_bits()).collect())
+        };
+        Readback {
+            values,
+            states: readable.then(|| vector(false)).flatten(),
+            derivatives: readable.then(|| vector(true)).flatten(),
+        }
+    }
+
+    fn apply(&mut self, op: &Op) -> Result<(), TestCaseError> {
         let v3 = self.version == Version::Fmi3;
         match op {
             Op::Setup { start, stop } => {
                 if !v3 {
-                    let (defined, stop) = (i32::from(stop.is_some()), stop.unwrap_or(0.0));
-                    self.call("SetupExperiment", Kind::Setup, |c| unsafe {
-                        fmi2SetupExperiment(c, 0, 0.0, *start, defined, stop)
+                    let (defined, stop_time) = (i32::from(stop.is_some()), stop.unwrap_or(0.0));
+                    let status = self.call("SetupExperiment", Kind::Setup, |c| unsafe {
+                        fmi2SetupExperiment(c, 0, 0.0, *start, defined, stop_time)
                     })?;
+                    if status == OK {
+                        self.stop = *stop;
+                    }
                 }
             }
             Op::EnterInit { start, stop } => {
-                let (defined, stop) = (stop.is_some(), stop.unwrap_or(0.0));
-                self.call("EnterInitializationMode", Kind::EnterInit, |c| unsafe {
+                let (defined, stop_time) = (stop.is_some(), stop.unwrap_or(0.0));
+                let status = self.call("EnterInitializationMode", Kind::EnterInit, |c| unsafe {
                     if v3 {
-                        fmi3EnterInitializationMode(c, false, 0.0, *start, defined, stop)
+                        fmi3EnterInitializationMode(c, false, 0.0, *start, defined, stop_time)
                     } else {
                         fmi2EnterInitializationMode(c)
                     }
                 })?;
+                // FMI 2 takes the stop time from SetupExperiment.
+                if v3 && status == OK {
+                    self.stop = *stop;
+                }
             }
             Op::ExitInit => {
                 self.call("ExitInitializationMode", Kind::ExitInit, |c| unsafe {
@@ -458,13 +673,16 @@ impl Harness {
                 })?;
             }
             Op::Reset => {
-                self.call("Reset", Kind::Reset, |c| unsafe {
+                let status = self.call("Reset", Kind::Reset, |c| unsafe {
                     if v3 {
                         fmi3Reset(c)
                     } else {
                         fmi2Reset(c)
                     }
                 })?;
+                if status == OK {
+                    self.stop = None;
+                }
             }
             Op::SetReal(pairs) => {
                 let vrs: Vec<u32> = pairs.iter().map(|p| p.0).collect();
@@ -1127,6 +1345,7 @@ fn the_fuzzer_reaches_every_mode_and_every_outcome() {
             total.refused += c.refused;
             total.failed += c.failed;
             total.forbidden += c.forbidden;
+            total.refused_sets += c.refused_sets;
         }
         let modes: Vec<String> = Mode::ALL.iter().map(|m| format!("{m:?}")).collect();
         for m in &modes {
@@ -1142,7 +1361,8 @@ fn the_fuzzer_reaches_every_mode_and_every_outcome() {
                 && total.ok_outputs_after_step > 25
                 && total.refused > 1000
                 && total.failed > 10
-                && total.forbidden > 1000,
+                && total.forbidden > 1000
+                && total.refused_sets > 200,
             "{version:?}: {total:?}"
         );
     }
