@@ -297,8 +297,9 @@ def test_a_damper_table_sampled_from_eq5_is_eq5_and_its_lag_is_first_order():
     base = run(eq5, road)
     tabled = run(truth.Model(params, outside={"damper.table": table}), road)
     assert rms(tabled["body_accel"] - base["body_accel"]) < 1e-3 * rms(base["body_accel"])
-    # a lag much shorter than the motion: the same; 4 ms: the force trails its curve
-    quick = run(truth.Model(params, outside={"damper.table": table, "damper.lag": 1e-5}), road)
+    # a lag much shorter than the motion: the same (0.1 ms: 0.5 % of the force; 0.01 ms, as stiff
+    # for the explicit integrator as it is short, took ten times as long); 4 ms: the force trails
+    quick = run(truth.Model(params, outside={"damper.table": table, "damper.lag": 1e-4}), road)
     assert rms(quick["damper_force"] - base["damper_force"]) < 0.01 * rms(base["damper_force"])
     lagged_model = truth.Model(params, outside={"damper.table": table, "damper.lag": 0.004})
     lagged = run(lagged_model, road, every=1)
