@@ -2,7 +2,8 @@
 # toolchain on PATH, the Debian packages the build and the tests need (apt-get, only if missing),
 # and the Python venv in .venv with tests/python/requirements.txt (pip, only if changed).
 # Sourced, not run: the caller defines ROOT and a `stage NAME` function that announces a stage.
-# Environment: PYTHON (default python3) makes the venv; QCAR_SKIP_SETUP=1 skips apt and pip.
+# Environment: PYTHON (default python3) makes the venv; QCAR_SKIP_SETUP=1 skips apt and pip;
+# QCAR_PYTHON_ONLY="fmpy numpy" installs only those packages of the requirements file.
 # After it: VPY is the venv's python, `install_python_module` builds the `qcar` Python module
 # (python/, the sweep's native engine) into the venv, and `export_pyo3_settings` hands maturin's
 # pyo3 settings to the cargo builds after it (one build of qcar and pyo3 for all of them).
@@ -80,7 +81,19 @@ else
         fi
     fi
     want=$( (cat "$REQ"; "$VPY" --version) | sha256sum | cut -d' ' -f1)
-    if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ]; then
+    if [ -n "${QCAR_PYTHON_ONLY:-}" ]; then
+        # A caller that needs only some of the packages (the study: fmpy and numpy) installs
+        # those, at the versions of the one requirements file; the test command adds the rest.
+        only=()
+        for name in $QCAR_PYTHON_ONLY; do
+            only+=("$(grep -i -E "^${name}([<>=!~ ]|$)" "$REQ")")
+        done
+        if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ]; then
+            echo "requirements already installed ($(basename "$REQ") unchanged)"
+        else
+            "$VPY" -m pip install -q --disable-pip-version-check "${only[@]}"
+        fi
+    elif [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ]; then
         echo "requirements already installed ($(basename "$REQ") unchanged)"
     else
         pip=("$VPY" -m pip install -q --disable-pip-version-check)
@@ -96,7 +109,11 @@ else
         fi
     fi
 fi
-"$VPY" -c 'import fmpy, numpy, scipy, pytest; print("fmpy", fmpy.__version__, "numpy", numpy.__version__, "scipy", scipy.__version__, "pytest", pytest.__version__)'
+if [ -n "${QCAR_PYTHON_ONLY:-}" ]; then
+    "$VPY" -c 'import fmpy, numpy; print("fmpy", fmpy.__version__, "numpy", numpy.__version__)'
+else
+    "$VPY" -c 'import fmpy, numpy, scipy, pytest; print("fmpy", fmpy.__version__, "numpy", numpy.__version__, "scipy", scipy.__version__, "pytest", pytest.__version__)'
+fi
 
 
 # The `qcar` Python module (python/, PyO3) built by maturin in release and installed into the

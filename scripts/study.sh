@@ -18,6 +18,8 @@ stage() {
     echo "==> [$STAGE_INDEX/6] $1  ($((SECONDS - START)) s)"
 }
 
+# The study needs only fmpy and numpy of the Python packages (the test command installs the rest).
+QCAR_PYTHON_ONLY=${QCAR_PYTHON_ONLY-fmpy numpy}
 # shellcheck source=scripts/setup.sh
 . "$ROOT/scripts/setup.sh"
 
