@@ -3,7 +3,8 @@
 # and the Python venv in .venv with tests/python/requirements.txt (pip, only if changed).
 # Sourced, not run: the caller defines ROOT and a `stage NAME` function that announces a stage.
 # Environment: PYTHON (default python3) makes the venv; QCAR_SKIP_SETUP=1 skips apt and pip;
-# QCAR_PYTHON_ONLY="fmpy numpy" installs only those packages of the requirements file.
+# QCAR_PYTHON_ONLY="fmpy numpy" installs only those packages of the requirements file;
+# QCAR_VENV_IN_BACKGROUND=1 sets the venv up beside what follows (then call `wait_for_venv`).
 # After it: VPY is the venv's python, `install_python_module` builds the `qcar` Python module
 # (python/, the sweep's native engine) into the venv, and `export_pyo3_settings` hands maturin's
 # pyo3 settings to the cargo builds after it (one build of qcar and pyo3 for all of them).
@@ -67,53 +68,80 @@ REQ="$ROOT/tests/python/requirements.txt"
 STAMP="$VENV/.qcar-requirements.sha256"
 
 stage venv
-if [ "${QCAR_SKIP_SETUP:-0}" = 1 ]; then
-    echo "QCAR_SKIP_SETUP=1: using $VENV as it is"
-else
-    PYTHON=${PYTHON:-python3}
-    if [ ! -x "$VPY" ]; then
-        echo "creating $VENV with $PYTHON ($("$PYTHON" --version 2>&1))"
-        if ! "$PYTHON" -m venv "$VENV"; then
-            # Debian's own python3 needs python3-venv for ensurepip.
-            rm -rf "$VENV"
-            apt_install python3-venv
-            "$PYTHON" -m venv "$VENV"
+# The venv, as a function: the test command runs it beside its first Rust stages.
+setup_venv() {
+    if [ "${QCAR_SKIP_SETUP:-0}" = 1 ]; then
+        echo "QCAR_SKIP_SETUP=1: using $VENV as it is"
+    else
+        PYTHON=${PYTHON:-python3}
+        if [ ! -x "$VPY" ]; then
+            echo "creating $VENV with $PYTHON ($("$PYTHON" --version 2>&1))"
+            if ! "$PYTHON" -m venv "$VENV"; then
+                # Debian's own python3 needs python3-venv for ensurepip.
+                rm -rf "$VENV"
+                apt_install python3-venv
+                "$PYTHON" -m venv "$VENV"
+            fi
         fi
-    fi
-    want=$( (cat "$REQ"; "$VPY" --version) | sha256sum | cut -d' ' -f1)
-    if [ -n "${QCAR_PYTHON_ONLY:-}" ]; then
-        # A caller that needs only some of the packages (the study: fmpy and numpy) installs
-        # those, at the versions of the one requirements file; the test command adds the rest.
-        only=()
-        for name in $QCAR_PYTHON_ONLY; do
-            only+=("$(grep -i -E "^${name}([<>=!~ ]|$)" "$REQ")")
-        done
-        if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ]; then
+        want=$( (cat "$REQ"; "$VPY" --version) | sha256sum | cut -d' ' -f1)
+        if [ -n "${QCAR_PYTHON_ONLY:-}" ]; then
+            # A caller that needs only some of the packages (the study: fmpy and numpy) installs
+            # those, at the versions of the one requirements file; the test command adds the rest.
+            only=()
+            for name in $QCAR_PYTHON_ONLY; do
+                only+=("$(grep -i -E "^${name}([<>=!~ ]|$)" "$REQ")")
+            done
+            if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ]; then
+                echo "requirements already installed ($(basename "$REQ") unchanged)"
+            else
+                "$VPY" -m pip install -q --disable-pip-version-check "${only[@]}"
+            fi
+        elif [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ]; then
             echo "requirements already installed ($(basename "$REQ") unchanged)"
         else
-            "$VPY" -m pip install -q --disable-pip-version-check "${only[@]}"
-        fi
-    elif [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ]; then
-        echo "requirements already installed ($(basename "$REQ") unchanged)"
-    else
-        pip=("$VPY" -m pip install -q --disable-pip-version-check)
-        # Everything but ecospy is required; ecospy (the cross-check importer) is best effort:
-        # its test skips with the reason when the package is missing.
-        grep -v -i '^ecospy' "$REQ" > "$VENV/.qcar-core-requirements.txt"
-        "${pip[@]}" -r "$VENV/.qcar-core-requirements.txt"
-        ecospy_line=$(grep -i '^ecospy' "$REQ" || true)
-        if [ -n "$ecospy_line" ] && ! "${pip[@]}" "$ecospy_line"; then
-            echo "warning: '$ecospy_line' did not install; the ecospy cross-check will be skipped" >&2
-        else
-            echo "$want" > "$STAMP"
+            pip=("$VPY" -m pip install -q --disable-pip-version-check)
+            # Everything but ecospy is required; ecospy (the cross-check importer) is best effort:
+            # its test skips with the reason when the package is missing.
+            grep -v -i '^ecospy' "$REQ" > "$VENV/.qcar-core-requirements.txt"
+            "${pip[@]}" -r "$VENV/.qcar-core-requirements.txt"
+            ecospy_line=$(grep -i '^ecospy' "$REQ" || true)
+            if [ -n "$ecospy_line" ] && ! "${pip[@]}" "$ecospy_line"; then
+                echo "warning: '$ecospy_line' did not install; the ecospy cross-check will be skipped" >&2
+            else
+                echo "$want" > "$STAMP"
+            fi
         fi
     fi
-fi
-if [ -n "${QCAR_PYTHON_ONLY:-}" ]; then
-    "$VPY" -c 'import fmpy, numpy; print("fmpy", fmpy.__version__, "numpy", numpy.__version__)'
+    if [ -n "${QCAR_PYTHON_ONLY:-}" ]; then
+        "$VPY" -c 'import fmpy, numpy; print("fmpy", fmpy.__version__, "numpy", numpy.__version__)'
+    else
+        "$VPY" -c 'import fmpy, numpy, scipy, pytest; print("fmpy", fmpy.__version__, "numpy", numpy.__version__, "scipy", scipy.__version__, "pytest", pytest.__version__)'
+    fi
+}
+if [ "${QCAR_VENV_IN_BACKGROUND:-0}" = 1 ]; then
+    # pip mostly waits for downloads: cargo fmt and clippy (which need no venv) go on meanwhile;
+    # `wait_for_venv` shows its output and stops on its failure.
+    VENV_LOG=$(mktemp "${TMPDIR:-/tmp}/qcar-venv.XXXXXX")
+    (setup_venv) > "$VENV_LOG" 2>&1 &
+    VENV_PID=$!
+    echo "setting up $VENV in the background"
 else
-    "$VPY" -c 'import fmpy, numpy, scipy, pytest; print("fmpy", fmpy.__version__, "numpy", numpy.__version__, "scipy", scipy.__version__, "pytest", pytest.__version__)'
+    setup_venv
 fi
+
+# Waits for a venv set up in the background (QCAR_VENV_IN_BACKGROUND=1) and shows its output.
+wait_for_venv() {
+    [ -n "${VENV_PID:-}" ] || return 0
+    local status=0
+    wait "$VENV_PID" || status=$?
+    cat "$VENV_LOG"
+    rm -f "$VENV_LOG"
+    VENV_PID=
+    if [ "$status" -ne 0 ]; then
+        echo "setting up $VENV failed (exit status $status)" >&2
+        return "$status"
+    fi
+}
 
 
 # The `qcar` Python module (python/, PyO3) built by maturin in release and installed into the

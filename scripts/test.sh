@@ -25,6 +25,8 @@ START=$SECONDS
 
 on_exit() {
     local status=$?
+    # A venv still being set up in the background goes with the failed run.
+    [ -z "${VENV_PID:-}" ] || kill "$VENV_PID" 2>/dev/null || true
     if [ "$status" -ne 0 ]; then
         echo
         echo "scripts/test.sh: FAILED at stage '$CURRENT_STAGE' (exit status $status) after $((SECONDS - START)) s" >&2
@@ -39,6 +41,8 @@ stage() {
     echo "==> [$STAGE_INDEX/${#STAGES[@]}] $1  ($((SECONDS - START)) s)"
 }
 
+# The venv is set up beside fmt, clippy and doc, which do not need it.
+QCAR_VENV_IN_BACKGROUND=1
 # shellcheck source=scripts/setup.sh
 . "$ROOT/scripts/setup.sh"
 
@@ -56,6 +60,11 @@ RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace
 
 # The Python module first: maturin builds qcar and its dependencies in release with its pyo3
 # settings; the cargo commands after it see the same settings, so none rebuilds pyo3 either.
+CURRENT_STAGE=venv
+echo
+echo "==> venv, set up in the background since the start  ($((SECONDS - START)) s)"
+wait_for_venv
+
 stage module
 install_python_module
 export_pyo3_settings
