@@ -225,14 +225,6 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             timeseries::write_atomically(&out, &text)?;
         }
         Command::Road(args) => {
-            let events = args
-                .bump
-                .iter()
-                .copied()
-                .chain(args.pothole.iter().map(|e| RoadEvent {
-                    height: -e.height.abs(),
-                    ..*e
-                }));
             let spec = RoadSpec {
                 class: args.class,
                 speed: args.speed,
@@ -242,7 +234,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 f_min: args.f_min,
                 f_max: args.f_max,
                 fade: args.fade,
-                events: events.collect(),
+                events: RoadEvent::bumps_and_potholes(&args.bump, &args.pothole),
             };
             let road = spec.generate()?;
             timeseries::write_atomically(&args.out, &road.to_csv(&spec))?;
@@ -261,7 +253,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Metrics { run, params } => {
             let params = paramfile::load(&params)?;
-            let c = timeseries::read_columns(&run, &["body_accel", "susp_travel", "tire_force"])?;
+            let c = timeseries::read_columns(&run, &ride::RUN_COLUMNS)?;
             let m =
                 ride::ride_metrics(&params, c.rate_hz, &c.values[0], &c.values[1], &c.values[2])?;
             println!("{}", serde_json::to_string_pretty(&m.to_json())?);

@@ -9,6 +9,9 @@ use crate::comfort::{comfort, comfort_wording, Comfort};
 use crate::model::linear::linearize;
 use crate::model::{static_equilibrium, ModelError, Params};
 
+/// The columns of a run that the metrics need (`qcar metrics` reads them, besides `time`).
+pub const RUN_COLUMNS: [&str; 3] = ["body_accel", "susp_travel", "tire_force"];
+
 /// The metrics of one run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RideMetrics {

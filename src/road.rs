@@ -77,6 +77,21 @@ impl Default for RoadSpec {
     }
 }
 
+impl RoadEvent {
+    /// The events of `qcar road --bump` and `--pothole`: bumps as given (a raised cosine of
+    /// `height`), then potholes, whose depth is given as a magnitude (`height` made negative).
+    pub fn bumps_and_potholes(bumps: &[RoadEvent], potholes: &[RoadEvent]) -> Vec<RoadEvent> {
+        bumps
+            .iter()
+            .copied()
+            .chain(potholes.iter().map(|e| RoadEvent {
+                height: -e.height.abs(),
+                ..*e
+            }))
+            .collect()
+    }
+}
+
 /// One spectral line of the multisine.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Line {
@@ -312,6 +327,18 @@ impl Road {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn potholes_go_down_whatever_the_sign_of_their_depth() {
+        let e = |height| RoadEvent {
+            height,
+            length: 0.5,
+            position: 10.0,
+        };
+        let events = RoadEvent::bumps_and_potholes(&[e(0.02)], &[e(0.01), e(-0.03)]);
+        let heights: Vec<f64> = events.iter().map(|e| e.height).collect();
+        assert_eq!(heights, [0.02, -0.01, -0.03]);
+    }
 
     #[test]
     fn class_values_follow_iso_8608() {

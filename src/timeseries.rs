@@ -414,7 +414,6 @@ pub fn parse_table(
             }
         }
         if sampling == Sampling::Uniform {
-            // only the uniform-time check needs how the times were printed
             printed.push(PrintedNumber::of(&record[columns[0]]));
         }
         lines.push(line);
@@ -431,43 +430,13 @@ pub fn parse_table(
             format!("column 'time': needs at least two samples, found {n}"),
         ));
     }
-    let span = time[n - 1] - time[0];
-    let rate_hz = (n - 1) as f64 / span;
-    if !(rate_hz.is_finite() && rate_hz > 0.0) {
-        return Err(err(
-            lines[n - 1],
-            format!(
-                "column 'time': {n} samples over {} s give no finite sampling rate ({} Hz)",
-                format_number(span),
-                format_number(rate_hz)
-            ),
-        ));
-    }
-    if sampling == Sampling::Uniform {
-        // The median step is the nominal one, so an odd step is reported at its own line; the
-        // tolerance allows for the rounding of the printed times.
-        let resolution = PrintedNumber::resolutions(&printed, &time);
-        let mut steps: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
-        let middle = steps.len() / 2;
-        let typical = *steps.select_nth_unstable_by(middle, f64::total_cmp).1;
-        for k in 1..n {
-            let step = time[k] - time[k - 1];
-            let deviation = (step - typical).abs();
-            // Rounding slack at most 1 % of the step: coarser times are no time axis.
-            let rounding = (resolution[k] + resolution[k - 1]).min(MAX_ROUNDING * typical);
-            if deviation > UNIFORM_TOLERANCE * typical + rounding {
-                return Err(err(
-                    lines[k],
-                    format!(
-                        "column 'time': non-uniform sampling: step {} s differs from the typical (median) step {} s (relative jitter {:.1e}, limit {UNIFORM_TOLERANCE:e})",
-                        format_number(step),
-                        format_number(typical),
-                        deviation / typical
-                    ),
-                ));
-            }
-        }
-    }
+    let resolution = match sampling {
+        // only the uniform-time check needs how the times were printed
+        Sampling::Uniform => Some(PrintedNumber::resolutions(&printed, &time)),
+        Sampling::Increasing => None,
+    };
+    let rate_hz = time_axis(&time, resolution.as_deref())
+        .map_err(|(k, m)| err(lines[k], format!("column 'time': {m}")))?;
     let required_count = required.len();
     let mut rest = data.into_iter();
     let required_values: Vec<Vec<f64>> = rest.by_ref().take(required_count).collect();
@@ -483,6 +452,139 @@ pub fn parse_table(
         comments,
         header_line,
         lines,
+    })
+}
+
+/// The sampling rate `(n - 1) / (t_last - t_first)` of at least two strictly increasing times,
+/// and, with `resolution` (the rounding each time may carry), the check that every step is within
+/// [`UNIFORM_TOLERANCE`] of the median step beyond that rounding. An error gives the index of the
+/// sample at fault and the message (without the column's name).
+fn time_axis(time: &[f64], resolution: Option<&[f64]>) -> Result<f64, (usize, String)> {
+    let n = time.len();
+    let span = time[n - 1] - time[0];
+    let rate_hz = (n - 1) as f64 / span;
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return Err((
+            n - 1,
+            format!(
+                "{n} samples over {} s give no finite sampling rate ({} Hz)",
+                format_number(span),
+                format_number(rate_hz)
+            ),
+        ));
+    }
+    if let Some(resolution) = resolution {
+        // The median step is the nominal one, so an odd step is reported at its own line; the
+        // tolerance allows for the rounding of the printed times.
+        let mut steps: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
+        let middle = steps.len() / 2;
+        let typical = *steps.select_nth_unstable_by(middle, f64::total_cmp).1;
+        for k in 1..n {
+            let step = time[k] - time[k - 1];
+            let deviation = (step - typical).abs();
+            // Rounding slack at most 1 % of the step: coarser times are no time axis.
+            let rounding = (resolution[k] + resolution[k - 1]).min(MAX_ROUNDING * typical);
+            if deviation > UNIFORM_TOLERANCE * typical + rounding {
+                return Err((
+                    k,
+                    format!(
+                        "non-uniform sampling: step {} s differs from the typical (median) step {} s (relative jitter {:.1e}, limit {UNIFORM_TOLERANCE:e})",
+                        format_number(step),
+                        format_number(typical),
+                        deviation / typical
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(rate_hz)
+}
+
+/// Every value of the array `name` a finite number within [`MAX_MAGNITUDE`], as every value a
+/// file's column holds must be: the error names the first sample that is not,
+/// `x[17]: NaN is not finite`.
+pub fn check_values(name: &str, values: &[f64]) -> Result<(), CsvError> {
+    for (k, &v) in values.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(CsvError(format!("{name}[{k}]: {v} is not finite")));
+        }
+        if v.abs() > MAX_MAGNITUDE {
+            return Err(CsvError(format!(
+                "{name}[{k}]: {} is beyond ±{MAX_MAGNITUDE:e}, which no recording holds",
+                format_number(v)
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The in-memory counterpart of [`parse_table`]'s checks, for arrays handed over by a caller
+/// (the Python module) instead of a file: `time` and every named column of the same length, at
+/// least two samples, every value finite and within [`MAX_MAGNITUDE`], `time` strictly
+/// increasing and, for [`Sampling::Uniform`], uniform as full-precision times of a file must be.
+/// Errors are one line naming the array and the sample, `road_height[17]: NaN is not finite`.
+/// Returns the sampling rate `(n - 1) / (t_last - t_first)`.
+pub fn check_arrays(
+    time: &[f64],
+    columns: &[(&str, &[f64])],
+    sampling: Sampling,
+) -> Result<f64, CsvError> {
+    let n = time.len();
+    if let Some((name, values)) = columns.iter().find(|(_, v)| v.len() != n) {
+        return Err(CsvError(format!(
+            "{name} has {} samples, time has {n}: every array needs one value per time",
+            values.len()
+        )));
+    }
+    if n < 2 {
+        return Err(CsvError(format!(
+            "time: needs at least two samples, found {n}"
+        )));
+    }
+    for (name, values) in std::iter::once(("time", time)).chain(columns.iter().copied()) {
+        check_values(name, values)?;
+    }
+    if let Some(k) = (1..n).find(|&k| time[k] <= time[k - 1]) {
+        return Err(CsvError(format!(
+            "time[{k}]: {} does not increase (previous {})",
+            format_number(time[k]),
+            format_number(time[k - 1])
+        )));
+    }
+    let exact = vec![0.0; n];
+    let resolution = (sampling == Sampling::Uniform).then_some(&exact[..]);
+    time_axis(time, resolution).map_err(|(k, m)| CsvError(format!("time[{k}]: {m}")))
+}
+
+/// The road inputs of arrays (the in-memory counterpart of [`parse_inputs`]): `road_height`
+/// required, `road_velocity` and `actuator_force` 0 when not given, checked as
+/// [`check_arrays`] checks them (strictly increasing time) and each sample within the inputs'
+/// declared ranges, as a road file's rows are. Errors name the array or the sample.
+pub fn inputs_from_arrays(
+    time: &[f64],
+    road_height: &[f64],
+    road_velocity: Option<&[f64]>,
+    actuator_force: Option<&[f64]>,
+) -> Result<InputSeries, CsvError> {
+    let mut columns = vec![("road_height", road_height)];
+    columns.extend(road_velocity.map(|v| ("road_velocity", v)));
+    columns.extend(actuator_force.map(|v| ("actuator_force", v)));
+    check_arrays(time, &columns, Sampling::Increasing)?;
+    let inputs = (0..time.len())
+        .map(|k| {
+            let inputs = Inputs {
+                road_height: road_height[k],
+                road_velocity: road_velocity.map_or(0.0, |v| v[k]),
+                actuator_force: actuator_force.map_or(0.0, |v| v[k]),
+            };
+            crate::variables::check_inputs(&inputs)
+                .map(|()| inputs)
+                .map_err(|e| CsvError(format!("sample {k}: {e}")))
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(InputSeries {
+        time: time.to_vec(),
+        inputs,
     })
 }
 
@@ -619,6 +721,45 @@ pub fn write_atomically(path: &Path, text: &str) -> Result<(), CsvError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn arrays_are_checked_as_a_files_columns_naming_the_sample() {
+        let t = [0.0, 0.01, 0.02, 0.03];
+        let s = inputs_from_arrays(&t, &[0.0, 0.001, 0.002, 0.0], None, Some(&[1.0; 4])).unwrap();
+        assert_eq!(s.time, t);
+        assert_eq!(
+            (s.inputs[2].road_height, s.inputs[2].road_velocity),
+            (0.002, 0.0)
+        );
+        assert_eq!(s.inputs[3].actuator_force, 1.0);
+        let e = |r: Result<InputSeries, CsvError>| r.unwrap_err().0;
+        let nan = [0.0, f64::NAN, 0.0, 0.0];
+        assert_eq!(
+            e(inputs_from_arrays(&t, &nan, None, None)),
+            "road_height[1]: NaN is not finite"
+        );
+        assert!(e(inputs_from_arrays(&t, &[0.0; 3], None, None))
+            .starts_with("road_height has 3 samples, time has 4"));
+        assert!(e(inputs_from_arrays(
+            &[0.0, 0.01, 0.01, 0.02],
+            &[0.0; 4],
+            None,
+            None
+        ))
+        .starts_with("time[2]: 0.01 does not increase (previous 0.01)"));
+        let far = [0.0, 2.0 * crate::variables::MAX_ROAD_HEIGHT, 0.0, 0.0];
+        assert!(e(inputs_from_arrays(&t, &far, None, None)).starts_with("sample 1: "));
+        assert!(e(inputs_from_arrays(&[0.0], &[0.0], None, None)).contains("at least two"));
+        // Uniform sampling for the metrics: full-precision times within 1e-6 of the median step.
+        let uneven = [0.0, 0.01, 0.02, 0.0301];
+        assert!(check_arrays(&uneven, &[], Sampling::Increasing).is_ok());
+        let e = check_arrays(&uneven, &[], Sampling::Uniform).unwrap_err().0;
+        assert!(e.starts_with("time[3]: non-uniform sampling"), "{e}");
+        assert_eq!(
+            check_arrays(&t, &[], Sampling::Uniform).unwrap(),
+            3.0 / 0.03
+        );
+    }
 
     #[test]
     fn reads_required_and_optional_columns_after_comments() {

@@ -39,13 +39,51 @@ pub struct DiagnoseArgs {
     pub out: PathBuf,
 }
 
+/// The files of a diagnosis, by name in the output directory, with their contents.
+pub type Files = Vec<(String, Vec<u8>)>;
+
 impl DiagnoseArgs {
+    /// The arguments' defaults for `recording`, as the command line has them.
+    pub fn new(recording: impl Into<PathBuf>) -> Self {
+        Self {
+            recording: recording.into(),
+            baseline: None,
+            validation_fraction: 0.3,
+            validate_with: None,
+            calibrate: vec![],
+            sensor_gain: vec![],
+            sensor_delay: vec![],
+            out: PathBuf::from("diagnosis"),
+        }
+    }
+
+    /// Runs the diagnosis and prints its summary, having written the files into `out`.
     pub fn run(self) -> anyhow::Result<()> {
         let start = Instant::now();
+        let (d, files) = self.diagnose(start)?;
+        report::write(&self.out, &files)?;
+        print!("{}", summary(&d, &self.out, start.elapsed().as_secs_f64()));
+        Ok(())
+    }
+
+    /// Reads the inputs, diagnoses and renders every file of the output directory in memory
+    /// (`diagnosis.json`, `report.md`, ...), writing nothing: what `qcar diagnose` and the
+    /// Python module's `qcar.diagnose` share. `start` is when the work began (for the report's
+    /// elapsed time).
+    pub fn diagnose(&self, start: Instant) -> anyhow::Result<(super::Diagnosis, Files)> {
         let baseline = match &self.baseline {
             Some(arg) => paramfile::load(arg)?,
             None => Params::plausible(),
         };
+        self.diagnose_with(&baseline, start)
+    }
+
+    /// [`diagnose`](Self::diagnose) with the baseline parameters given (`baseline` ignored).
+    pub fn diagnose_with(
+        &self,
+        baseline: &Params,
+        start: Instant,
+    ) -> anyhow::Result<(super::Diagnosis, Files)> {
         let rec = recording::read(&self.recording)?;
         let other = match &self.validate_with {
             Some(path) => Some(recording::read(path)?),
@@ -77,16 +115,14 @@ impl DiagnoseArgs {
                 .filter(|s| !s.is_empty())
                 .collect(),
         };
-        let d = diagnose(&rec, other.as_ref(), &baseline, &options)?;
+        let d = diagnose(&rec, other.as_ref(), baseline, &options)?;
         let files = report::render(
             &d.recording,
             d.other.as_ref(),
             &d,
             start.elapsed().as_secs_f64(),
         )?;
-        report::write(&self.out, &files)?;
-        print!("{}", summary(&d, &self.out, start.elapsed().as_secs_f64()));
-        Ok(())
+        Ok((d, files))
     }
 }
 

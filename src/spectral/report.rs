@@ -323,7 +323,8 @@ impl JsonObject {
 /// and their largest magnitude.
 pub fn check_finite(
     analysis: &Analysis,
-    signals: &Signals,
+    x_values: &[f64],
+    y_values: &[f64],
     input: &str,
     output: &str,
 ) -> Result<(), String> {
@@ -336,19 +337,19 @@ pub fn check_finite(
     };
     let (x, y) = (quote(input), quote(output));
     let both = || format!("columns {x} and {y}");
-    let peak_xy = peak(&signals.input).max(peak(&signals.output));
+    let peak_xy = peak(x_values).max(peak(y_values));
     let s = &analysis.spectra;
     if s.gxx.iter().any(|g| !g.is_finite()) {
         return Err(too_large(
             format!("column {x}"),
-            peak(&signals.input),
+            peak(x_values),
             "power spectral density",
         ));
     }
     if s.gyy.iter().any(|g| !g.is_finite()) {
         return Err(too_large(
             format!("column {y}"),
-            peak(&signals.output),
+            peak(y_values),
             "power spectral density",
         ));
     }
@@ -360,7 +361,7 @@ pub fn check_finite(
     }
     // Underflow: a varying column whose density is subnormal somewhere, or zero everywhere,
     // has lost its spectrum (every ratio of it would be undefined).
-    for (name, values, g) in [(&x, &signals.input, &s.gxx), (&y, &signals.output, &s.gyy)] {
+    for (name, values, g) in [(&x, x_values, &s.gxx), (&y, y_values, &s.gyy)] {
         let varies = values.iter().any(|v| *v != values[0]);
         let subnormal = g.iter().any(|v| *v != 0.0 && !v.is_normal());
         if varies && (subnormal || g.iter().all(|v| *v == 0.0)) {
@@ -398,8 +399,14 @@ pub fn run(opts: &SpectraOptions) -> Result<SpectraSummary, SpectraError> {
         opts.max_lag_s,
     )
     .map_err(|e| SpectraError::Settings(format!("{}: {e}", opts.file.display())))?;
-    check_finite(&analysis, &signals, &opts.input, &opts.output)
-        .map_err(|e| SpectraError::Input(format!("{}: {e}", opts.file.display())))?;
+    check_finite(
+        &analysis,
+        &signals.input,
+        &signals.output,
+        &opts.input,
+        &opts.output,
+    )
+    .map_err(|e| SpectraError::Input(format!("{}: {e}", opts.file.display())))?;
     let mut files = vec![
         (
             "spectra.json".to_string(),
@@ -500,18 +507,12 @@ mod tests {
         let y: Vec<f64> = x.iter().zip(&x[1..]).map(|(a, b)| a + 0.5 * b).collect();
         let x = &x[..y.len()];
         let scaled = |v: &[f64], s: f64| v.iter().map(|a| a * s).collect::<Vec<f64>>();
-        let signals = |x: Vec<f64>, y: Vec<f64>| Signals {
-            time: (0..x.len()).map(|k| k as f64 / 100.0).collect(),
-            input: x,
-            output: y,
-            rate_hz: 100.0,
-        };
         let reference = analyse(x, &y, 100.0, WelchSettings::default(), 1.0).unwrap();
         // 1e100: |Gxy|^2 and the energy product overflow, the estimates do not.
         for s in [1e100, 1e-100] {
             let (xs, ys) = (scaled(x, s), scaled(&y, s));
             let a = analyse(&xs, &ys, 100.0, WelchSettings::default(), 1.0).unwrap();
-            check_finite(&a, &signals(xs, ys), "x", "y").unwrap();
+            check_finite(&a, &xs, &ys, "x", "y").unwrap();
             for (got, want) in a.coherence.iter().zip(&reference.coherence) {
                 let (got, want) = (got.unwrap(), want.unwrap());
                 assert!(
@@ -532,13 +533,13 @@ mod tests {
         ] {
             let (xs, ys) = (scaled(x, sx), scaled(&y, sy));
             let a = analyse(&xs, &ys, 100.0, WelchSettings::default(), 1.0).unwrap();
-            let e = check_finite(&a, &signals(xs, ys), "x", "y").unwrap_err();
+            let e = check_finite(&a, &xs, &ys, "x", "y").unwrap_err();
             assert!(e.starts_with(column) && e.contains(what), "{e}");
         }
         // A constant (here zero) column is undefined, not an error.
         let zeros = vec![0.0; y.len()];
         let a = analyse(x, &zeros, 100.0, WelchSettings::default(), 1.0).unwrap();
-        check_finite(&a, &signals(x.to_vec(), zeros), "x", "y").unwrap();
+        check_finite(&a, x, &zeros, "x", "y").unwrap();
     }
 
     #[test]

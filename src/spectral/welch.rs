@@ -30,6 +30,9 @@ use super::SpectraError;
 /// A complex spectral value.
 pub type Complex64 = Complex<f64>;
 
+/// The one window of the core, by scipy's name: the periodic Hann window.
+pub const WINDOW: &str = "hann";
+
 /// Segmenting settings of Welch's method.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WelchSettings {
@@ -71,6 +74,40 @@ impl WelchSettings {
         } else {
             (n - self.noverlap()) / self.step()
         }
+    }
+
+    /// The settings of scipy.signal's arguments (`welch`, `csd`, `coherence`): `nperseg`,
+    /// `noverlap` in samples (`None`: `nperseg // 2`, scipy's default) and the window's name,
+    /// which must be [`WINDOW`] (the only window of the core). The overlap fraction is chosen so
+    /// that [`noverlap`](Self::noverlap) gives back exactly `noverlap`.
+    pub fn scipy(
+        nperseg: usize,
+        noverlap: Option<usize>,
+        window: &str,
+    ) -> Result<Self, SpectraError> {
+        if window != WINDOW {
+            return Err(SpectraError::Settings(format!(
+                "window: unknown window {} (the spectral core has only {WINDOW:?}, the periodic Hann window)",
+                crate::timeseries::quote(window)
+            )));
+        }
+        let noverlap = noverlap.unwrap_or(nperseg / 2);
+        if noverlap >= nperseg {
+            return Err(SpectraError::Settings(format!(
+                "noverlap must be less than nperseg, got noverlap = {noverlap}, nperseg = {nperseg}"
+            )));
+        }
+        let mut settings = Self {
+            nperseg,
+            overlap: noverlap as f64 / nperseg as f64,
+        };
+        // The quotient may round below noverlap / nperseg: one ulp up restores the floor.
+        if settings.noverlap() < noverlap {
+            settings.overlap = settings.overlap.next_up();
+        }
+        settings.validate()?;
+        debug_assert_eq!(settings.noverlap(), noverlap);
+        Ok(settings)
     }
 
     /// Checks `nperseg >= 2` and `0 <= overlap < 1`.
@@ -437,6 +474,26 @@ mod tests {
             let power: f64 = s.gxx.iter().sum::<f64>() * rate / nperseg as f64;
             assert!((power - 1.0).abs() < 0.05, "{nperseg}: {power}");
         }
+    }
+
+    #[test]
+    fn scipy_arguments_give_back_their_noverlap() {
+        for nperseg in 2..600 {
+            for noverlap in 0..nperseg {
+                let s = WelchSettings::scipy(nperseg, Some(noverlap), "hann").unwrap();
+                assert_eq!(s.noverlap(), noverlap, "nperseg {nperseg}");
+            }
+            let s = WelchSettings::scipy(nperseg, None, "hann").unwrap();
+            assert_eq!(s.noverlap(), nperseg / 2);
+        }
+        assert!(WelchSettings::scipy(256, Some(256), "hann").is_err());
+        assert!(WelchSettings::scipy(1, None, "hann").is_err());
+        let e = WelchSettings::scipy(256, None, "hamming").unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("window: unknown window 'hamming'"),
+            "{e}"
+        );
     }
 
     #[test]
