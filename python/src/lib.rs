@@ -7,6 +7,10 @@
 
 use std::time::Instant;
 
+// The notebook API (simulate, road, metrics, modes, spectra, diagnose; stubs in qcar.pyi).
+mod api;
+mod convert;
+
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -139,5 +143,6 @@ fn run_metrics<'py>(
 #[pymodule(name = "qcar")]
 fn qcar_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_metrics, m)?)?;
+    api::register(m)?;
     Ok(())
 }

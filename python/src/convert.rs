@@ -1,0 +1,121 @@
+//! What every function of the API converts the same way: parameters (a dict, a set's name or a
+//! parameter file), arrays in (numpy arrays read in place, other sequences converted once),
+//! arrays out (numpy arrays that take over the Rust vectors), paths and errors.
+
+use std::borrow::Cow;
+use std::path::PathBuf;
+
+use numpy::{AllowTypeChange, PyArray1, PyArrayLike1};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyString};
+use qcar::model::Params;
+use serde_json::{Map, Number, Value};
+
+/// A 1-D float64 array argument: a numpy float64 array is borrowed as it is, anything else
+/// (a list, another dtype) is converted by numpy once.
+pub type ArrayIn<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
+
+/// The values of an array argument: the array's own memory when it is contiguous, else a copy.
+pub fn values<'a>(array: &'a ArrayIn<'_>) -> Cow<'a, [f64]> {
+    match array.as_slice() {
+        Ok(slice) => Cow::Borrowed(slice),
+        Err(_) => Cow::Owned(array.as_array().to_vec()),
+    }
+}
+
+/// A numpy array that owns `v` (no copy).
+pub fn array_out(py: Python<'_>, v: Vec<f64>) -> Bound<'_, PyArray1<f64>> {
+    PyArray1::from_vec(py, v)
+}
+
+/// Per-bin values with undefined ones (`None`) as NaN, as a numpy array.
+pub fn maybe_out<'py>(py: Python<'py>, v: &[Option<f64>]) -> Bound<'py, PyArray1<f64>> {
+    array_out(py, v.iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+}
+
+/// A library error as the `ValueError` of its one-line message.
+pub fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// A `str` or an `os.PathLike` argument as a path (`os.fspath`).
+pub fn path_of(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<PathBuf> {
+    let os = obj.py().import("os")?;
+    let text: String = os
+        .call_method1("fspath", (obj,))
+        .and_then(|p| p.extract())
+        .map_err(|_| {
+            PyValueError::new_err(format!(
+                "{what}: expected a path (str or os.PathLike), got {}",
+                type_name(obj)
+            ))
+        })?;
+    Ok(PathBuf::from(text))
+}
+
+/// Whether `obj` is a `str` or an `os.PathLike`.
+pub fn is_path(obj: &Bound<'_, PyAny>) -> bool {
+    obj.is_instance_of::<PyString>() || obj.hasattr("__fspath__").unwrap_or(false)
+}
+
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map_or_else(|_| "?".to_string(), |n| n.to_string())
+}
+
+/// Parameters as every command's `--params` takes them, plus a dict: a dict of FMI names to
+/// numbers (Booleans as `True`/`False` or 0/1) laid over the `plausible` set, read by the
+/// parameter-file reader itself (`qcar::paramfile::parse`, errors naming `params`); a set's name
+/// (`"plausible"`, `"paper-table1"`) or the path of a parameter file (`qcar::paramfile::load`).
+/// `what` names the argument in errors.
+pub fn params_of(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Params> {
+    if let Ok(dict) = obj.cast::<PyDict>() {
+        let mut map = Map::new();
+        for (key, value) in dict.iter() {
+            let name: String = key.extract().map_err(|_| {
+                PyValueError::new_err(format!(
+                    "{what}: parameter names must be str, got {}",
+                    type_name(&key)
+                ))
+            })?;
+            let json = if value.is_instance_of::<PyBool>() {
+                Value::Bool(value.extract()?)
+            } else if let Ok(text) = value.cast::<PyString>() {
+                // The reader's own refusal: "'name': expected a number, got 'text'".
+                Value::String(text.to_string())
+            } else {
+                let number: f64 = value.extract().map_err(|_| {
+                    PyValueError::new_err(format!(
+                        "{what}: '{name}': expected a number, got {}",
+                        type_name(&value)
+                    ))
+                })?;
+                Value::Number(Number::from_f64(number).ok_or_else(|| {
+                    PyValueError::new_err(format!(
+                        "{what}: '{name}': {number} is not a finite number"
+                    ))
+                })?)
+            };
+            map.insert(name, json);
+        }
+        // serde_json writes each number in its shortest round-trip form and the reader
+        // (float_roundtrip) reads it back bit for bit.
+        return qcar::paramfile::parse(&Value::Object(map).to_string(), what).map_err(value_error);
+    }
+    if is_path(obj) {
+        let arg = path_of(obj, what)?;
+        return qcar::paramfile::load(&arg.to_string_lossy()).map_err(value_error);
+    }
+    Err(PyValueError::new_err(format!(
+        "{what}: expected a dict of parameter names to numbers, a set name or a parameter file, got {}",
+        type_name(obj)
+    )))
+}
+
+/// A JSON value of the library (`qcar modes`, `qcar metrics`, `diagnosis.json`) as Python
+/// objects, through `json.loads` (numbers read back exactly as written).
+pub fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    py.import("json")?.call_method1("loads", (text,))
+}
