@@ -143,11 +143,15 @@ def diagnose(
     calibrate: Union[str, Sequence[str], None] = None,
     out: PathLike | None = None,
     validation_fraction: float = 0.3,
+    sensor_gain: Union[Mapping[str, Union[str, float]], Sequence[str], None] = None,
+    sensor_delay: Union[Mapping[str, Union[str, float]], Sequence[str], None] = None,
 ) -> dict[str, Any]:
     """`qcar diagnose`: the contents of diagnosis.json, as a dict.
 
     `recording` and `validate_with` are recording CSV paths; `baseline` as `params` elsewhere
-    (`plausible` when None); `calibrate` parameter names (a list or one comma-separated str).
+    (`plausible` when None); `calibrate` parameter names (a list or one comma-separated str);
+    `sensor_gain`, `sensor_delay` the `--sensor-gain` / `--sensor-delay` priors, a dict of
+    channel to prior ({"body_accel": "free"}) or a list of "CHANNEL=PRIOR" str.
     With `out` every file of `qcar diagnose --out` is written there too (all or nothing).
     Runs without the GIL.
     """

@@ -438,15 +438,37 @@ fn calibrate_names(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<String>> {
     })
 }
 
+/// `--sensor-gain` / `--sensor-delay` arguments of a dict of channel to prior (`"free"`,
+/// `"fixed"`, a number) or a sequence of `CHANNEL=PRIOR` strings.
+fn sensor_priors(obj: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Vec<String>> {
+    let Some(obj) = obj else {
+        return Ok(vec![]);
+    };
+    if let Ok(dict) = obj.cast::<PyDict>() {
+        return dict
+            .iter()
+            .map(|(k, v)| Ok(format!("{}={}", k.str()?, v.str()?)))
+            .collect();
+    }
+    obj.extract::<Vec<String>>().map_err(|_| {
+        PyValueError::new_err(format!(
+            "{what}: expected a dict of channel to prior or a list of 'CHANNEL=PRIOR' str"
+        ))
+    })
+}
+
 /// diagnose(recording, baseline=None, validate_with=None, calibrate=None, out=None,
-/// validation_fraction=0.3) -> dict
+/// validation_fraction=0.3, sensor_gain=None, sensor_delay=None) -> dict
 ///
 /// `qcar diagnose`: the recording (a CSV path) against the model of `baseline` (a dict, a set's
 /// name or a parameter file; `plausible` when None). Returns the contents of `diagnosis.json`;
 /// with `out` (a directory path) it also writes every file `qcar diagnose --out` writes.
+/// `sensor_gain`, `sensor_delay`: the `--sensor-gain` / `--sensor-delay` priors, as a dict of
+/// channel to prior (`{"body_accel": "free"}`) or a list of `"CHANNEL=PRIOR"`.
 #[pyfunction]
 #[pyo3(signature = (recording, baseline=None, validate_with=None, calibrate=None, out=None,
-                    validation_fraction=0.3))]
+                    validation_fraction=0.3, sensor_gain=None, sensor_delay=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn diagnose<'py>(
     py: Python<'py>,
     recording: &Bound<'py, PyAny>,
@@ -455,6 +477,8 @@ pub fn diagnose<'py>(
     calibrate: Option<&Bound<'py, PyAny>>,
     out: Option<&Bound<'py, PyAny>>,
     validation_fraction: f64,
+    sensor_gain: Option<&Bound<'py, PyAny>>,
+    sensor_delay: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let start = Instant::now();
     let mut args = qcar::diagnosis::cli::DiagnoseArgs::new(path_of(recording, "recording")?);
@@ -463,6 +487,8 @@ pub fn diagnose<'py>(
         .map(|p| path_of(p, "validate_with"))
         .transpose()?;
     args.calibrate = calibrate_names(calibrate)?;
+    args.sensor_gain = sensor_priors(sensor_gain, "sensor_gain")?;
+    args.sensor_delay = sensor_priors(sensor_delay, "sensor_delay")?;
     let out_dir = out.map(|p| path_of(p, "out")).transpose()?;
     let baseline = match baseline {
         Some(b) => params_of(b, "baseline")?,

@@ -274,9 +274,13 @@ def recording(tmp_path_factory, qcar_bin):
 
 
 def test_diagnose_equals_the_command(recording, tmp_path):
-    cli("diagnose", recording, "--calibrate", "tire.c3", "--out", tmp_path / "cli")
+    """diagnosis.json rounds its numbers to 6 digits (report::round6): the API returns that same
+    text's contents; improved.json and signals.csv, in full precision, are compared byte for
+    byte."""
+    cli("diagnose", recording, "--calibrate", "tire.c3", "--sensor-gain", "susp_travel=free",
+        "--out", tmp_path / "cli")
     got = qcar.diagnose(recording, baseline="plausible", calibrate=["tire.c3"],
-                        out=tmp_path / "api")
+                        sensor_gain={"susp_travel": "free"}, out=tmp_path / "api")
     want = json.loads((tmp_path / "cli" / "diagnosis.json").read_text())
     assert got == want
     names = sorted(p.name for p in (tmp_path / "cli").iterdir())
@@ -348,13 +352,17 @@ def test_bad_parameters_give_the_commands_message(tmp_path, params):
         "baseline", "params", 1) == want
 
 
-def test_bad_files_give_the_commands_message(tmp_path):
+def test_bad_files_give_the_commands_message(tmp_path, recording):
     missing = tmp_path / "missing.csv"
     want = cli("metrics", missing, check=False).stderr.strip().removeprefix("qcar: error: ")
     assert refused("cannot read", qcar.metrics, missing) == want
     want = cli("diagnose", missing, "--out", tmp_path / "d", check=False).stderr.strip()
     assert refused("cannot read", qcar.diagnose, missing) == want.removeprefix("qcar: error: ")
     assert not (tmp_path / "d").exists()
+    proc = cli("diagnose", recording, "--sensor-delay", "body_accel=soon", "--out", tmp_path / "x",
+               check=False)
+    want = proc.stderr.strip().removeprefix("qcar: error: ")
+    assert refused("body_accel", qcar.diagnose, recording, sensor_delay=["body_accel=soon"]) == want
     refused(r"^run: no 'tire_force'", qcar.metrics, {"time": [0.0, 0.1], "body_accel": [0, 0],
                                                       "susp_travel": [0, 0]})
     refused(r"^iso_class: expected one letter", qcar.road, "AB")
