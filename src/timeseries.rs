@@ -504,6 +504,13 @@ fn time_axis(time: &[f64], resolution: Option<&[f64]>) -> Result<f64, (usize, St
 /// file's column holds must be: the error names the first sample that is not,
 /// `x[17]: NaN is not finite`.
 pub fn check_values(name: &str, values: &[f64]) -> Result<(), CsvError> {
+    // One branch-free pass (NaN fails the comparison too); the messages only if a value fails.
+    if values
+        .iter()
+        .fold(true, |ok, v| ok & (v.abs() <= MAX_MAGNITUDE))
+    {
+        return Ok(());
+    }
     for (k, &v) in values.iter().enumerate() {
         if !v.is_finite() {
             return Err(CsvError(format!("{name}[{k}]: {v} is not finite")));
@@ -570,18 +577,16 @@ pub fn inputs_from_arrays(
     columns.extend(road_velocity.map(|v| ("road_velocity", v)));
     columns.extend(actuator_force.map(|v| ("actuator_force", v)));
     check_arrays(time, &columns, Sampling::Increasing)?;
-    let inputs = (0..time.len())
-        .map(|k| {
-            let inputs = Inputs {
-                road_height: road_height[k],
-                road_velocity: road_velocity.map_or(0.0, |v| v[k]),
-                actuator_force: actuator_force.map_or(0.0, |v| v[k]),
-            };
-            crate::variables::check_inputs(&inputs)
-                .map(|()| inputs)
-                .map_err(|e| CsvError(format!("sample {k}: {e}")))
+    let inputs: Vec<Inputs> = (0..time.len())
+        .map(|k| Inputs {
+            road_height: road_height[k],
+            road_velocity: road_velocity.map_or(0.0, |v| v[k]),
+            actuator_force: actuator_force.map_or(0.0, |v| v[k]),
         })
-        .collect::<Result<_, _>>()?;
+        .collect();
+    if let Some((k, e)) = crate::model::first_refused_input(&inputs) {
+        return Err(CsvError(format!("sample {k}: {e}")));
+    }
     Ok(InputSeries {
         time: time.to_vec(),
         inputs,

@@ -8,7 +8,7 @@ use std::time::Instant;
 use numpy::{Complex64, PyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyDict, PyList, PySlice};
 use qcar::model::{Outputs, Params};
 use qcar::road::{RoadEvent, RoadSpec};
 use qcar::spectral::report::{analyse, check_finite, Analysis};
@@ -16,7 +16,8 @@ use qcar::spectral::{estimates, Welch, WelchSettings};
 use qcar::timeseries::{self, Sampling};
 
 use crate::convert::{
-    array_out, is_path, json_to_py, maybe_out, params_of, path_of, value_error, values, ArrayIn,
+    array_out, is_path, json_to_py, maybe_out, outputs_table, params_of, path_of, value_error,
+    values, ArrayIn,
 };
 
 /// Adds the API's functions to the module.
@@ -59,17 +60,14 @@ pub fn simulate<'py>(
     let trajectory = py
         .detach(|| qcar::model::simulate(&params, &series))
         .map_err(value_error)?;
-    let n = trajectory.outputs.len();
-    let mut columns = vec![Vec::with_capacity(n); Outputs::NAMES.len()];
-    for o in &trajectory.outputs {
-        for (column, v) in columns.iter_mut().zip(o.values()) {
-            column.push(v);
-        }
-    }
+    // The trajectory's memory as it is, one (samples, 12) table; each output a column of it
+    // (a strided view): no copy, no transposition.
+    let table = outputs_table(py, trajectory.outputs)?;
     let out = PyDict::new(py);
     out.set_item("time", array_out(py, trajectory.time))?;
-    for (name, column) in Outputs::NAMES.iter().zip(columns) {
-        out.set_item(*name, array_out(py, column))?;
+    let all = PySlice::full(py);
+    for (i, name) in Outputs::NAMES.iter().enumerate() {
+        out.set_item(*name, table.get_item((&all, i))?)?;
     }
     Ok(out)
 }

@@ -5,11 +5,11 @@
 use std::borrow::Cow;
 use std::path::PathBuf;
 
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike1};
+use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyString};
-use qcar::model::Params;
+use qcar::model::{Outputs, Params};
 use serde_json::{Map, Number, Value};
 
 /// A 1-D float64 array argument: a numpy float64 array is borrowed as it is, anything else
@@ -27,6 +27,29 @@ pub fn values<'a>(array: &'a ArrayIn<'_>) -> Cow<'a, [f64]> {
 /// A numpy array that owns `v` (no copy).
 pub fn array_out(py: Python<'_>, v: Vec<f64>) -> Bound<'_, PyArray1<f64>> {
     PyArray1::from_vec(py, v)
+}
+
+/// The rows of a trajectory as one (samples, 12) float64 array in [`Outputs::NAMES`] column
+/// order, taking over the rows' memory (no copy).
+pub fn outputs_table(py: Python<'_>, rows: Vec<Outputs>) -> PyResult<Bound<'_, PyArray2<f64>>> {
+    const COLUMNS: usize = Outputs::NAMES.len();
+    const _: () = assert!(
+        std::mem::size_of::<Outputs>() == COLUMNS * std::mem::size_of::<f64>()
+            && std::mem::align_of::<Outputs>() == std::mem::align_of::<f64>()
+    );
+    let samples = rows.len();
+    let mut rows = std::mem::ManuallyDrop::new(rows);
+    // SAFETY: `Outputs` is `repr(C)` of twelve f64 (size and alignment asserted above), so `n`
+    // rows of capacity `c` are the same allocation, with the same alignment, as 12 n f64 of
+    // capacity 12 c; `rows` is not used or dropped after this.
+    let flat = unsafe {
+        Vec::from_raw_parts(
+            rows.as_mut_ptr().cast::<f64>(),
+            samples * COLUMNS,
+            rows.capacity() * COLUMNS,
+        )
+    };
+    PyArray1::from_vec(py, flat).reshape([samples, COLUMNS])
 }
 
 /// Per-bin values with undefined ones (`None`) as NaN, as a numpy array.

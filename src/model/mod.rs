@@ -12,7 +12,7 @@ pub mod stiffness;
 pub use equilibrium::static_equilibrium;
 pub use forces::{Equilibrium, Evaluation, Inputs, State};
 pub use params::{wear_factors, Correction, Params, TanhMode, KNEE_VELOCITY};
-pub use simulation::{simulate, InputSeries, Model, Outputs, Trajectory};
+pub use simulation::{first_refused_input, simulate, InputSeries, Model, Outputs, Trajectory};
 
 /// Why the model refused a request. Values, never panics; the FMI layers log the message and
 /// return an error status.

@@ -13,8 +13,11 @@ use super::stiffness::check_stiffness;
 use super::ModelError;
 use crate::variables::{input_value, input_variable, Input};
 
-/// Every output of model.md at one instant (SI units).
+/// Every output of model.md at one instant (SI units). `repr(C)`: twelve `f64` in
+/// [`Outputs::NAMES`] order, so that a trajectory's rows are one row-major (samples, 12) table
+/// (the Python module hands that memory to numpy as it is).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct Outputs {
     pub body_accel: f64,
     pub wheel_accel: f64,
@@ -504,6 +507,20 @@ impl SeriesScan {
 
 /// The inputs' declared ranges, read from the variable table once per series so that a sample's
 /// test is a few comparisons; a refused sample gets [`check_inputs`]'s message.
+/// The first of `inputs` that [`check_inputs`] refuses, with its message: one branch-free pass
+/// over all of them, the messages only when one fails (a caller's own series, checked before it
+/// is simulated).
+pub fn first_refused_input(inputs: &[Inputs]) -> Option<(usize, String)> {
+    let ranges = InputRanges::from_table();
+    if inputs.iter().fold(true, |all, u| all & ranges.admit(u)) {
+        return None;
+    }
+    inputs
+        .iter()
+        .enumerate()
+        .find_map(|(k, u)| crate::variables::check_inputs(u).err().map(|e| (k, e)))
+}
+
 struct InputRanges {
     low: [f64; 3],
     high: [f64; 3],
