@@ -156,6 +156,28 @@ def diagnose(
     Runs without the GIL.
     """
 
+def sweep_runs(
+    params: Params,
+    names: Sequence[str],
+    values: ArrayLike,
+    time: ArrayLike,
+    road_height: ArrayLike,
+    road_velocity: ArrayLike | None = None,
+    actuator_force: ArrayLike | None = None,
+    outputs: Sequence[str] = (),
+) -> dict[str, Any]:
+    """The fleet engine of scripts/sweep.py: one run per row of `values` (2-D, one column per name
+    of `names`), each `params` with that row's values set, over the same road, then the ride
+    metrics of `qcar metrics`.
+
+    Returns "status", "message", "comfort" (lists of str, one per run), "samples" (int64 array),
+    one float64 array per metric (weighted_rms_body_accel, vdv, crest_factor, rms_susp_travel,
+    rms_dynamic_tire_load, relative_dynamic_tire_load, lift_off_share, body_mode_hz,
+    wheel_hop_hz, body_damping_ratio, wheel_hop_damping_ratio; NaN without a result or for an
+    overdamped mode), "model_seconds", "metrics_seconds", and a (runs, samples) array per name of
+    `outputs`. A refused parameter value fails its run alone. Runs without the GIL.
+    """
+
 def run_metrics(
     params: Mapping[str, Union[float, int, bool]],
     time: Sequence[float],

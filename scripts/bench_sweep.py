@@ -1,135 +1,154 @@
 #!/usr/bin/env python3
-"""Benchmark of the service-life sweep on Dask, for both engines of scripts/sweep.py: runs per
-second of the FMU engine (fmpy + `qcar metrics`) and of the native engine (the `qcar` module, in
-process) on the same runs, each on a LocalCluster of 1 and of 2 workers, the speed-up 2 workers /
-1 worker, the native engine's speed-up over the FMU engine, and the share of the native engine's
-task time spent in the model itself (the simulation). Not a test: the numbers depend on what else
-the machine is doing.
+"""Benchmark of the service-life sweep (scripts/sweep.py) on a Dask LocalCluster, as a user who
+sizes a study would measure it: whole sweep.py processes, each engine at two fleet sizes.
 
-A serial loop over the same task function in the benchmark's own process is the baseline
-(Dask's overhead is the difference to 1 worker). Each cluster is warmed up first (fmpy or the
-module imported, the FMU unpacked, the road made on every worker, not timed), then the clock runs
-from the first submit to the last result.
+- Each engine (`--engine fmu`: the FMU in fmpy and `qcar metrics`; `--engine native`: the `qcar`
+  module's fleet engine) runs a small and a large fleet of 5 mileages (20.48 s at 100 Hz on a
+  class C road at 20 m/s) on 2 workers: the FMU engine 8 and 88 vehicles (40 and 440 runs), the
+  native engine ten times more (440 and 4 440 runs: 440 of its runs take well under a second,
+  too short a difference to time). The rate at scale is the extra runs over the extra time, so
+  start-up (Python, Dask, the cluster) cancels out; the whole-process times are printed too.
+- The split of the native engine's time per run, from the large sweep's run records and its
+  phases: the model (the simulation), the metrics, the road synthesis, the conversions (arrays in
+  and out, the records), and what is left to Dask and the client (scheduling, transfers, storing
+  the records), with the model's own limit on the workers (workers / model time per run).
+- A fleet sweep of --fleet vehicles (default 2000, 10 000 runs) with the native engine, as one
+  whole process, and --sample of its runs (default 12) redone by the FMU engine: every metric
+  within 1e-9 relative.
 
-    python scripts/bench_sweep.py [--runs 48] [--duration 20.48] [--repeats 1] [--engine fmu --engine native]
+Not a test: the numbers depend on what else the machine is doing.
+
+    python scripts/bench_sweep.py [--small 8] [--large 88] [--native-scale 10] [--fleet 2000] [--sample 12]
+                                  [--engine fmu|native]
 """
 
 import argparse
-import logging
+import glob
+import json
+import math
 import os
+import re
+import subprocess
 import sys
+import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import fmu_runner  # noqa: E402
 import sweep  # noqa: E402
 
-
-def warm_up(task):
-    """The engine loaded and the road made on a worker (each once per process)."""
-    if task["engine"] == "native":
-        import qcar  # noqa: F401
-    else:
-        fmu_runner._unpacked(task["fmu"])
-    sweep.scenario_road(task["qcar"], task["inputs"]["road"])
-    return os.getpid()
+SWEEP = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sweep.py")
+MILEAGES = ["--max-km", "200000", "--step-km", "50000"]  # 0, 50 000, ..., 200 000: 5 mileages
+COMMON = ["--scenario", "C:20", "--duration", "20.48", "--rate", "100", "--workers", "2", "--no-progress"]
 
 
-def cpu_seconds():
-    """CPU time of a worker process and its finished children (the qcar calls)."""
-    t = os.times()
-    return t.user + t.system + t.children_user + t.children_system
+def run_sweep(out, vehicles, engine):
+    """One whole sweep.py process: (wall seconds, its phases {name: seconds})."""
+    cmd = [sys.executable, SWEEP, "--out", out, "--vehicles", str(vehicles), "--engine", engine,
+           *MILEAGES, *COMMON]
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        sys.exit(f"bench_sweep.py: {' '.join(cmd)} failed:\n{proc.stderr.strip()}")
+    line = next(x for x in proc.stdout.splitlines() if x.startswith("sweep.py: phases: "))
+    phases = {name: float(s) for name, s in re.findall(r"(\w+) ([0-9.]+) s", line)}
+    return wall, phases
 
 
-def tasks_for(runs, duration, engine):
-    """`runs` tasks of a sweep over 4 mileages and one class C road at 20 m/s."""
-    vehicles = max(1, -(-runs // 4))
-    args = sweep.parse_args(["--vehicles", str(vehicles), "--max-km", "300000", "--step-km", "100000",
-                             "--scenario", "C:20", "--duration", repr(duration), "--no-progress"])
-    plan = sweep.build_plan(args, sweep.load_base_params(args))[:runs]
-    return [{"run_id": run["run_id"], "inputs": sweep.run_inputs(run), "fmu": args.fmu, "qcar": args.qcar,
-             "engine": engine, "crash_marker": None} for run in plan]
+def records_of(out):
+    return [json.load(open(p)) for p in glob.glob(os.path.join(out, "runs", "*.json"))]
 
 
-def check(records, count):
-    bad = [r for r in records if r["status"] != "ok"]
-    if bad or len(records) != count:
-        sys.exit(f"bench_sweep.py: {len(bad)} runs failed ({bad[0]['message'] if bad else 'missing runs'})")
-
-
-def measure(workers, tasks, repeat):
-    """Rates (runs/s), worker CPU per run and the records of each repeat."""
-    from dask.distributed import Client, LocalCluster
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
-        client.run(warm_up, tasks[0])
-        rates, cpu_per_run, records = [], [], []
-        for r in range(repeat):
-            # Fresh keys per repeat, so Dask does not hand back the previous results.
-            batch = [{**t, "run_id": f"{t['run_id']}-r{r}"} for t in tasks]
-            done = []
-            cpu_before = sum(client.run(cpu_seconds).values())
-            start = time.perf_counter()
-            sweep.run_tasks(client, batch, done.append, progress=False)
-            elapsed = time.perf_counter() - start
-            cpu_per_run.append((sum(client.run(cpu_seconds).values()) - cpu_before) / len(batch))
-            check(done, len(batch))
-            rates.append(len(batch) / elapsed)
-            records += done
-        return rates, cpu_per_run, records
+def split(records, phases, workers=2):
+    """ms per run of each part of the native engine's time, and the model's limit [runs/s]."""
+    n = len(records)
+    part = {name: 1000 * sum(r.get(key, 0.0) for r in records) / n
+            for name, key in (("model", "model_seconds"), ("metrics", "metrics_seconds"),
+                              ("road synthesis", "road_seconds"), ("conversions", "conversion_seconds"))}
+    task = 1000 * sum(r["seconds"] for r in records) / n
+    part["rest of the task"] = task - sum(part.values())
+    # What the workers' time in the runs phase holds beyond the tasks: Dask and the client.
+    part["Dask and the client"] = max(0.0, 1000 * phases["runs"] * workers / n - task)
+    return part, workers / (part["model"] / 1000)
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--runs", type=int, default=48, help="runs per measurement (default 48)")
-    parser.add_argument("--duration", type=float, default=20.48, help="record length [s] (default 20.48, at 100 Hz)")
-    parser.add_argument("--repeats", type=int, default=1, help="measurements per worker count (default 1)")
+    parser.add_argument("--small", type=int, default=8, help="vehicles of the FMU engine's small fleet (default 8)")
+    parser.add_argument("--large", type=int, default=88, help="vehicles of its large fleet (default 88)")
+    parser.add_argument("--native-scale", type=int, default=10,
+                        help="the native engine's fleets are this many times larger (default 10)")
+    parser.add_argument("--fleet", type=int, default=2000, help="vehicles of the fleet sweep (default 2000; 0: none)")
+    parser.add_argument("--sample", type=int, default=12, help="runs of the fleet sweep redone by the FMU engine")
     parser.add_argument("--engine", action="append", choices=["fmu", "native"],
-                        help="engine(s) to measure, repeatable (default both)")
+                        help="engine(s) measured at two fleet sizes, repeatable (default both)")
     args = parser.parse_args()
-    if args.runs < 2 or args.repeats < 1 or args.duration <= 0:
-        sys.exit("bench_sweep.py: error: need --runs >= 2, --repeats >= 1 and a positive --duration")
+    if not 1 <= args.small < args.large or args.fleet < 0 or args.sample < 0 or args.native_scale < 1:
+        sys.exit("bench_sweep.py: error: need 1 <= --small < --large, --fleet >= 0, --sample >= 0, "
+                 "--native-scale >= 1")
     engines = args.engine or ["fmu", "native"]
-    print(f"bench_sweep.py: {args.runs} runs of {args.duration:g} s at 100 Hz (class C road at 20 m/s), "
-          f"engines {', '.join(engines)}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} "
-          "before the start", flush=True)
-    best = {}
-    for engine in engines:
-        try:
-            tasks = tasks_for(args.runs, args.duration, engine)
+    mileages = 5
+    print(f"bench_sweep.py: whole sweep.py processes, 2 workers, {mileages} mileages, C:20, 20.48 s at "
+          f"100 Hz; {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} before the start", flush=True)
+    rate = {}
+    with tempfile.TemporaryDirectory(prefix="qcar-bench-sweep-") as tmp:
+        for engine in engines:
+            scale = args.native_scale if engine == "native" else 1
+            sizes = (args.small * scale, args.large * scale)
+            (small_s, _), (large_s, phases) = (run_sweep(os.path.join(tmp, f"{engine}-{v}"), v, engine)
+                                               for v in sizes)
+            runs = [v * mileages for v in sizes]
+            rate[engine] = (runs[1] - runs[0]) / (large_s - small_s)
+            print(f"  {engine}: {runs[0]} runs in {small_s:.2f} s, {runs[1]} runs in {large_s:.2f} s (whole "
+                  f"processes; {runs[1] / large_s:.0f} runs/s); at scale {rate[engine]:.0f} runs/s "
+                  f"(the {runs[1] - runs[0]} extra runs over the extra time)", flush=True)
+            print(f"  {engine}: phases of the {runs[1]}-run sweep: "
+                  + ", ".join(f"{k} {v:.2f} s" for k, v in phases.items()), flush=True)
             if engine == "native":
-                sweep.native_module_path()
-        except sweep.UsageError as e:
-            sys.exit(f"bench_sweep.py: error: {e}")
-        # Baseline without Dask: the same task function in this process, one run after another.
-        warm_up(tasks[0])
-        start = time.perf_counter()
-        serial_records = [sweep.simulate_run(task) for task in tasks]
-        serial = len(tasks) / (time.perf_counter() - start)
-        check(serial_records, len(tasks))
-        print(f"  {engine}: no Dask (this process, serial): {serial:.2f} runs/s", flush=True)
-        # CPU per run stays put when other processes slow the runs down; runs/s does not.
-        for workers in (1, 2):
-            rates, cpu, records = measure(workers, tasks, args.repeats)
-            best[engine, workers] = max(rates)
-            # A measurement of well under a second is mostly Dask's fixed latencies: shown, so
-            # that a 2-worker figure of fast runs is read with its length.
-            line = (f"  {engine}: {workers} worker(s): " + ", ".join(f"{r:.2f}" for r in rates)
-                    + " runs/s (" + ", ".join(f"{len(tasks) / r:.2f}" for r in rates) + " s)"
-                    + "; worker CPU per run " + ", ".join(f"{c * 1000:.1f}" for c in cpu) + " ms")
-            if engine == "native":
-                model = sum(r["model_seconds"] for r in records)
-                task = sum(r["seconds"] for r in records)
-                line += f"; model {1000 * model / len(records):.2f} ms of {1000 * task / len(records):.2f} ms " \
-                        f"per task ({model / task:.0%})"
-            print(line, flush=True)
-        print(f"  {engine}: speed-up 2 workers / 1 worker {best[engine, 2] / best[engine, 1]:.2f}, "
-              f"scaling efficiency rate2 / (2 rate1) = {best[engine, 2] / (2 * best[engine, 1]):.2f}",
-              flush=True)
-    if len(engines) == 2:
-        for workers in (1, 2):
-            print(f"  native / fmu, {workers} worker(s): {best['native', workers] / best['fmu', workers]:.1f} x")
+                part, limit = split(records_of(os.path.join(tmp, f"{engine}-{sizes[1]}")), phases)
+                total = sum(part.values())
+                print("  native: per run " + ", ".join(f"{k} {v:.3f} ms ({v / total:.0%})" for k, v in part.items())
+                      + f"; the model's limit on 2 workers {limit:.0f} runs/s, reached "
+                      f"{rate[engine] / limit:.0%}", flush=True)
+        if len(rate) == 2:
+            print(f"  native / fmu at scale: {rate['native'] / rate['fmu']:.1f} x", flush=True)
+        if args.fleet:
+            fleet(tmp, args.fleet, args.sample, mileages)
     print(f"  load average after: {os.getloadavg()[0]:.2f} (the machine is shared: numbers are noisy)")
+
+
+def fleet(tmp, vehicles, sample, mileages):
+    """The big native sweep, whole process, and a sample of its runs redone by the FMU engine."""
+    out = os.path.join(tmp, "fleet")
+    wall, phases = run_sweep(out, vehicles, "native")
+    runs = vehicles * mileages
+    print(f"  fleet: {runs} runs ({vehicles} vehicles x {mileages} mileages, native) in {wall:.2f} s, whole "
+          "process; phases " + ", ".join(f"{k} {v:.2f} s" for k, v in phases.items()), flush=True)
+    if not sample:
+        return
+    argv = ["--out", out, "--vehicles", str(vehicles), *MILEAGES, *COMMON]
+    opts = sweep.parse_args(argv)
+    base = sweep.load_base_params(opts)
+    plan = sweep.build_plan(opts, base)
+    picked = [plan[round(i * (len(plan) - 1) / max(1, sample - 1))] for i in range(sample)]
+    worst = 0.0
+    for run in picked:
+        fmu = sweep.simulate_batch(sweep.make_batch([run], base, "fmu", opts.fmu, opts.qcar))[0]
+        native = json.load(open(sweep.result_path(out, run["run_id"])))
+        if fmu["status"] != native["status"]:
+            sys.exit(f"bench_sweep.py: {run['run_id']}: fmu {fmu['status']}, native {native['status']}")
+        for name, a in fmu["metrics"].items():
+            b = native["metrics"][name]
+            if a is None or b is None:
+                if (a is None) != (b is None):
+                    sys.exit(f"bench_sweep.py: {run['run_id']} {name}: fmu {a}, native {b}")
+                continue
+            worst = max(worst, abs(b - a) / max(abs(a), 1e-300) if a != b else 0.0)
+    verdict = "within 1e-9" if worst <= 1e-9 else "NOT within 1e-9"
+    print(f"  fleet: {sample} runs redone by the FMU engine: largest relative difference of a metric "
+          f"{worst:.1e} ({verdict})", flush=True)
+    if not math.isfinite(worst) or worst > 1e-9:
+        sys.exit(1)
 
 
 if __name__ == "__main__":

@@ -59,8 +59,10 @@ def _unpacked(fmu_path):
     return _EXTRACTED[fmu_path]
 
 
-def run_fmu(road, params, outputs=OUTPUTS, fmu_path=FMU, instance_name="qcar"):
-    """One Co-Simulation run of the FMI 3 FMU over `road` (structured array as `read_road`).
+def run_fmu(road, params, outputs=OUTPUTS, fmu_path=FMU, instance_name="qcar", actuator_force=None):
+    """One Co-Simulation run of the FMI 3 FMU over `road` (structured array as `read_road`, or a
+    mapping of the same arrays), with `actuator_force` (one value per road sample, held as the
+    road) as the actuator input when given.
 
     Returns `(rows, failure, messages)`: `rows` is an (n, len(outputs)) array, one row per road
     sample up to the last good step (row 0 is the initial state); `failure` is None or
@@ -82,22 +84,28 @@ def run_fmu(road, params, outputs=OUTPUTS, fmu_path=FMU, instance_name="qcar"):
             v = var[name]
             {"Float64": fmu.setFloat64, "Int32": fmu.setInt32, "Boolean": fmu.setBoolean}[v.type](
                 [v.valueReference], [bool(value) if v.type == "Boolean" else value])
-        inputs = [var[n].valueReference for n in ("road_height", "road_velocity")]
+        columns = [road["road_height"], road["road_velocity"]]
+        names = ["road_height", "road_velocity"]
+        if actuator_force is not None:
+            columns.append(np.asarray(actuator_force, dtype=float))
+            names.append("actuator_force")
+        inputs = [var[n].valueReference for n in names]
         output_refs = [var[n].valueReference for n in outputs]
-        rows = np.empty((len(road), len(outputs)))
+        count = len(road["time"])
+        rows = np.empty((count, len(outputs)))
         fmu.enterInitializationMode(startTime=0.0)
-        fmu.setFloat64(inputs, [road["road_height"][0], road["road_velocity"][0]])
+        fmu.setFloat64(inputs, [float(c[0]) for c in columns])
         try:
             fmu.exitInitializationMode()
         except Exception:  # no static equilibrium: the FMU's log says why
             return rows[:0], {"time_s": 0.0, "message": messages[-1] if messages else
                               "fmi3ExitInitializationMode failed"}, messages
         rows[0] = fmu.getFloat64(output_refs)
-        n = len(road)
+        n = count
         failure = None
-        for k in range(len(road) - 1):
+        for k in range(count - 1):
             t, h = road["time"][k], road["time"][k + 1] - road["time"][k]
-            fmu.setFloat64(inputs, [road["road_height"][k], road["road_velocity"][k]])
+            fmu.setFloat64(inputs, [float(c[k]) for c in columns])
             try:
                 fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
             except Exception:  # the FMU's error status; its logged message says why

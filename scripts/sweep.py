@@ -14,12 +14,14 @@ or uniform on [1 - spread, 1 + spread]. The three elements are drawn independent
 whose rate would take a factor to 0 or below before --max-km is simulated up to there and its
 later runs are recorded as `worn_out`.
 
-Two engines run each vehicle. `--engine fmu` (default): the FMU, stepped by fmpy, then `qcar metrics`
-on the run's CSV. `--engine native`: the Python module `qcar` (python/, built with maturin), the same
-Rust simulator and ride metrics in the worker's process, without the FMU's per-step calls, the CSV
-or the subprocess; the results are the same to rounding (tests/python/test_sweep.py holds them to
-1e-9). Each run's ride metrics come from the project's Rust numerics. Results: one JSON
-file per run under OUT/runs (written as each run finishes, atomically, so --resume skips it;
+Two engines run each vehicle. `--engine native` (default): the fleet engine of the Python module
+`qcar` (python/, built with maturin), the Rust simulator and ride metrics in the worker's process,
+a batch of runs of one road per call with the metrics back as arrays, without the FMU's per-step
+calls, a CSV or a subprocess. `--engine fmu`: the FMU, stepped by fmpy, then `qcar metrics` on the
+run's CSV, to check the FMU; the results are the same to rounding (tests/python/test_sweep.py holds
+them and the runs' time series to 1e-9). Each run's ride metrics come from the project's Rust
+numerics. Results: one JSON
+file per run under OUT/runs (written as each batch finishes, atomically, so --resume skips it;
 a run made by another build of the FMU or qcar, told by their sha256, is redone),
 then OUT/results.csv (and .parquet if pyarrow is there), percentiles.csv (10/50/90 % across the
 fleet per scenario and mileage), crossings.csv (mileage at which the median and the worst 10 %
@@ -28,7 +30,7 @@ cross each limit), plots (OUT/plots/<scenario>.png) and summary.md.
     python scripts/sweep.py --vehicles 20 --max-km 300000 --step-km 25000 --scenario A:30 --scenario C:20
     python scripts/sweep.py ... --scheduler tcp://host:8786     # an existing Dask cluster
     python scripts/sweep.py ... --resume                        # continue an interrupted sweep
-    python scripts/sweep.py ... --engine native                 # the in-process Rust engine
+    python scripts/sweep.py ... --engine fmu                    # the FMU in fmpy, run by run
 """
 
 import argparse
@@ -173,84 +175,125 @@ def run_inputs(run):
     return {"schema": SCHEMA, "road": run["road"], "params": run["params"]}
 
 
-# ------------------------------------------------------------------------------- one run (task)
+# ------------------------------------------------------------------------------ one batch (task)
 
-def simulate_run(task):
-    """One run, on a Dask worker: the FMU over the road, then `qcar metrics` on the result.
-    Returns the result record (status ok, diverged, failed or worn_out); never raises for what the
-    model does, only for a broken installation."""
-    if task.get("crash_marker"):
-        _crash_once(task["crash_marker"])
+# The per-run metrics of a record, from `qcar metrics` (the mode lists split by mode name).
+RECORD_METRICS = LIMITABLE + ["crest_factor", "body_mode_hz", "wheel_hop_hz", "body_damping_ratio",
+                              "wheel_hop_damping_ratio"]
+# The parameters a sweep's runs do not share: a vehicle's wear factors at a mileage.
+WEAR_NAMES = ("degradation.k1", "degradation.k2", "degradation.k3")
+
+
+def make_batch(runs, base_params, engine, fmu, qcar, crash_marker=None):
+    """A Dask task of `runs` (plan entries of one scenario): the road's spec and the base
+    parameters once, then per run its id and its wear factors k1..k3, the only parameters a
+    sweep's runs do not share. (A batch may also hold `actuator_force`, an actuator command on the
+    road's samples that both engines apply; the sweep itself has none.)"""
+    return {"engine": engine, "road": runs[0]["road"], "params": base_params, "names": list(WEAR_NAMES),
+            "runs": [(run["run_id"], [float(k) for k in run["k"]]) for run in runs],
+            "fmu": fmu, "qcar": qcar, "crash_marker": crash_marker}
+
+
+
+def simulate_batch(batch):
+    """One Dask task: every run of `batch` (make_batch) over the scenario's road, by its engine.
+    Returns one record per run (status ok, diverged, failed or worn_out, the metrics, where the
+    time went); never raises for what the model does, only for a broken installation. The
+    client adds each record's inputs and tools."""
+    if batch.get("crash_marker"):
+        _crash_once(batch["crash_marker"])
     start = time.perf_counter()
-    record = {"run_id": task["run_id"], "inputs": task["inputs"], "worker": socket.gethostname() + f":{os.getpid()}"}
-    k = [task["inputs"]["params"][f"degradation.k{i}"] for i in (1, 2, 3)]
-    worn = [f"k{i + 1} = {v:.4g}" for i, v in enumerate(k) if v <= 0.0]
-    if worn:
-        record.update(status="worn_out", message=f"{', '.join(worn)} <= 0: the element has no stiffness "
-                      "or damping left at this wear rate; not simulated", metrics={})
-        return _finish(record, start)
-    road = scenario_road(task["qcar"], task["inputs"]["road"])
-    if task.get("engine", "fmu") == "native":
-        return _run_native(task, record, road, start)
+    worker = socket.gethostname() + f":{os.getpid()}"
+    road, road_seconds = scenario_road(batch["engine"], batch["qcar"], batch["road"])
+    records, todo = [], []
+    for run_id, values in batch["runs"]:
+        worn = [f"{name.rsplit('.', 1)[1]} = {v:.4g}" for name, v in zip(batch["names"], values)
+                if name in WEAR_NAMES and v <= 0.0]
+        record = {"run_id": run_id, "worker": worker}
+        if worn:
+            record.update(status="worn_out", message=f"{', '.join(worn)} <= 0: the element has no stiffness "
+                          "or damping left at this wear rate; not simulated", metrics={}, seconds=0.0)
+        else:
+            todo.append((record, values))
+        records.append(record)
+    if todo and batch["engine"] == "native":
+        _run_native(batch, road, todo)
+    else:
+        for record, values in todo:
+            params = {**batch["params"], **dict(zip(batch["names"], values))}
+            _run_fmu(batch, road, params, record)
+    # Each record's share of the task: the road, if this task made it, and what no run measured.
+    measured = sum(r["seconds"] for r in records)
+    spare = max(0.0, time.perf_counter() - start - road_seconds - measured) / len(records)
+    for r in records:
+        r["road_seconds"] = road_seconds / len(records)
+        r["seconds"] = round(r["seconds"] + spare + r["road_seconds"], 6)
+    return records
+
+
+def _run_fmu(batch, road, params, record):
+    """One run through the FMU engine: the FMU over the road in fmpy, then `qcar metrics` on the
+    run's CSV."""
+    start = time.perf_counter()
     outputs = ["body_accel", "susp_travel", "tire_force"]
-    rows, failure, _ = fmu_runner.run_fmu(road, task["inputs"]["params"], outputs=outputs,
-                                          fmu_path=task["fmu"], instance_name=task["run_id"])
+    rows, failure, _ = fmu_runner.run_fmu(road, params, outputs=outputs, fmu_path=batch["fmu"],
+                                          instance_name=record["run_id"],
+                                          actuator_force=batch.get("actuator_force"))
     if failure is not None:
         status = "failed" if len(rows) == 0 else "diverged"
         record.update(status=status, message=f"t = {failure['time_s']:.3f} s: {failure['message']}",
                       samples=len(rows), metrics={})
-        return _finish(record, start)
+        record["seconds"] = time.perf_counter() - start
+        return
     with tempfile.TemporaryDirectory(prefix="qcar-sweep-") as tmp:
         run_csv = os.path.join(tmp, "run.csv")
         params_json = os.path.join(tmp, "params.json")
         fmu_runner.write_run_csv(run_csv, road["time"], dict(zip(outputs, rows.T)))
         with open(params_json, "w") as f:
-            json.dump(task["inputs"]["params"], f)
-        proc = subprocess.run([task["qcar"], "metrics", run_csv, "--params", params_json],
+            json.dump(params, f)
+        proc = subprocess.run([batch["qcar"], "metrics", run_csv, "--params", params_json],
                               capture_output=True, text=True)
     if proc.returncode != 0:
         record.update(status="failed", message="qcar metrics: " + proc.stderr.strip().splitlines()[-1]
                       if proc.stderr.strip() else f"qcar metrics exit {proc.returncode}", metrics={})
-        return _finish(record, start)
-    return _record_metrics(record, json.loads(proc.stdout), len(rows), start)
+    else:
+        raw = json.loads(proc.stdout)
+        metrics = {name: raw[name] for name in LIMITABLE + ["crest_factor"]}
+        # The modes by name; an overdamped mode drops out of qcar's list: then it has none.
+        modes = dict(zip(raw["mode_names"], zip(raw["mode_frequencies_hz"], raw["mode_damping_ratios"])))
+        body, wheel = modes.get("body", (None, None)), modes.get("wheel hop", (None, None))
+        metrics.update(body_mode_hz=body[0], body_damping_ratio=body[1], wheel_hop_hz=wheel[0],
+                       wheel_hop_damping_ratio=wheel[1])
+        record.update(status="ok", message="", samples=len(rows), metrics=metrics, comfort=raw["comfort"])
+    record["seconds"] = time.perf_counter() - start
 
 
-def _run_native(task, record, road, start):
-    """The run through the `qcar` module: the same core and metrics in this process."""
+def _run_native(batch, road, todo):
+    """The runs through the `qcar` module's fleet engine: one call for the whole batch, the same
+    core and metrics as the FMU engine in this process, the metrics back as arrays."""
     import qcar as native  # the extension module (python/), not this folder's files
-    result = native.run_metrics(task["inputs"]["params"], *_road_columns(task["inputs"]["road"], road))
-    record["model_seconds"] = result["model_seconds"]
-    if result["status"] != "ok":
-        record.update(status=result["status"], message=result["message"], samples=result["samples"],
-                      metrics={})
-        return _finish(record, start)
-    return _record_metrics(record, result["metrics"], result["samples"], start)
-
-
-_ROAD_COLUMNS = {}
-
-
-def _road_columns(spec, road):
-    """The road's time, height and velocity as the lists the module takes, converted once per
-    process and road (every run of a scenario has the same road)."""
-    key = json.dumps(spec, sort_keys=True)
-    if key not in _ROAD_COLUMNS:
-        _ROAD_COLUMNS[key] = tuple(road[c].tolist() for c in ("time", "road_height", "road_velocity"))
-    return _ROAD_COLUMNS[key]
-
-
-def _record_metrics(record, raw, samples, start):
-    """The record of a run that has metrics (`raw`: the JSON of `qcar metrics`)."""
-    metrics = {name: raw[name] for name in LIMITABLE}
-    metrics["crest_factor"] = raw["crest_factor"]
-    freqs, zetas = raw["mode_frequencies_hz"], raw["mode_damping_ratios"]
-    # An overdamped mode drops out of qcar's list: then the frequency is not a number.
-    metrics["body_mode_hz"] = freqs[0] if len(freqs) > 0 else None
-    metrics["wheel_hop_hz"] = freqs[1] if len(freqs) > 1 else None
-    metrics["body_damping_ratio"] = zetas[0] if len(zetas) > 0 else None
-    metrics["wheel_hop_damping_ratio"] = zetas[1] if len(zetas) > 1 else None
-    record.update(status="ok", message="", samples=samples, metrics=metrics, comfort=raw["comfort"])
-    return _finish(record, start)
+    start = time.perf_counter()
+    values = np.array([v for _, v in todo], dtype=float).reshape(len(todo), len(batch["names"]))
+    res = native.sweep_runs(batch["params"], batch["names"], values, road["time"], road["road_height"],
+                            road["road_velocity"], batch.get("actuator_force"))
+    columns = {name: res[name].tolist() for name in RECORD_METRICS}
+    model, metric_time = res["model_seconds"].tolist(), res["metrics_seconds"].tolist()
+    samples = res["samples"].tolist()
+    for i, (record, _) in enumerate(todo):
+        record.update(status=res["status"][i], message=res["message"][i], samples=samples[i],
+                      model_seconds=model[i], metrics_seconds=metric_time[i])
+        if record["status"] == "ok":
+            # NaN (an overdamped mode) is None in the record, as the FMU engine's missing mode.
+            record["metrics"] = {name: (None if math.isnan(columns[name][i]) else columns[name][i])
+                                 for name in RECORD_METRICS}
+            record["comfort"] = res["comfort"][i]
+        else:
+            record["metrics"] = {}
+    # The call's time beyond the runs (conversions in and out, the records) shared among them.
+    conversions = max(0.0, time.perf_counter() - start - sum(model) - sum(metric_time)) / len(todo)
+    for i, (record, _) in enumerate(todo):
+        record["conversion_seconds"] = conversions
+        record["seconds"] = model[i] + metric_time[i] + conversions
 
 
 _ROADS = {}
@@ -262,25 +305,30 @@ def road_command(qcar, road, out_path):
             "--seed", str(road["seed"]), "--out", out_path]
 
 
-def scenario_road(qcar, road):
-    """The scenario's road, made on the worker by `qcar road` (deterministic for its seed) once per
-    process: tasks carry a few numbers instead of the samples, so a fleet of thousands of runs
-    does not fill the scheduler's memory with copies of the same road, and a restarted worker
-    needs nothing from the dead one."""
-    key = json.dumps(road, sort_keys=True)
-    if key not in _ROADS:
+def scenario_road(engine, qcar, road):
+    """The scenario's road as arrays `time`, `road_height`, `road_velocity`, and the seconds spent
+    making it (0 when this process had it). Made on the worker once per process and scenario
+    (deterministic for its seed), so tasks carry a few numbers instead of the samples and a
+    restarted worker needs nothing from the dead one: by `qcar.road` in process for the native
+    engine, by a `qcar road` process for the FMU engine (the same samples: the CSV's numbers are
+    shortest round-trip)."""
+    key = (engine, json.dumps(road, sort_keys=True))
+    if key in _ROADS:
+        return _ROADS[key], 0.0
+    start = time.perf_counter()
+    if engine == "native":
+        import qcar as native
+        made = native.road(road["class"], road["speed_mps"], road["duration_s"], road["rate_hz"],
+                           seed=road["seed"])
+        _ROADS[key] = {name: made[name] for name in ("time", "road_height", "road_velocity")}
+    else:
         with tempfile.TemporaryDirectory(prefix="qcar-sweep-road-") as tmp:
             path = os.path.join(tmp, "road.csv")
             proc = subprocess.run(road_command(qcar, road, path), capture_output=True, text=True)
             if proc.returncode != 0:
                 raise RuntimeError(f"qcar road: {proc.stderr.strip()}")
             _ROADS[key] = fmu_runner.read_road(path)
-    return _ROADS[key]
-
-
-def _finish(record, start):
-    record["seconds"] = round(time.perf_counter() - start, 4)
-    return record
+    return _ROADS[key], time.perf_counter() - start
 
 
 def _crash_once(marker):
@@ -302,11 +350,12 @@ def result_path(out, run_id):
 
 
 def write_atomically(path, text):
+    """`text` in `path` through a temporary file and a rename: a reader, or a --resume after a
+    crash, sees the whole file or none. Not fsync'ed (a few ms a run at thousands of runs): a file
+    that a power cut left empty does not parse, and --resume redoes its run."""
     tmp = f"{path}.partial-{os.getpid()}"
     with open(tmp, "w") as f:
         f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
     os.replace(tmp, path)
 
 
@@ -347,7 +396,7 @@ def existing_result(out, run, tools=None):
         with open(path) as f:
             record = json.load(f)
     except (OSError, ValueError):
-        return None  # unreadable (cannot happen with atomic writes, but then just redo it)
+        return None  # unreadable (a file a power cut left empty): redo it
     if record.get("inputs") != run_inputs(run):
         raise UsageError(f"{path} was made with other settings (seed, parameters, road or record): "
                          "resume with the same options, or use another --out")
@@ -406,7 +455,10 @@ def aggregate(plan, records, kms, limits):
 
     percentile_rows, crossings = [], []
     for scenario in dict.fromkeys(r["scenario"] for r in rows):
-        by_km = {km: [r for r in rows if r["scenario"] == scenario and r["km"] == km] for km in kms}
+        by_km = {km: [] for km in kms}
+        for r in rows:
+            if r["scenario"] == scenario:
+                by_km[r["km"]].append(r)
         curves = {}
         for name in METRICS:
             curves[name] = {q: [] for q in PERCENTILES}
@@ -459,16 +511,23 @@ def plot(out, scenario, kms, percentile_rows, rows, limits):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
 
     names = list(METRICS)
+    by_vehicle = {}
+    for r in rows:
+        if r["scenario"] == scenario:
+            by_vehicle.setdefault(r["vehicle"], {n: [] for n in names})
+            for n in names:
+                by_vehicle[r["vehicle"]][n].append(r[n])
     fig, axes = plt.subplots(2, 4, figsize=(16, 7.5), sharex=True)
     km_axis = np.array(kms) / 1000.0
     for ax, name in zip(axes.flat, names):
         p = {q: np.array([e[f"p{q}"] for e in percentile_rows if e["scenario"] == scenario and e["metric"] == name])
              for q in PERCENTILES}
-        for v in sorted({r["vehicle"] for r in rows if r["scenario"] == scenario}):
-            ys = [r[name] for r in rows if r["scenario"] == scenario and r["vehicle"] == v]
-            ax.plot(km_axis, ys, color="0.75", lw=0.5, zorder=1)
+        # One collection of every vehicle's line: thousands of vehicles plot in one call.
+        ax.add_collection(LineCollection([np.column_stack([km_axis, by_vehicle[v][name]]) for v in by_vehicle],
+                                         colors="0.75", linewidths=0.5, zorder=1))
         band = np.isfinite(p[10]) & np.isfinite(p[90])
         ax.fill_between(km_axis, np.where(band, p[10], np.nan), np.where(band, p[90], np.nan),
                         color="tab:blue", alpha=0.25, label="10-90 %", zorder=2)
@@ -583,9 +642,10 @@ def parse_args(argv):
     parser.add_argument("--retries", type=int, default=2, help="Dask retries of a task that raised (default 2)")
     parser.add_argument("--resume", action="store_true", help="keep finished runs in OUT/runs and do only the rest")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.add_argument("--engine", choices=["fmu", "native"], default="fmu",
-                        help="fmu: the FMI 3 FMU in fmpy, then `qcar metrics` (default); native: the qcar "
-                             "Python module, the same Rust core and metrics in-process")
+    parser.add_argument("--engine", choices=["fmu", "native"], default="native",
+                        help="native: the qcar Python module's fleet engine, the Rust core and metrics "
+                             "in-process, runs in batches (default); fmu: the FMI 3 FMU in fmpy, then "
+                             "`qcar metrics`, run by run (to check the FMU)")
     parser.add_argument("--fmu", default=fmu_runner.FMU, help="the FMI 3 FMU (path as the workers see it)")
     parser.add_argument("--qcar", default=fmu_runner.QCAR, help="the qcar binary (path as the workers see it)")
     parser.add_argument("--inject-worker-crash", metavar="MARKER", help=argparse.SUPPRESS)
@@ -673,7 +733,7 @@ def connect(args):
     from dask.distributed import Client, LocalCluster
     if args.scheduler:
         client = Client(args.scheduler, timeout="20s")
-        # The workers unpickle simulate_run, which needs the shared runner module.
+        # The workers unpickle simulate_batch, which needs the shared runner module.
         client.upload_file(fmu_runner.__file__)
         return client, None, f"the cluster at {args.scheduler}"
     cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
@@ -682,35 +742,37 @@ def connect(args):
     return client, cluster, f"a LocalCluster of {args.workers} worker(s)"
 
 
-def simulate_batch(tasks):
-    """Several runs in one Dask task (the native engine: a run takes milliseconds, about what
-    Dask spends on a task)."""
-    return [simulate_run(task) for task in tasks]
+def batches(runs, base_params, args, workers):
+    """The Dask tasks of `runs`, each runs of one scenario. The FMU engine: one run per task (a
+    run takes a second or so). The native engine: about four tasks per worker, at most 256 runs
+    each (a run takes milliseconds, about what Dask spends on a task), so the workers stay evenly
+    loaded to the end and a finished batch is stored while the next runs."""
+    by_scenario = {}
+    for run in runs:
+        by_scenario.setdefault(run["scenario"], []).append(run)
+    if args.engine == "native":
+        size = max(1, min(256, -(-len(runs) // (4 * max(1, workers)))))
+    else:
+        size = 1
+    return [make_batch(group[i:i + size], base_params, args.engine, args.fmu, args.qcar,
+                       args.inject_worker_crash)
+            for group in by_scenario.values() for i in range(0, len(group), size)]
 
 
-def batches(tasks, workers):
-    """`tasks` in batches: one run per task for the FMU engine; for the native engine about four
-    batches per worker (at most 32 runs each), so the workers stay evenly loaded to the end."""
-    if not tasks or tasks[0].get("engine", "fmu") != "native":
-        return [[task] for task in tasks]
-    size = max(1, min(32, -(-len(tasks) // (4 * max(1, workers)))))
-    return [tasks[i:i + size] for i in range(0, len(tasks), size)]
-
-
-def run_tasks(client, tasks, on_result, progress=True, retries=2):
-    """Submits `tasks` (simulate_run, in batches for the native engine), hands each record to
+def run_tasks(client, make_tasks, on_result, total, progress=True, retries=2):
+    """Submits the tasks (`make_tasks(workers)`, simulate_batch each), hands each record to
     `on_result` as soon as its task finishes. A worker that dies takes its running task with it;
     the scheduler reschedules it on another worker (up to distributed.scheduler.allowed-failures
     times), and `retries` covers a task that raised."""
     from dask.distributed import as_completed
     workers = max(1, sum(client.nthreads().values()))
-    futures = [client.submit(simulate_batch, batch, key=f"runs-{batch[0]['run_id']}-{len(batch)}",
+    futures = [client.submit(simulate_batch, batch, key=f"runs-{batch['runs'][0][0]}-{len(batch['runs'])}",
                              retries=retries, pure=False)
-               for batch in batches(tasks, workers)]
+               for batch in make_tasks(workers)]
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=len(tasks), unit="run", file=sys.stderr, mininterval=0.5, smoothing=0.1)
+        bar = tqdm(total=total, unit="run", file=sys.stderr, mininterval=0.5, smoothing=0.1)
     try:
         for future in as_completed(futures):
             records = future.result()
@@ -724,8 +786,24 @@ def run_tasks(client, tasks, on_result, progress=True, retries=2):
             bar.close()
 
 
+class Phases:
+    """Wall time of each phase of a sweep, printed at the end (and read by bench_sweep.py)."""
+
+    def __init__(self):
+        self.seconds, self._last = {}, time.perf_counter()
+
+    def done(self, name):
+        now = time.perf_counter()
+        self.seconds[name] = self.seconds.get(name, 0.0) + now - self._last
+        self._last = now
+
+    def line(self):
+        return ", ".join(f"{name} {s:.2f} s" for name, s in self.seconds.items())
+
+
 def main(argv=None):
     started = time.perf_counter()
+    phases = Phases()
     args = parse_args(argv)
     base = load_base_params(args)
     plan = build_plan(args, base)
@@ -745,7 +823,9 @@ def main(argv=None):
                 rebuilt += 1
     for folder in ("runs", "roads", "plots"):
         os.makedirs(os.path.join(out, folder), exist_ok=True)
+    phases.done("plan")
     make_roads(args, plan, out)
+    phases.done("roads")
     todo = [run for run in plan if run["run_id"] not in records]
     reused = len(records)
     print(f"sweep.py: {len(plan)} runs ({args.vehicles} vehicles x {len(args.kms)} mileages x "
@@ -755,35 +835,41 @@ def main(argv=None):
     cluster_name = "no cluster (nothing to run)"
     if todo:
         client, cluster, cluster_name = connect(args)
+        phases.done("cluster")
         try:
-            tasks = [{"run_id": run["run_id"], "inputs": run_inputs(run), "fmu": args.fmu, "qcar": args.qcar,
-                      "engine": args.engine, "crash_marker": args.inject_worker_crash}
-                     for run in todo]
+            by_id = {run["run_id"]: run for run in todo}
 
             def store(record):
+                record["inputs"] = run_inputs(by_id[record["run_id"]])
                 record["tools"] = tools
-                write_atomically(result_path(out, record["run_id"]), json.dumps(record, indent=1) + "\n")
+                write_atomically(result_path(out, record["run_id"]), json.dumps(record) + "\n")
                 records[record["run_id"]] = record
 
-            run_tasks(client, tasks, store, progress=not args.no_progress, retries=args.retries)
+            run_tasks(client, lambda workers: batches(todo, base, args, workers), store, len(todo),
+                      progress=not args.no_progress, retries=args.retries)
+            phases.done("runs")
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
+            phases.done("cluster")
 
     rows, percentile_rows, crossings = aggregate(plan, records, args.kms, args.limits)
     write_csv(os.path.join(out, "results.csv"), rows)
     parquet = write_parquet(os.path.join(out, "results.parquet"), rows)
     write_csv(os.path.join(out, "percentiles.csv"), percentile_rows)
     write_csv(os.path.join(out, "crossings.csv"), crossings)
+    phases.done("results")
     for scenario in dict.fromkeys(r["scenario"] for r in rows):
         plot(out, scenario, args.kms, percentile_rows, rows, args.limits)
+    phases.done("plots")
     stats = {"ran": len(todo), "reused": reused, "seconds": time.perf_counter() - started,
              "cluster": cluster_name, "parquet": parquet}
     write_atomically(os.path.join(out, "summary.md"), summary_markdown(args, rows, percentile_rows, crossings, stats))
     failed = sum(r["status"] != "ok" for r in rows)
     print(f"sweep.py: done in {stats['seconds']:.1f} s: {len(todo)} run, {reused} reused, {failed} without a "
           f"result -> {out}/summary.md", flush=True)
+    print(f"sweep.py: phases: {phases.line()}", flush=True)
     return 0
 
 

@@ -1,81 +1,21 @@
-//! The Python module `qcar`: one run of the quarter car over a road and its ride metrics, in the
-//! calling process. It computes exactly what the FMU engine of `scripts/sweep.py` computes (the
-//! FMI 3 FMU stepped by fmpy once per road sample with the sample held, then `qcar metrics` on
-//! the run's CSV): the same core (`qcar::model::simulate`, one communication step per sample
-//! interval with the sample held), the same sampling rate read from the times, the same
-//! `qcar::ride::ride_metrics`, without the FMU's per-step calls, the CSV file or the process.
-
-use std::time::Instant;
+//! The Python module `qcar`: the notebook API (`api`: simulate, road, metrics, modes, the
+//! spectra, diagnose), the fleet engine of `scripts/sweep.py` (`fleet`: a batch of runs of one
+//! road, metrics in arrays) and `run_metrics`, one run and its ride metrics as a dict. A run
+//! computes exactly what the FMU engine of the sweep computes (the FMI 3 FMU stepped by fmpy once
+//! per road sample with the sample held, then `qcar metrics` on the run's CSV).
 
 // The notebook API (simulate, road, metrics, modes, spectra, diagnose; stubs in qcar.pyi).
 mod api;
 mod convert;
+// The fleet engine of scripts/sweep.py (sweep_runs).
+mod fleet;
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use qcar::model::{simulate, InputSeries, Inputs, Model, ModelError, Params};
+use qcar::model::{InputSeries, Inputs};
 
-/// How a run ended, in the words of the sweep's records.
-enum Outcome {
-    /// The `qcar metrics` JSON.
-    Ok(String),
-    /// `status`, `message`, good samples before the failure.
-    Stopped(&'static str, String, usize),
-}
-
-/// Rows an FMU run keeps when the core stops with `error`: the initial row and one per step
-/// completed before it (none when the model cannot be initialized).
-fn good_samples(params: &Params, series: &InputSeries) -> usize {
-    let Ok(mut model) = Model::initialize(params.clone(), series.time[0], series.inputs[0]) else {
-        return 0;
-    };
-    let mut rows = 1;
-    for k in 0..series.time.len() - 1 {
-        let stepped = model.set_inputs(series.inputs[k]).and_then(|()| {
-            model.set_time(series.time[k]);
-            model.do_step(series.time[k + 1] - series.time[k])
-        });
-        if stepped.is_err() {
-            break;
-        }
-        rows += 1;
-    }
-    rows
-}
-
-fn run(params: &Params, series: &InputSeries, model_seconds: &mut f64) -> Outcome {
-    let start = Instant::now();
-    let simulated = simulate(params, series);
-    *model_seconds = start.elapsed().as_secs_f64();
-    let trajectory = match simulated {
-        Ok(t) => t,
-        Err(e) => {
-            let samples = good_samples(params, series);
-            let status = match (&e, samples) {
-                (ModelError::Diverged(_), n) if n > 0 => "diverged",
-                _ => "failed",
-            };
-            return Outcome::Stopped(status, e.to_string(), samples);
-        }
-    };
-    let column = |pick: fn(&qcar::model::Outputs) -> f64| -> Vec<f64> {
-        trajectory.outputs.iter().map(pick).collect()
-    };
-    let time = &series.time;
-    // The rate `qcar metrics` reads from the run's time column.
-    let rate_hz = (time.len() - 1) as f64 / (time[time.len() - 1] - time[0]);
-    match qcar::ride::ride_metrics(
-        params,
-        rate_hz,
-        &column(|o| o.body_accel),
-        &column(|o| o.susp_travel),
-        &column(|o| o.tire_force),
-    ) {
-        Ok(m) => Outcome::Ok(m.to_json().to_string()),
-        Err(e) => Outcome::Stopped("failed", format!("qcar metrics: {e}"), time.len()),
-    }
-}
+use fleet::Outcome;
 
 /// run_metrics(params, time, road_height, road_velocity) -> dict
 ///
@@ -117,16 +57,15 @@ fn run_metrics<'py>(
             .collect(),
         time,
     };
-    let mut model_seconds = 0.0;
     // The simulation runs without the GIL: other Python threads go on meanwhile.
-    let outcome = py.detach(|| run(&params, &series, &mut model_seconds));
+    let run = py.detach(|| fleet::run(&params, &series, false));
     let result = PyDict::new(py);
-    match outcome {
+    match run.outcome {
         Outcome::Ok(metrics) => {
             result.set_item("status", "ok")?;
             result.set_item("message", "")?;
             result.set_item("samples", series.time.len())?;
-            let metrics = json.call_method1("loads", (metrics,))?;
+            let metrics = json.call_method1("loads", (metrics.to_json().to_string(),))?;
             result.set_item("metrics", metrics)?;
         }
         Outcome::Stopped(status, message, samples) => {
@@ -136,13 +75,14 @@ fn run_metrics<'py>(
             result.set_item("metrics", py.None())?;
         }
     }
-    result.set_item("model_seconds", model_seconds)?;
+    result.set_item("model_seconds", run.model_seconds)?;
     Ok(result)
 }
 
 #[pymodule(name = "qcar")]
 fn qcar_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(fleet::sweep_runs, m)?)?;
     api::register(m)?;
     Ok(())
 }

@@ -204,37 +204,106 @@ def test_native_engine_equals_the_fmu_engine_in_a_sweep(small_sweep, tmp_path):
     assert record["tools"]["engine"] == "native" and 0 < record["model_seconds"] < record["seconds"]
 
 
+OUTPUTS = ["body_accel", "wheel_accel", "body_pos", "wheel_pos", "body_vel", "wheel_vel", "susp_travel",
+           "tire_compression", "spring_force", "damper_force", "tire_force", "susp_force"]
+
+
+def engine_batch(engine, params, road, fmu3_path, qcar_bin, actuator_force=None):
+    """A sweep task of one run with `params` over `road` (both engines take the same)."""
+    import sweep as sweep_module
+    names = list(sweep_module.WEAR_NAMES)
+    return {"engine": engine, "road": road, "params": params, "names": names,
+            "runs": [(f"run-{engine}", [params[n] for n in names])], "fmu": str(fmu3_path),
+            "qcar": str(qcar_bin), "crash_marker": None, "actuator_force": actuator_force}
+
+
 def test_native_engine_equals_the_fmu_engine_with_optional_physics(fmu3_path, qcar_bin):
-    """Runs outside the base model (friction, bump stop, tire damping, a payload, the paper's
-    cubic tanh) through both engines' task function, and a run that cannot start."""
+    """Runs outside the base model (friction, bump stop, tire damping, a payload, a compliant top
+    mount, the generic correction terms, an actuator command through a lag, the paper's cubic
+    tanh) through both engines' task function: every metric, and every output's time series
+    (the native engine's sweep_runs against the FMU stepped by fmpy), within 1e-9; and a run
+    that cannot start."""
     sys.path.insert(0, str(REPO / "scripts"))
     import fmu_runner
+    import qcar
     import sweep as sweep_module
     road = {"class": "D", "speed_mps": 25.0, "duration_s": 5.12, "rate_hz": 100.0, "seed": 11}
+    samples, _ = sweep_module.scenario_road("fmu", str(qcar_bin), road)
+    t = samples["time"]
+    command = 400.0 * np.sin(2 * np.pi * 1.7 * t) + 150.0 * np.sign(np.sin(2 * np.pi * 0.6 * t))
     base = fmu_runner.parameter_set("plausible", str(fmu3_path))
     cases = {
-        "friction_bump_stop_tire_damping": {"friction.force": 60.0, "bump_stop.gap": 0.004,
-                                            "bump_stop.stiffness": 2e5, "tire.damping": 150.0,
-                                            "payload.mass": 35.0},
-        "paper_table1": fmu_runner.parameter_set("paper-table1", str(fmu3_path)),
-        "worn": {"degradation.k1": 0.9, "degradation.k2": 0.7, "degradation.k3": 0.5},
+        "friction_bump_stop_tire_damping": ({"friction.force": 60.0, "bump_stop.gap": 0.004,
+                                             "bump_stop.stiffness": 2e5, "tire.damping": 150.0,
+                                             "payload.mass": 35.0}, None),
+        "top_mount": ({"top_mount.stiffness": 6e4, "top_mount.damping": 250.0}, None),
+        "corrections": ({"correction.susp_d2": 3e5, "correction.susp_d3": -2e6, "correction.susp_v2": 400.0,
+                         "correction.susp_dv": 5e3, "correction.susp_kc": 40.0, "correction.tire_d2": 8e5,
+                         "correction.tire_d3": -1e7}, None),
+        "actuator": ({"actuator.gain": 0.9, "actuator.lag": 0.004}, command),
+        "paper_table1": (fmu_runner.parameter_set("paper-table1", str(fmu3_path)), None),
+        "worn": ({"degradation.k1": 0.9, "degradation.k2": 0.7, "degradation.k3": 0.5}, None),
     }
-    for name, changes in cases.items():
+    for name, (changes, actuator) in cases.items():
         params = {**base, "degradation.k1": 1.0, "degradation.k2": 1.0, "degradation.k3": 1.0, **changes}
-        records = {}
-        for engine in ("fmu", "native"):
-            task = {"run_id": f"{name}-{engine}", "inputs": {"schema": sweep_module.SCHEMA, "road": road,
-                                                            "params": params},
-                    "fmu": str(fmu3_path), "qcar": str(qcar_bin), "engine": engine, "crash_marker": None}
-            records[engine] = sweep_module.simulate_run(task)
+        records = {engine: sweep_module.simulate_batch(engine_batch(engine, params, road, fmu3_path, qcar_bin,
+                                                                    actuator))[0]
+                   for engine in ("fmu", "native")}
         fmu, native = records["fmu"], records["native"]
         assert native["status"] == fmu["status"], (fmu.get("message"), native.get("message"))
         assert native["samples"] == fmu["samples"]
         if name != "paper_table1":  # the undamped set may diverge; then both stop at the same sample
             assert fmu["status"] == "ok" and fmu["samples"] == 512, fmu.get("message")
-        if fmu["status"] == "ok":
-            assert_same_metrics(fmu["metrics"], native["metrics"], name)
-            assert fmu["comfort"] == native["comfort"]
+        if fmu["status"] != "ok":
+            continue
+        assert_same_metrics(fmu["metrics"], native["metrics"], name)
+        assert fmu["comfort"] == native["comfort"]
+        rows, failure, _ = fmu_runner.run_fmu(samples, params, outputs=OUTPUTS, fmu_path=str(fmu3_path),
+                                              actuator_force=actuator)
+        assert failure is None
+        got = qcar.sweep_runs(params, [], np.empty((1, 0)), t, samples["road_height"], samples["road_velocity"],
+                              actuator, outputs=OUTPUTS)
+        for i, output in enumerate(OUTPUTS):
+            want = rows[:, i]
+            scale = max(np.max(np.abs(want)), 1e-300)
+            np.testing.assert_allclose(got[output][0], want, rtol=1e-9, atol=1e-9 * scale,
+                                       err_msg=f"{name}: {output}")
+        # The physics is there: each case moves some output off the base model's.
+        if name not in ("paper_table1",):
+            plain = qcar.sweep_runs(base, [], np.empty((1, 0)), t, samples["road_height"],
+                                    samples["road_velocity"], outputs=["susp_force"])
+            assert np.max(np.abs(got["susp_force"][0] - plain["susp_force"][0])) > 1.0, name
+
+
+def test_fleet_engine_batch_equals_single_runs_and_fails_runs_alone(fmu3_path, qcar_bin):
+    """sweep_runs on a batch: each row's run equal to run_metrics of the same parameters (the
+    single-run function), a refused value fails its run alone, bad arguments are one-line
+    ValueErrors."""
+    import qcar
+    road = qcar.road("C", 20.0, 5.12, 100.0, seed=3)
+    t, h, v = road["time"], road["road_height"], road["road_velocity"]
+    names = ["degradation.k1", "degradation.k2", "tire.damping"]
+    values = np.array([[1.0, 1.0, 0.0], [0.9, 0.7, 120.0], [0.9, -1.0, 0.0], [0.8, 0.6, 50.0]])
+    res = qcar.sweep_runs("plausible", names, values, t, h, v)
+    assert res["status"] == ["ok", "ok", "failed", "ok"]
+    assert "degradation.k2 = -1 is below its declared minimum 0" in res["message"][2]
+    assert math.isnan(res["vdv"][2]) and res["samples"][2] == 0
+    for i in (0, 1, 3):
+        params = {**PLAUSIBLE, **dict(zip(names, values[i]))}
+        single = qcar.run_metrics(params, t.tolist(), h.tolist(), v.tolist())
+        assert single["status"] == "ok" and res["samples"][i] == single["samples"] == len(t)
+        m = single["metrics"]
+        assert res["vdv"][i] == m["vdv"] and res["rms_susp_travel"][i] == m["rms_susp_travel"]
+        assert res["body_mode_hz"][i] == m["mode_frequencies_hz"][0]
+        assert res["wheel_hop_damping_ratio"][i] == m["mode_damping_ratios"][1]
+        assert res["comfort"][i] == m["comfort"]
+        assert 0 < res["model_seconds"][i] and 0 < res["metrics_seconds"][i]
+    with pytest.raises(ValueError, match=r"^values has 2 columns, names has 3"):
+        qcar.sweep_runs("plausible", names, values[:, :2], t, h, v)
+    with pytest.raises(ValueError, match=r"^outputs: unknown output 'speed'"):
+        qcar.sweep_runs("plausible", names, values, t, h, v, outputs=["speed"])
+    with pytest.raises(ValueError, match=r"^road_height\[4\]: NaN is not finite"):
+        qcar.sweep_runs("plausible", names, values, t, np.where(np.arange(len(h)) == 4, np.nan, h), v)
 
 
 def test_sweep_outputs_percentiles_crossings_plots_summary(small_sweep):
