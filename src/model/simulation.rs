@@ -505,11 +505,9 @@ impl SeriesScan {
     }
 }
 
-/// The inputs' declared ranges, read from the variable table once per series so that a sample's
-/// test is a few comparisons; a refused sample gets [`check_inputs`]'s message.
-/// The first of `inputs` that [`check_inputs`] refuses, with its message: one branch-free pass
-/// over all of them, the messages only when one fails (a caller's own series, checked before it
-/// is simulated).
+/// The first of `inputs` that [`crate::variables::check_inputs`] refuses, with its message: one
+/// branch-free pass over all of them, the messages only when one fails (a caller's own series,
+/// checked before it is simulated).
 pub fn first_refused_input(inputs: &[Inputs]) -> Option<(usize, String)> {
     let ranges = InputRanges::from_table();
     if inputs.iter().fold(true, |all, u| all & ranges.admit(u)) {
@@ -521,6 +519,8 @@ pub fn first_refused_input(inputs: &[Inputs]) -> Option<(usize, String)> {
         .find_map(|(k, u)| crate::variables::check_inputs(u).err().map(|e| (k, e)))
 }
 
+/// The inputs' declared ranges, read from the variable table once per series so that a sample's
+/// test is a few comparisons; a refused sample gets [`check_inputs`]'s message.
 struct InputRanges {
     low: [f64; 3],
     high: [f64; 3],
