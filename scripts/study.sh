@@ -15,11 +15,15 @@ STAGE_INDEX=0
 stage() {
     STAGE_INDEX=$((STAGE_INDEX + 1))
     echo
-    echo "==> [$STAGE_INDEX/6] $1  ($((SECONDS - START)) s)"
+    echo "==> [$STAGE_INDEX/5] $1  ($((SECONDS - START)) s)"
 }
 
-# The study needs only fmpy and numpy of the Python packages (the test command installs the rest).
+# The study needs only fmpy and numpy of the Python packages (the test command installs the rest),
+# set up beside the build, which does not need them.
 QCAR_PYTHON_ONLY=${QCAR_PYTHON_ONLY-fmpy numpy}
+QCAR_VENV_IN_BACKGROUND=1
+# A venv still being set up in the background goes with a failed run.
+trap '[ -z "${VENV_PID:-}" ] || kill "$VENV_PID" 2>/dev/null || true' EXIT
 # shellcheck source=scripts/setup.sh
 . "$ROOT/scripts/setup.sh"
 
@@ -28,6 +32,10 @@ cargo build --release --workspace
 # The workspace build's own fmu-build binary: `cargo run -p fmu-build` would resolve fmu-build's
 # features alone and build qcar and its dependencies again (minutes on two cores).
 "${CARGO_TARGET_DIR:-target}/release/fmu-build"
+
+echo
+echo "==> venv, set up in the background since the start  ($((SECONDS - START)) s)"
+wait_for_venv
 
 stage simulate
 SIM_START=$SECONDS
