@@ -11,6 +11,7 @@ subprocess, and the spectral ones also to scipy.signal:
   parameter, the command's own message where the command has the same input (a missing file).
 
 Signals are short (a few seconds), and the one diagnosis runs on a 20 s recording at 100 Hz.
+Last, the packaging: a wheel built by maturin installs into a fresh venv and runs there.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from __future__ import annotations
 import csv
 import json
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +27,7 @@ import pytest
 from scipy import signal as sps
 
 import qcar
-from conftest import OUTPUTS, QCAR_BIN
+from conftest import OUTPUTS, QCAR_BIN, REPO
 
 WORN = {"degradation.k1": 0.95, "degradation.k2": 0.83, "degradation.k3": 0.70}
 
@@ -367,3 +369,41 @@ def test_bad_files_give_the_commands_message(tmp_path, recording):
                                                       "susp_travel": [0, 0]})
     refused(r"^iso_class: expected one letter", qcar.road, "AB")
     refused(r"class", qcar.road, "Z")
+
+
+# ------------------------------------------------------------------------------ packaging
+
+def test_a_wheel_builds_and_installs_in_a_fresh_venv(tmp_path, road_file):
+    """`maturin build` makes a wheel of python/ (reusing the release build), and that wheel
+    installs into a new venv (numpy pulled in as its dependency) with its type stubs: its
+    `simulate` there equals the command's output, bit for bit."""
+    maturin = Path(sys.executable).parent / "maturin"
+    wheels = tmp_path / "wheels"
+    subprocess.run([str(maturin), "build", "--release", "--quiet", "-m", str(REPO / "python" / "Cargo.toml"),
+                    "-o", str(wheels)], check=True, capture_output=True, timeout=600)
+    wheel = next(wheels.glob("qcar-*.whl"))
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
+    python = venv / "bin" / "python"
+    proc = subprocess.run([str(python), "-m", "pip", "install", "-q", str(wheel)], capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    script = (
+        "import json, sys, qcar, pathlib\n"
+        "from qcar import simulate\n"
+        "pkg = pathlib.Path(qcar.__file__).parent\n"
+        "rows = [l.split(',') for l in open(sys.argv[1]) if not l.startswith('#')][1:]\n"
+        "t, h, v = ([float(r[i]) for r in rows] for i in range(3))\n"
+        "out = simulate({'degradation.k2': 0.83}, t, h, v)\n"
+        "print(json.dumps({'file': qcar.__file__, 'stubs': sorted(p.name for p in pkg.iterdir()),\n"
+        "                  'body_accel': out['body_accel'].tolist()}))\n")
+    proc = subprocess.run([str(python), "-c", script, str(road_file)], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    got = json.loads(proc.stdout)
+    assert got["file"].startswith(str(venv)), got["file"]
+    assert {"__init__.pyi", "py.typed"} <= set(got["stubs"])
+    params = tmp_path / "params.json"
+    params.write_text(json.dumps({"degradation.k2": 0.83}))
+    cli("simulate", "--params", params, "--road", road_file, "--out", tmp_path / "run.csv")
+    assert_same(got["body_accel"], read_columns(tmp_path / "run.csv")["body_accel"], "body_accel")
