@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -407,3 +408,21 @@ def test_a_wheel_builds_and_installs_in_a_fresh_venv(tmp_path, road_file):
     params.write_text(json.dumps({"degradation.k2": 0.83}))
     cli("simulate", "--params", params, "--road", road_file, "--out", tmp_path / "run.csv")
     assert_same(got["body_accel"], read_columns(tmp_path / "run.csv")["body_accel"], "body_accel")
+
+
+# ------------------------------------------------------------------------------ the guide
+
+@pytest.mark.parametrize("doc", ["docs/guide/python.md", "README.md"])
+def test_the_documented_python_examples_run(doc, recording, tmp_path, fmu3_path):
+    """Every ```python block of the guide and of the README runs as it is written: the guide's in
+    a folder holding the `recording.csv` its notebook session diagnoses, the README's from the
+    repository (its paths are the checkout's); figures to a file backend."""
+    text = (REPO / doc).read_text()
+    blocks = [b.split("```", 1)[0] for b in text.split("```python\n")[1:]]
+    assert blocks, f"{doc} has no python example"
+    (tmp_path / "recording.csv").write_bytes(Path(recording).read_bytes())
+    cwd = REPO if doc == "README.md" else tmp_path
+    for k, block in enumerate(blocks):
+        proc = subprocess.run([sys.executable, "-c", block], cwd=cwd, capture_output=True, text=True,
+                              timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
+        assert proc.returncode == 0, f"{doc}, python example {k + 1}:\n{block}\n{proc.stderr}"
