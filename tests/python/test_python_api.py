@@ -412,16 +412,17 @@ def test_a_wheel_builds_and_installs_in_a_fresh_venv(tmp_path, road_file):
 
 # ------------------------------------------------------------------------------ the guide
 
-@pytest.mark.parametrize("doc", ["docs/guide/python.md", "README.md"])
+@pytest.mark.parametrize("doc", ["docs/guide/python.md", "docs/guide/fmu.md", "README.md"])
 def test_the_documented_python_examples_run(doc, recording, tmp_path, fmu3_path):
-    """Every ```python block of the guide and of the README runs as it is written: the guide's in
-    a folder holding the `recording.csv` its notebook session diagnoses, the README's from the
-    repository (its paths are the checkout's); figures to a file backend."""
+    """Every ```python block of the Python and FMU guides and of the README runs as it is
+    written: the Python guide's in a folder holding the `recording.csv` its notebook session
+    diagnoses, the others from the repository (their paths are the checkout's); figures to a
+    file backend."""
     text = (REPO / doc).read_text()
     blocks = [b.split("```", 1)[0] for b in text.split("```python\n")[1:]]
     assert blocks, f"{doc} has no python example"
     (tmp_path / "recording.csv").write_bytes(Path(recording).read_bytes())
-    cwd = REPO if doc == "README.md" else tmp_path
+    cwd = tmp_path if doc == "docs/guide/python.md" else REPO
     for k, block in enumerate(blocks):
         proc = subprocess.run([sys.executable, "-c", block], cwd=cwd, capture_output=True, text=True,
                               timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
