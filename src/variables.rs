@@ -475,7 +475,7 @@ pub const VARIABLES: &[Variable] = &[
     output("spring_force", 9, 8, "N", "Spring force Fs = k1*(c1*s + c2*s^3), compression positive"),
     output("damper_force", 10, 9, "N", "Damper force Fd (eq. 5 with k2), compression positive"),
     output("tire_force", 11, 10, "N", "Total tire force Ftire (eq. 6 with k3, tire damping, lift-off clamp)"),
-    output("susp_force", 12, 11, "N", "Total suspension force Fs + Fd + Ff + Fb + Fa, pushing body and wheel apart"),
+    output("susp_force", 12, 11, "N", "Total suspension force Fs + Fd + Ff + Fb + Fa + Fc (Fc: the correction terms), pushing body and wheel apart"),
     var("actuator_applied_force", 13, Causality::Local, Variability::Continuous, Slot::State(4), Some("N"), "Applied actuator force Fa (state of the actuator lag: lag*Fa' = gain*actuator_force - Fa; equal to gain*actuator_force and unused while actuator.lag = 0)"),
     var("top_mount_deflection", 14, Causality::Local, Variability::Continuous, Slot::State(5), Some("m"), "Compression of the damper's top mount (state; unused while top_mount.stiffness = 0, a rigid mount)"),
     Variable {

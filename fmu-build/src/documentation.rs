@@ -234,9 +234,9 @@ Ft = k3 * (c3*D + c4*D^2 + c5*D^3)                                     (eq. 6, t
 The forces of the optional effects below are not scaled by them.</p>
 <p>Equations of motion (eqs. 7 and 8 in this frame), with <code>M2 = m2 + payload.mass</code> and
 <code>g = gravity</code>:</p>
-<pre>Fsusp = Fs + Fd + Ff + Fb + Fa
+<pre>Fsusp = Fs + Fd + Ff + Fb + Fa + Fc             (Fc: the correction.* suspension terms, 0 by default)
 lag * Fa' = gain * actuator_force - Fa        (lag = actuator.lag &gt; 0; Fa = gain * actuator_force if lag = 0)
-Ftire = Ft + ct*Ddot, clamped to &gt;= 0 only if tire.lift_off
+Ftire = Ft + Fct + ct*Ddot, clamped to &gt;= 0 only if tire.lift_off   (Fct: the correction.* tire terms)
 M2 * z2'' = Fsusp - M2*g
 m1 * z1'' = Ftire - Fsusp - m1*g</pre>
 <p>Static equilibrium (computed when leaving Initialization Mode, with v = 0, q = 0, Fa = 0 and the

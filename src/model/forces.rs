@@ -84,7 +84,8 @@ pub struct Evaluation<T = f64> {
     pub correction: T,
     /// Rate of the top mount's compression `u' = sdot - v_damper` (0 without a mount).
     pub mount_rate: T,
-    /// Total suspension force Fsusp = Fs + Fd + Ff + Fb + Fa.
+    /// Total suspension force Fsusp = Fs + Fd + Ff + Fb + Fa + Fc (the correction's suspension
+    /// terms).
     pub suspension: T,
     /// Total tire force, clamped at 0 with lift-off.
     pub tire: T,
