@@ -113,7 +113,10 @@ setup_venv() {
         fi
     fi
     if [ -n "${QCAR_PYTHON_ONLY:-}" ]; then
-        "$VPY" -c 'import fmpy, numpy; print("fmpy", fmpy.__version__, "numpy", numpy.__version__)'
+        # The packages asked for, each imported (distribution names are the module names here).
+        "$VPY" -c 'import importlib, sys
+for name in sys.argv[1:]:
+    print(name, importlib.import_module(name).__version__)' $QCAR_PYTHON_ONLY
     else
         "$VPY" -c 'import fmpy, numpy, scipy, pytest; print("fmpy", fmpy.__version__, "numpy", numpy.__version__, "scipy", scipy.__version__, "pytest", pytest.__version__)'
     fi
