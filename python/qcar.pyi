@@ -175,7 +175,8 @@ def sweep_runs(
     rms_dynamic_tire_load, relative_dynamic_tire_load, lift_off_share, body_mode_hz,
     wheel_hop_hz, body_damping_ratio, wheel_hop_damping_ratio; NaN without a result or for an
     overdamped mode), "model_seconds", "metrics_seconds", and a (runs, samples) array per name of
-    `outputs`. A refused parameter value fails its run alone. Runs without the GIL.
+    `outputs`. A refused parameter value fails its run alone; a name that is no parameter is a
+    ValueError. Runs without the GIL.
     """
 
 def run_metrics(

@@ -153,7 +153,8 @@ pub fn metric_values(m: &RideMetrics) -> [f64; 11] {
 /// `failed`), `"samples"` (rows simulated), one float64 array per metric (NaN without a result,
 /// or for an overdamped mode), `"model_seconds"` and `"metrics_seconds"` per run, and for each
 /// name in `outputs` (model outputs, as `simulate` returns them) a (runs, samples) array, NaN
-/// where a run has no result. A parameter value that the model refuses fails its run alone.
+/// where a run has no result. A parameter value that the model refuses fails its run alone; a
+/// name that is no parameter is a `ValueError`.
 /// Runs without the GIL.
 #[pyfunction]
 #[pyo3(signature = (params, names, values, time, road_height, road_velocity=None,
@@ -178,6 +179,18 @@ pub fn sweep_runs<'py>(
             table.ncols(),
             names.len()
         )));
+    }
+    // A name that is no parameter is a bad argument, not a run the model refuses.
+    if let Some(name) = names
+        .iter()
+        .find(|n| !qcar::variables::parameters().any(|(v, _)| v.name == n.as_str()))
+    {
+        return Err(PyValueError::new_err(
+            match qcar::variables::by_name(name) {
+                Some(_) => format!("names: '{name}' is not a parameter"),
+                None => format!("names: unknown parameter '{name}'"),
+            },
+        ));
     }
     let picks = outputs
         .iter()

@@ -300,6 +300,10 @@ def test_fleet_engine_batch_equals_single_runs_and_fails_runs_alone(fmu3_path, q
         assert 0 < res["model_seconds"][i] and 0 < res["metrics_seconds"][i]
     with pytest.raises(ValueError, match=r"^values has 2 columns, names has 3"):
         qcar.sweep_runs("plausible", names, values[:, :2], t, h, v)
+    with pytest.raises(ValueError, match=r"^names: unknown parameter 'spring.c9'"):
+        qcar.sweep_runs("plausible", ["spring.c9"], [[1.0]], t, h, v)
+    with pytest.raises(ValueError, match=r"^names: 'body_accel' is not a parameter"):
+        qcar.sweep_runs("plausible", ["body_accel"], [[1.0]], t, h, v)
     with pytest.raises(ValueError, match=r"^outputs: unknown output 'speed'"):
         qcar.sweep_runs("plausible", names, values, t, h, v, outputs=["speed"])
     with pytest.raises(ValueError, match=r"^road_height\[4\]: NaN is not finite"):
