@@ -661,16 +661,21 @@ pub fn start_value(v: &Variable) -> Option<f64> {
     }
 }
 
-/// Applies `name = value` to a parameter set (parameter files, FMI start values).
-pub fn set_parameter(params: &mut Params, name: &str, value: f64) -> Result<(), String> {
+/// The parameter named `name`, or why there is none.
+pub fn parameter(name: &str) -> Result<Param, String> {
     match by_name(name) {
         Some(Variable {
             slot: Slot::Param(p),
             ..
-        }) => p.set(params, value),
+        }) => Ok(*p),
         Some(_) => Err(format!("'{name}' is not a parameter")),
         None => Err(format!("unknown parameter '{name}'")),
     }
+}
+
+/// Applies `name = value` to a parameter set (parameter files, FMI start values).
+pub fn set_parameter(params: &mut Params, name: &str, value: f64) -> Result<(), String> {
+    parameter(name)?.set(params, value)
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@ use pyo3::types::{PyDict, PyList};
 use qcar::model::{simulate, InputSeries, Model, ModelError, Outputs, Params};
 use qcar::ride::RideMetrics;
 
-use crate::convert::{array_out, params_of, value_error, ArrayIn};
+use crate::convert::{array_out, input_series, params_of, ArrayIn};
 
 /// The per-run metrics of a sweep, in the order of the arrays returned: the figures of
 /// `qcar metrics`, the mode lists split into the body and the wheel-hop mode.
@@ -180,18 +180,15 @@ pub fn sweep_runs<'py>(
             names.len()
         )));
     }
-    // A name that is no parameter is a bad argument, not a run the model refuses.
-    if let Some(name) = names
+    // A name that is no parameter is a bad argument, not a run the model refuses; each name is
+    // looked up once, not once per run.
+    let column_params: Vec<qcar::variables::Param> = names
         .iter()
-        .find(|n| !qcar::variables::parameters().any(|(v, _)| v.name == n.as_str()))
-    {
-        return Err(PyValueError::new_err(
-            match qcar::variables::by_name(name) {
-                Some(_) => format!("names: '{name}' is not a parameter"),
-                None => format!("names: unknown parameter '{name}'"),
-            },
-        ));
-    }
+        .map(|name| {
+            qcar::variables::parameter(name)
+                .map_err(|e| PyValueError::new_err(format!("names: {e}")))
+        })
+        .collect::<PyResult<_>>()?;
     let picks = outputs
         .iter()
         .map(|name| {
@@ -207,23 +204,22 @@ pub fn sweep_runs<'py>(
                 })
         })
         .collect::<PyResult<Vec<usize>>>()?;
-    let (t, q) = (
-        crate::convert::values(&time),
-        crate::convert::values(&road_height),
-    );
-    let v = road_velocity.as_ref().map(crate::convert::values);
-    let f = actuator_force.as_ref().map(crate::convert::values);
-    let series = qcar::timeseries::inputs_from_arrays(&t, &q, v.as_deref(), f.as_deref())
-        .map_err(value_error)?;
-    let rows: Vec<Vec<f64>> = table.rows().into_iter().map(|r| r.to_vec()).collect();
+    let series = input_series(
+        &time,
+        &road_height,
+        road_velocity.as_ref(),
+        actuator_force.as_ref(),
+    )?;
     let keep = !picks.is_empty();
     // The runs go on without the GIL: other Python threads (Dask's) go on meanwhile.
     let runs: Vec<Run> = py.detach(|| {
-        rows.iter()
+        table
+            .rows()
+            .into_iter()
             .map(|row| {
                 let mut p = base.clone();
-                for (name, &value) in names.iter().zip(row) {
-                    if let Err(e) = qcar::variables::set_parameter(&mut p, name, value) {
+                for (param, &value) in column_params.iter().zip(row) {
+                    if let Err(e) = param.set(&mut p, value) {
                         return Run {
                             outcome: Outcome::Stopped("failed", format!("params: {e}"), 0),
                             trajectory: None,
