@@ -383,20 +383,8 @@ pub fn parse_table(
                     format!("column {name}: {} is not a number", quote(field)),
                 )
             })?;
-            if !v.is_finite() {
-                return Err(err(
-                    line,
-                    format!("column {name}: {} is not finite", quote(field)),
-                ));
-            }
-            if v.abs() > MAX_MAGNITUDE {
-                return Err(err(
-                    line,
-                    format!(
-                        "column {name}: {} is beyond ±{MAX_MAGNITUDE:e}, which no recording holds",
-                        quote(field)
-                    ),
-                ));
+            if let Some(why) = refusal(v) {
+                return Err(err(line, format!("column {name}: {} {why}", quote(field))));
             }
             out.push(v);
         }
@@ -512,17 +500,25 @@ pub fn check_values(name: &str, values: &[f64]) -> Result<(), CsvError> {
         return Ok(());
     }
     for (k, &v) in values.iter().enumerate() {
-        if !v.is_finite() {
-            return Err(CsvError(format!("{name}[{k}]: {v} is not finite")));
-        }
-        if v.abs() > MAX_MAGNITUDE {
-            return Err(CsvError(format!(
-                "{name}[{k}]: {} is beyond ±{MAX_MAGNITUDE:e}, which no recording holds",
-                format_number(v)
-            )));
+        if let Some(why) = refusal(v) {
+            return Err(CsvError(format!("{name}[{k}]: {} {why}", format_number(v))));
         }
     }
     Ok(())
+}
+
+/// Why a value no column may hold is refused (not finite, or beyond [`MAX_MAGNITUDE`]), the
+/// one rule of files and arrays; `None` for a value it may hold.
+fn refusal(v: f64) -> Option<String> {
+    if !v.is_finite() {
+        Some("is not finite".to_string())
+    } else if v.abs() > MAX_MAGNITUDE {
+        Some(format!(
+            "is beyond ±{MAX_MAGNITUDE:e}, which no recording holds"
+        ))
+    } else {
+        None
+    }
 }
 
 /// The in-memory counterpart of [`parse_table`]'s checks, for arrays handed over by a caller

@@ -16,8 +16,8 @@ use qcar::spectral::{estimates, Welch, WelchSettings};
 use qcar::timeseries::{self, Sampling};
 
 use crate::convert::{
-    array_out, is_path, json_to_py, maybe_out, outputs_table, params_of, path_of, value_error,
-    values, ArrayIn,
+    array_out, input_series, is_path, json_to_py, maybe_out, outputs_table, params_of, path_of,
+    value_error, values, ArrayIn,
 };
 
 /// Adds the API's functions to the module.
@@ -51,11 +51,12 @@ pub fn simulate<'py>(
     actuator_force: Option<ArrayIn<'py>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let params = params_of(params, "params")?;
-    let (t, q) = (values(&time), values(&road_height));
-    let v = road_velocity.as_ref().map(values);
-    let f = actuator_force.as_ref().map(values);
-    let series =
-        timeseries::inputs_from_arrays(&t, &q, v.as_deref(), f.as_deref()).map_err(value_error)?;
+    let series = input_series(
+        &time,
+        &road_height,
+        road_velocity.as_ref(),
+        actuator_force.as_ref(),
+    )?;
     // The simulation runs without the GIL: other Python threads go on meanwhile.
     let trajectory = py
         .detach(|| qcar::model::simulate(&params, &series))

@@ -9,7 +9,7 @@ use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyString};
-use qcar::model::{Outputs, Params};
+use qcar::model::{InputSeries, Outputs, Params};
 use serde_json::{Map, Number, Value};
 
 /// A 1-D float64 array argument: a numpy float64 array is borrowed as it is, anything else
@@ -22,6 +22,20 @@ pub fn values<'a>(array: &'a ArrayIn<'_>) -> Cow<'a, [f64]> {
         Ok(slice) => Cow::Borrowed(slice),
         Err(_) => Cow::Owned(array.as_array().to_vec()),
     }
+}
+
+/// The road inputs of array arguments as a checked series (`timeseries::inputs_from_arrays`),
+/// `road_velocity` and `actuator_force` 0 when not given.
+pub fn input_series(
+    time: &ArrayIn<'_>,
+    road_height: &ArrayIn<'_>,
+    road_velocity: Option<&ArrayIn<'_>>,
+    actuator_force: Option<&ArrayIn<'_>>,
+) -> PyResult<InputSeries> {
+    let (t, q) = (values(time), values(road_height));
+    let v = road_velocity.map(values);
+    let f = actuator_force.map(values);
+    qcar::timeseries::inputs_from_arrays(&t, &q, v.as_deref(), f.as_deref()).map_err(value_error)
 }
 
 /// A numpy array that owns `v` (no copy).

@@ -209,12 +209,12 @@ OUTPUTS = ["body_accel", "wheel_accel", "body_pos", "wheel_pos", "body_vel", "wh
 
 
 def engine_batch(engine, params, road, fmu3_path, qcar_bin, actuator_force=None):
-    """A sweep task of one run with `params` over `road` (both engines take the same)."""
+    """A sweep task (sweep.make_batch) of one run with `params` over `road`, and the actuator
+    command both engines apply."""
     import sweep as sweep_module
-    names = list(sweep_module.WEAR_NAMES)
-    return {"engine": engine, "road": road, "params": params, "names": names,
-            "runs": [(f"run-{engine}", [params[n] for n in names])], "fmu": str(fmu3_path),
-            "qcar": str(qcar_bin), "crash_marker": None, "actuator_force": actuator_force}
+    run = {"run_id": f"run-{engine}", "road": road, "k": [params[n] for n in sweep_module.WEAR_NAMES]}
+    batch = sweep_module.make_batch([run], params, engine, str(fmu3_path), str(qcar_bin))
+    return {**batch, "actuator_force": actuator_force}
 
 
 def test_native_engine_equals_the_fmu_engine_with_optional_physics(fmu3_path, qcar_bin):
