@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Benchmark of `qcar diagnose` on recordings with concealed effects and imperfect measurements
-(issues 4 and 9).
+(issues 4, 9 and 29).
 
 Generates every case of `scripts/truth.py` (the independent truth generator) for each seed (a
 case with drawn values is another car or rig per seed), runs
@@ -18,18 +18,30 @@ against the truth, on data that decided nothing:
 - where a generic correction is fitted: the validation error against the true motion at most 0.6
   times that of the wear-and-calibration fit without it;
 - main parameter of each found effect (as diagnosis.md names it) within 20 % of the truth;
+- a compound case (two or more library effects at once, issue 29): every expected effect named
+  (the rule above), each main parameter within 35 % (not 20 %), no `generic_correction` among the
+  findings (a correction standing in for a library effect is a miss), and, without --calibrate,
+  no calibrated parameter flagged `beyond_tolerance` (more than two tolerances from the manual's
+  value, `calibration.parameters.NAME.beyond_tolerance`) whose truth lies within two tolerances
+  of the manual (a rig whose manual is three times off is flagged rightly); the other targets of
+  an effect apply too;
 - every calibration estimate the case scores (wear, payload, actuator gain and lag, the
   `--calibrate` parameters, sensor gains and delays) within 10 % of its truth, or within an
   absolute floor for values near zero (0.01 for gains, 0.5 ms for delays, 2 kg for the payload,
   1 ms for a lag), unless the tool names it as not identifiable;
+- an encoder that reads off (a fixed gain, issue 29): its `CHANNEL.suspect_gain`
+  (`calibration.sensors.CHANNEL.suspect_gain.value`) within 0.002 of the channel's true gain over
+  the road's, none reported being a miss; such a case is a control (nothing missing: no finding,
+  `unexplained` false);
 - validation NRMSE of the body channel against the recording, baseline vs improved;
 - the models' validation error against the true motion seen through the sensors without their
   noise (the generator's noise-free channels), the model's own error that the recording's noise
   hides, and its ratio (target <= 0.5 where a library effect is present);
 - on a second recording (the rig): the improved model's NRMSE within 1.2 times the true model's
   (the noise alone), and improved.json alone (`qcar simulate` on the second recording's road and
-  actuator) within 1.2 times a linear grey-box an engineer fits to the first (scripts/greybox.py)
-  on the position channels;
+  actuator) at most the NRMSE of a linear grey-box an engineer fits to the first
+  (scripts/greybox.py) on the position channels (seen through the suspect gains the tool reports
+  for encoders that read off: the grey-box fits the recorded scale, the model the true motion);
 - no wear factor above 1.2 without --calibrate; the rigs diagnosed with no flag score their rates
   as improved.json has them in effect (a rate times its wear factor), a wear factor likewise (times
   its rate over the baseline's, for a tool that calibrated the rate itself);
@@ -37,6 +49,10 @@ against the truth, on data that decided nothing:
   30 s, their median under 3 s). The diagnoses run one after another, so each has both cores.
   After each diagnosis the C loop of the core bench (`benches/c-loop`, compiled with `cc`) is
   timed, and the runtimes are also given at the speed of the machine the targets were set on.
+
+The per-seed table also says how an escalation ended (`calibration.escalated`: "escalation kept",
+or "escalation lost to" the winning hypothesis and its findings) and which parameters the tool
+flags beyond tolerance.
 
 Writes out/bench/diagnosis.md (one row per case and seed, and the missed targets),
 out/bench/diagnosis.json (the raw scores) and out/bench/readme_table.md (one row per case, over the
@@ -74,10 +90,12 @@ TARGET_DIR = Path(os.environ.get("CARGO_TARGET_DIR") or REPO / "target")
 QCAR = (TARGET_DIR if TARGET_DIR.is_absolute() else REPO / TARGET_DIR) / "release" / "qcar"
 
 PARAM_TOLERANCE = 0.20       # an effect's main parameter within 20 %
+COMPOUND_PARAM_TOLERANCE = 0.35  # in a compound case (two or more effects at once), within 35 % (issue 29)
+SUSPECT_GAIN_TOLERANCE = 0.002   # an encoder's suspect gain within 0.2 % absolute (issue 29)
 ESTIMATE_TOLERANCE = 0.10    # a calibration estimate within 10 %
 NRMSE_RATIO_TARGET = 0.5     # validation error at least halved
 SECOND_FILE_TARGET = 1.2     # on a second recording, within 1.2 times the true model's NRMSE
-GREYBOX_TARGET = 1.2         # improved.json alone within 1.2 times the linear grey-box's NRMSE (issue 21)
+GREYBOX_TARGET = 1.0         # improved.json alone at most the linear grey-box's NRMSE (issue 29; 1.2 in issue 21)
 MAX_PHYSICAL_WEAR = 1.2      # no wear factor above this without a flag (issue 21)
 QCAR_FOR_GREYBOX = [QCAR]    # the qcar that simulates improved.json (set from --qcar)
 RUNTIME_TARGET_S = 30.0      # for a 120 s recording at 200 Hz
@@ -105,6 +123,25 @@ def floor_of(name: str) -> float:
     if name == "actuator.lag":
         return 1e-3
     return 0.0
+
+
+def tolerance_of(name: str, true: float) -> float:
+    """The absolute tolerance of a calibration estimate: 10 % of its truth or its floor near zero;
+    a suspect gain (a fixed gain the tool says reads off) within 0.002."""
+    if name.endswith(".suspect_gain"):
+        return SUSPECT_GAIN_TOLERANCE
+    return max(ESTIMATE_TOLERANCE * abs(true), floor_of(name))
+
+
+def tolerance_text(name: str) -> str:
+    """The tolerance of an estimate in words, for a missed target."""
+    return f"{SUSPECT_GAIN_TOLERANCE:g} absolute" if name.endswith(".suspect_gain") else \
+        f"{ESTIMATE_TOLERANCE:.0%}".replace("%", " %")
+
+
+def is_compound(expected) -> bool:
+    """A compound case: two or more library effects at once (issue 29's targets apply)."""
+    return len(expected) >= 2
 
 
 # ------------------------------------------------------------------------------ generation
@@ -268,6 +305,14 @@ def estimate_of(diag: dict, name: str, improved: dict | None = None, baseline: d
         return effective_of(improved, name, baseline)
     if name in (cal.get("parameters") or {}):
         return cal["parameters"][name]["value"]
+    if name.endswith(".suspect_gain"):
+        # `calibration.sensors.CHANNEL.suspect_gain` = {"value": ..., "sd": ...}, absent when the
+        # tool suspects nothing (read defensively: older binaries do not write it)
+        sensor = (cal.get("sensors") or {}).get(name[: -len(".suspect_gain")])
+        suspect = sensor.get("suspect_gain") if isinstance(sensor, dict) else None
+        if isinstance(suspect, dict):
+            suspect = suspect.get("value")
+        return float(suspect) if isinstance(suspect, (int, float)) and not isinstance(suspect, bool) else None
     for suffix, key in ((".gain", "gain"), (".delay_s", "delay_s")):
         channel = name[: -len(suffix)]
         if name.endswith(suffix) and channel in (cal.get("sensors") or {}):
@@ -275,6 +320,57 @@ def estimate_of(diag: dict, name: str, improved: dict | None = None, baseline: d
     if name.startswith("degradation.k"):
         return ((diag.get("improved") or {}).get("degradation") or {}).get(name.split(".")[1])
     return None
+
+
+def beyond_tolerance(diag: dict, tr: dict | None = None) -> list:
+    """The calibrated model parameters the tool flags as more than two tolerances from the manual
+    (`calibration.parameters.NAME.beyond_tolerance`), each with its estimate, its prior
+    (`{"value": the manual's, "tolerance": 0.3}` or null) and, given the truth `tr`, whether the
+    truth itself lies beyond two tolerances of the manual (`true_beyond`: then the flag is right,
+    a manual that far off); read defensively, as older binaries do not write these fields."""
+    out = []
+    params = (tr or {}).get("params") or {}
+    for name, p in sorted(((diag.get("calibration") or {}).get("parameters") or {}).items()):
+        if isinstance(p, dict) and p.get("beyond_tolerance") is True:
+            prior = p.get("prior") if isinstance(p.get("prior"), dict) else {}
+            manual, tol, true = prior.get("value"), prior.get("tolerance"), params.get(name)
+            true_beyond = None
+            if all(isinstance(v, (int, float)) for v in (manual, tol, true)) and manual > 0 and true > 0 and tol > 0:
+                true_beyond = abs(math.log(true / manual)) / math.log1p(tol) > 2.0
+            out.append({"name": name, "value": p.get("value"), "prior": manual, "tolerance": tol,
+                        "true": true, "true_beyond": true_beyond})
+    return out
+
+
+def _names(findings) -> list:
+    """Effect names from a hypothesis' findings (strings, or objects with an `effect`)."""
+    out = []
+    for f in findings or []:
+        name = f.get("effect") if isinstance(f, dict) else f
+        if isinstance(name, str):
+            out.append(name)
+    return out
+
+
+def escalation_text(diag: dict):
+    """Which hypothesis of an escalation won (`calibration.escalated.kept` and `.hypotheses`), in
+    words, e.g. "escalation kept" or "escalation lost to wear + strut_friction, bump_stop"; with an
+    older binary's escalation (no `kept`), "escalated" or "escalation withdrawn"; None without one."""
+    esc = (diag.get("calibration") or {}).get("escalated")
+    if not isinstance(esc, dict):
+        return None
+    hypotheses = [h for h in esc.get("hypotheses") or [] if isinstance(h, dict)]
+    winner = next((h for h in hypotheses if h.get("kept") is True), None)
+    won = None
+    if winner is not None:
+        findings = _names(winner.get("findings"))
+        won = str(winner.get("name", "?")) + (" + " + ", ".join(findings) if findings else "")
+    kept = esc.get("kept")
+    if kept is True:
+        return "escalation kept" + (f" ({won})" if won else "")
+    if kept is False:
+        return "escalation lost" + (f" to {won}" if won else "")
+    return "escalation withdrawn" if esc.get("withdrawn") else "escalated"
 
 
 def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, error: str,
@@ -285,7 +381,8 @@ def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, er
     kind = "control" if not expected and not out_of_library else ("outside" if out_of_library else "effect")
     body = "body_accel" if "body_accel" in tr["diagnostics"]["noise_nrmse_validation"] else \
         next(iter(tr["diagnostics"]["noise_nrmse_validation"]))
-    row = {"case": tr["case"], "seed": tr["seed"], "kind": kind, "expected": sorted(expected),
+    compound = kind == "effect" and is_compound(expected)
+    row = {"case": tr["case"], "seed": tr["seed"], "kind": kind, "expected": sorted(expected), "compound": compound,
            "seconds": seconds, "error": error, "duration": tr["duration_s"], "rate": tr["rate_hz"],
            "body": body,
            "effect_nrmse": tr["diagnostics"].get("effect_nrmse_validation", {}).get(body),
@@ -339,11 +436,15 @@ def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, er
             ([f"missed {', '.join(sorted(missing))}"] if missing else []) +
             ([f"extra {', '.join(sorted(extra))}"] if extra else []))) + (
             f" (+ {', '.join(sorted(unconfirmed))}, unconfirmed)" if unconfirmed else "")
+        if compound and truth.GENERIC in found:
+            # a generic correction standing in for a library effect is a miss in a compound case
+            row["verdict"] += f"; {truth.GENERIC}"
     # main parameters of the effects
     values = {}
     for f in findings:
         values.update(f.get("parameters") or {})
     params = []
+    param_tolerance = COMPOUND_PARAM_TOLERANCE if compound else PARAM_TOLERANCE
     for effect in sorted(expected):
         name = truth.MAIN_PARAMETER[effect]
         if name is None:
@@ -352,7 +453,7 @@ def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, er
         est = values.get(name)
         rel = None if est is None else abs(est - true) / abs(true)
         params.append({"name": name, "true": true, "estimate": est, "rel_error": rel, "main": True,
-                       "ok": rel is not None and rel <= PARAM_TOLERANCE})
+                       "tolerance": param_tolerance, "ok": rel is not None and rel <= param_tolerance})
         if effect == "bump_stop":  # reported beside the gap, not scored (the contract's main is the gap)
             true = tr["expected"]["main"]["bump_stop.stiffness"]
             est = values.get("bump_stop.stiffness")
@@ -365,7 +466,7 @@ def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, er
     baseline = tr.get("baseline")
     for name, true in (tr["expected"].get("calibration") or {}).items():
         est = estimate_of(diag, name, improved, baseline)
-        tol = max(ESTIMATE_TOLERANCE * abs(true), floor_of(name))
+        tol = tolerance_of(name, true)
         estimates.append({"name": name, "true": true, "estimate": est, "held": name in held,
                           "error": None if est is None else est - true,
                           "ok": est is not None and abs(est - true) <= tol})
@@ -380,6 +481,9 @@ def score(tr: dict, diag: dict | None, improved: dict | None, seconds: float, er
                              if p.get("at_bound"))
     row["estimated_k"] = [((diag.get("improved") or {}).get("degradation") or {}).get(f"k{i}") for i in (1, 2, 3)]
     row["flagged"] = "--calibrate" in (tr.get("diagnose_options") or [])
+    row["beyond_tolerance"] = beyond_tolerance(diag, tr)
+    row["escalation"] = escalation_text(diag)
+    row["generic_found"] = truth.GENERIC in found
     base = ((diag.get("baseline") or {}).get("validation_nrmse") or {}).get(body)
     final = ((diag.get("improved") or {}).get("validation_nrmse") or {}).get(body)
     row["nrmse_baseline"], row["nrmse_improved"] = base, final
@@ -437,6 +541,13 @@ def against_greybox(case_dir: Path, tr: dict) -> dict:
         return {"greybox_error": proc.stderr.strip()[:200]}
     # an output after a fine step holds the road of that step's start: read at the sample times
     sim = {k: v[::UPSAMPLE] for k, v in greybox.read(simulated).items()}
+    # an encoder the tool says reads off is compared through that gain: the model predicts the
+    # true motion, the recording (and the grey-box fitted to it) the scaled one
+    sensors = (json.loads((out / "diagnosis.json").read_text()).get("calibration") or {}).get("sensors") or {}
+    for channel, sensor in sensors.items():
+        suspect = sensor.get("suspect_gain") if isinstance(sensor, dict) else None
+        if isinstance(suspect, dict) and channel in sim and isinstance(suspect.get("value"), (int, float)):
+            sim[channel] = suspect["value"] * sim[channel]
     skip = int(round(greybox.WARM_UP_S / (rec["time"][1] - rec["time"][0])))
     # the tool's own answer is one of the grey-box's starts: the reference is at least as good
     # as the linear part of what the tool found
@@ -527,6 +638,14 @@ def runtime_line(rows):
     return line
 
 
+def _beyond_text(b) -> str:
+    """A parameter flagged beyond two tolerances, in words."""
+    value = "?" if not isinstance(b.get("value"), (int, float)) else f"{b['value']:.6g}"
+    prior = "" if not isinstance(b.get("prior"), (int, float)) else f" vs the manual's {b['prior']:.6g}"
+    tol = "" if not isinstance(b.get("tolerance"), (int, float)) else f" (tolerance {100 * b['tolerance']:g} %)"
+    return f"{b['name']} {value}{prior}{tol}"
+
+
 def missed_targets(rows):
     missed = []
     seconds = timed(rows)
@@ -548,7 +667,18 @@ def missed_targets(rows):
             for p in r["params"]:
                 if p["main"] and not p["ok"]:
                     est = "none" if p["estimate"] is None else f"{p['estimate']:.4g}"
-                    missed.append(f"{label}: {p['name']} {est} vs truth {p['true']:g} (beyond 20 %)")
+                    tol = p.get("tolerance", PARAM_TOLERANCE)
+                    missed.append(f"{label}: {p['name']} {est} vs truth {p['true']:g} (beyond {100 * tol:g} %"
+                                  + (", a compound case's tolerance)" if r.get("compound") else ")"))
+            if r.get("compound") and r.get("generic_found"):
+                missed.append(f"{label}: a {truth.GENERIC} among the findings of a compound case (a correction "
+                              f"standing in for a library effect is a miss)")
+            # flagged beyond two tolerances where the truth is within them: a calibration a vehicle
+            # engineer would not believe (a manual that far off is flagged rightly)
+            beyond = [b for b in r.get("beyond_tolerance") or [] if b.get("true_beyond") is not True]
+            if r.get("compound") and beyond and not r.get("flagged"):
+                missed.append(f"{label}: without --calibrate, " + "; ".join(_beyond_text(b) for b in beyond)
+                              + " (beyond two tolerances of the manual, its truth within them, in a compound case)")
             ratio = r.get("model_error_ratio")
             if ratio is None or ratio > NRMSE_RATIO_TARGET:
                 text = "n/a" if ratio is None else f"{ratio:.2f}"
@@ -561,9 +691,15 @@ def missed_targets(rows):
                           f"wear-only fit's (target <= {CORRECTION_TARGET})")
         for e in r["estimates"]:
             if not e["ok"]:
-                est = "none" if e["estimate"] is None else f"{e['estimate']:.4g}"
                 why = " (held as not identifiable)" if e["held"] else ""
-                missed.append(f"{label}: {e['name']} {est} vs truth {e['true']:.4g} (beyond 10 %){why}")
+                if e["estimate"] is None and e["name"].endswith(".suspect_gain"):
+                    missed.append(f"{label}: {e['name']} not reported, truth {e['true']:.5g} (the tool suspects "
+                                  f"no gain of this encoder){why}")
+                    continue
+                digits = ".5g" if e["name"].endswith(".suspect_gain") else ".4g"  # scored within 0.002
+                est = "none" if e["estimate"] is None else format(e["estimate"], digits)
+                missed.append(f"{label}: {e['name']} {est} vs truth {e['true']:{digits}} "
+                              f"(beyond {tolerance_text(e['name'])}){why}")
         if r.get("greybox_ratio") is not None and r["greybox_ratio"] > GREYBOX_TARGET:
             missed.append(f"{label}: improved.json alone {r['greybox_ratio']:.2f} times the linear grey-box's NRMSE "
                           f"on the second recording (target <= {GREYBOX_TARGET})")
@@ -590,11 +726,17 @@ def _f(x, fmt="{:.3f}"):
 
 def _estimates_text(r):
     parts = []
+    if r.get("escalation"):
+        parts.append(r["escalation"])
+    if r.get("beyond_tolerance"):
+        parts.append("beyond tolerance: " + ", ".join(_beyond_text(b) for b in r["beyond_tolerance"]))
     for e in r["estimates"]:
         if e["estimate"] is None:
             parts.append(f"{e['name']} –")
         elif e["name"].endswith(".delay_s"):
             parts.append(f"{e['name']} {1e3 * e['true']:.2f} → {1e3 * e['estimate']:.2f} ms")
+        elif e["name"].endswith(".suspect_gain"):
+            parts.append(f"{e['name']} {e['true']:.4f} → {e['estimate']:.4f}")
         else:
             parts.append(f"{e['name']} {e['true']:.4g} → {e['estimate']:.4g}")
     return "; ".join(parts) or "–"
@@ -647,7 +789,7 @@ def readme_table(rows):
         rel = [p["rel_error"] for r in rs for p in r["params"] if p["main"] and p["rel_error"] is not None]
         worst_param = f"{max(rel):.0%}" if rel else "–"
         # each estimate's error over its tolerance (10 %, or the floor near zero); the worst
-        est = [(abs(e["error"]) / max(ESTIMATE_TOLERANCE * abs(e["true"]), floor_of(e["name"])), e["name"])
+        est = [(abs(e["error"]) / tolerance_of(e["name"], e["true"]), e["name"])
                for r in rs for e in r["estimates"] if e["estimate"] is not None]
         missing = sum(1 for r in rs for e in r["estimates"] if e["estimate"] is None)
         worst_est = f"{max(est)[1]}: {max(est)[0]:.2f} of its tolerance" if est else "–"

@@ -1260,6 +1260,93 @@ CASES = [
          expected=("strut_friction",), system=HEAVY, draw=_draw_heavy_friction, sensor=DAQ_A,
          scored=("degradation.k2",)),
 ]
+
+# ----------------------------------------------------------------- several effects at once
+# Compound cases (issue 29, item 6): two or three library effects in one car or rig, besides a
+# wrong manual, a payload, a baseline that already has an effect switched on, or encoders that
+# read a little off. Their helpers sit here, inside the table of cases that bench_diagnosis.py's
+# cache key leaves out (the resolved case, which the key holds, is what they produce), so that
+# adding them regenerates none of the cached cases above.
+
+# Humps for a truck's quarter: two in the fit segment, one in the validation segment, each 4 m
+# long and 70 to 75 mm high (the car's HUMPS are 1.2 m and 45 to 50 mm); at 20 m/s they compress
+# the suspension some 25 mm beyond a 40 mm gap.
+TRUCK_HUMPS = ((0.22, 4.0, 0.070), (0.51, 4.0, 0.075), (0.86, 4.0, 0.070))
+
+
+def _draw_spring_off(rng):
+    """A manual whose spring law (spring.c1 and spring.c2) is 20 % off the truth's, stiffer or
+    softer per seed."""
+    f = float(rng.choice([0.8, 1.2]))
+    return {"baseline": {"spring.c1": f * PLAUSIBLE["spring.c1"], "spring.c2": f * PLAUSIBLE["spring.c2"]}}
+
+
+def _draw_heavy_compound(rng):
+    """The truck's leaf-spring friction of this seed and its bump stop (4 cm beyond the static
+    position, 5 times the leaf spring's rate)."""
+    return {"truth": {"friction.force": _uniform(rng, 2000.0, 4000.0), "bump_stop.gap": 0.040,
+                      "bump_stop.stiffness": 2.0e6}}
+
+
+def _rig_friction_tire_damping(rng, truth):
+    return {**_rig_friction(rng, truth), **_rig_tire_damping(rng, truth)}
+
+
+def _draw_rig_encoder_scale(rng):
+    """The rig of this seed (the same as rig_no_flag's) whose position encoders read 0.5 to 1 %
+    off, each of either sign (a pulley's radius), the shaker's sensor exact: scored as the suspect
+    gains the tool reports for them. The encoders count as fine encoders do (noise 0.1 % of
+    their rms, the shaker's 0.2 %): a scale error of a share of a percent is then several times
+    their noise, as on a real rig."""
+    out = _draw_rig()(rng)
+    gains = {"road_height": 1.0, "body_pos": 1.0 + _signed(rng, 0.005, 0.01),
+             "wheel_pos": 1.0 + _signed(rng, 0.005, 0.01)}
+    out["sensor"] = replace(RIG_SENSOR, gain=gains,
+                            noise={"road_height": 0.002, "body_pos": 0.001, "wheel_pos": 0.001})
+    out["scored"] = (*RIG_NO_FLAG["scored"], ("body_pos.suspect_gain", gains["body_pos"]),
+                     ("wheel_pos.suspect_gain", gains["wheel_pos"]))
+    return out
+
+
+CASES += [
+    Case("friction_bump_stop", "strut friction 60 N and a bump stop (gap 30 mm, 100 kN/m) touched by three "
+         "humps, new car; the humps lift the wheel off, which the engineer's baseline already models "
+         "(tire lift-off on in both)",
+         {"friction.force": 60.0, "bump_stop.gap": 0.030, "bump_stop.stiffness": 100000.0, "tire.lift_off": 1},
+         expected=("strut_friction", "bump_stop"), baseline={"tire.lift_off": 1}, bumps=HUMPS, sensor=DAQ_A),
+    Case("friction_tire_damping", "strut friction 50 N and tire damping 200 N s/m, new car",
+         {"friction.force": 50.0, "tire.damping": 200.0}, expected=("strut_friction", "tire_damping"),
+         sensor=DAQ_B),
+    Case("payload_bump_stop_lift_off", "payload 80 kg, a bump stop (gap 35 mm, 100 kN/m) and tire lift-off "
+         "on a class C road at 25 m/s with three humps, two potholes and two launching humps (the stop "
+         "touched by the road and the humps, the wheel off the road after the bumps)",
+         {"payload.mass": 80.0, "bump_stop.gap": 0.035, "bump_stop.stiffness": 100000.0, "tire.lift_off": 1},
+         expected=("bump_stop", "tire_lift_off"), road_class=2, speed=25.0,
+         bumps=tuple(sorted(HUMPS + LAUNCHERS)), sensor=DAQ_C, scored=("payload.mass",)),
+    Case("top_mount_friction", "elastic damper top mount 400 kN/m and strut friction 50 N, new car",
+         {"friction.force": 50.0}, top_mount=4.0e5, expected=("top_mount", "strut_friction"), sensor=DAQ_D),
+    Case("friction_bump_stop_spring_off", "strut friction 50 N and a bump stop (gap 30 mm, 100 kN/m) touched "
+         "by three humps, new car; the manual's spring law (spring.c1, spring.c2) 1.2 or 0.8 times the "
+         "truth's per seed, no --calibrate",
+         {"friction.force": 50.0, "bump_stop.gap": 0.030, "bump_stop.stiffness": 100000.0},
+         expected=("strut_friction", "bump_stop"), bumps=HUMPS, draw=_draw_spring_off, sensor=DAQ_A,
+         effective=("spring.c1",)),
+    Case("three_effects", "strut friction 45 N, a bump stop (gap 28 mm, 120 kN/m) touched by three humps "
+         "and tire damping 180 N s/m at once, new car",
+         {"friction.force": 45.0, "bump_stop.gap": 0.028, "bump_stop.stiffness": 120000.0, "tire.damping": 180.0},
+         expected=("strut_friction", "bump_stop", "tire_damping"), bumps=HUMPS, sensor=DAQ_B),
+    Case("heavy_compound", "the truck's quarter with leaf-spring friction of 2 to 4 kN and a bump stop "
+         "(gap 40 mm, 2000 kN/m, five times the leaf spring's rate) touched by three 4 m humps of 70 to "
+         "75 mm, new", {},
+         expected=("strut_friction", "bump_stop"), system=HEAVY, bumps=TRUCK_HUMPS, draw=_draw_heavy_compound,
+         sensor=DAQ_C),
+    Case("rig_compound", "the rig with dry friction in its linear bearings (2 to 5 % of the body's weight) "
+         "and a tire spring damped at 8 to 15 % of critical, no flag but --validate-with", {}, expected=("strut_friction", "tire_damping"),
+         draw=_draw_rig(_rig_friction_tire_damping), **RIG_NO_FLAG),
+    Case("rig_encoder_scale", "the rig (nothing missing) whose position encoders read 0.5 to 1 % off, "
+         "each of either sign, the shaker's sensor exact; no flag but --validate-with", {},
+         draw=_draw_rig_encoder_scale, **RIG_NO_FLAG),
+]
 CASE_BY_NAME = {c.name: c for c in CASES}
 
 

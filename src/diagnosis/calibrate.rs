@@ -20,7 +20,8 @@ use crate::variables::{by_name, Slot, VarType};
 
 use super::compare::{Data, Sensors};
 use super::fit::{
-    apply_sensors, fit, weakest_direction, Bound, FitResult, Problem, Spec, Target, Transform,
+    apply_sensors, fit, weakest_direction, Bound, FitResult, Prior, Problem, Spec, Target,
+    Transform,
 };
 use super::priors::{priors, Overrides, SensorPrior};
 use super::recording::Recording;
@@ -46,6 +47,57 @@ pub struct Estimate {
     pub at_bound: Option<Bound>,
     pub lower: f64,
     pub upper: f64,
+    /// The manual's soft prior on it, if it has one.
+    pub prior: Option<PriorOf>,
+}
+
+/// An estimate's prior: the manual's value, its tolerance, and how many of the prior's standard
+/// deviations the estimate lies from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PriorOf {
+    pub value: f64,
+    pub tolerance: f64,
+    pub z: f64,
+}
+
+impl PriorOf {
+    /// More than [`FLAGGED_TOLERANCES`] tolerances from the manual (diagnosis.md:
+    /// `beyond_tolerance`).
+    pub fn beyond_tolerance(&self) -> bool {
+        self.z.abs() > FLAGGED_TOLERANCES
+    }
+}
+
+/// An estimate further than this many tolerances from the manual's value is flagged.
+pub const FLAGGED_TOLERANCES: f64 = 2.0;
+
+impl Estimate {
+    /// The estimate of `spec` at the fit's `j`-th value of `r`.
+    pub fn of(rec: &Recording, spec: &Spec, r: &FitResult, j: usize) -> Self {
+        let x = r.x[j];
+        Self {
+            name: spec.name(rec),
+            value: x,
+            sd: r.sd[j],
+            at_bound: r.at_bound[j],
+            lower: spec.lower,
+            upper: spec.upper,
+            prior: spec.prior.map(|p| PriorOf {
+                value: p.centre,
+                tolerance: spec.prior_tolerance(),
+                z: spec.prior_z(x),
+            }),
+        }
+    }
+
+    /// Every estimate of a fit of `specs`.
+    pub fn all(rec: &Recording, specs: &[Spec], r: &FitResult) -> Vec<Self> {
+        specs
+            .iter()
+            .enumerate()
+            .map(|(j, s)| Self::of(rec, s, r, j))
+            .collect()
+    }
 }
 
 /// A parameter held at its baseline value because the recording cannot tell it apart.
@@ -71,8 +123,26 @@ pub struct Calibration {
     pub priors: Vec<SensorPrior>,
     pub fit: FitResult,
     /// Set when the wear-only calibration said the baseline is off and the base rates were
-    /// calibrated too ([`calibrate_escalating`]).
+    /// calibrated too ([`escalate`]).
     pub escalated: Option<Escalation>,
+    /// The channels whose gain, fixed by its prior, is calibrated after all within
+    /// [`SUSPECT_GAIN`] because a structured residual said so ([`super::suspect`]).
+    pub suspect: Vec<usize>,
+}
+
+/// A gain fixed by its prior (an encoder's) is checked within this share of 1.
+pub const SUSPECT_GAIN: f64 = 0.03;
+
+/// The free gain of channel `i`, suspected of reading off, within [`SUSPECT_GAIN`] of 1.
+pub fn suspect_spec(i: usize) -> Spec {
+    Spec {
+        target: Target::Gain(i),
+        initial: 1.0,
+        lower: 1.0 - SUSPECT_GAIN,
+        upper: 1.0 + SUSPECT_GAIN,
+        transform: Transform::Linear(0.01),
+        prior: None,
+    }
 }
 
 /// Model parameters whose physical value is positive: fitted on a log scale.
@@ -186,33 +256,145 @@ impl Scales {
     }
 }
 
-/// A spec for parameter `name` started at its baseline value: log scale within a factor 10 for
-/// positive ones (a damper's slopes reach from a hundredth of the body mode's critical damping
-/// to three times it as well), else a linear scale of its magnitude (of the vehicle's typical
-/// value of its unit if it is 0) within ten of those and its declared minimum.
-fn calibrate_spec(name: &'static str, base: &Params) -> Spec {
+/// The manual's tolerance on a mass (diagnosis.md: the sd of a log-normal prior).
+pub const MASS_TOLERANCE: f64 = 0.15;
+/// ... on a spring's or a tire's rate.
+pub const RATE_TOLERANCE: f64 = 0.30;
+/// ... on a damper's coefficients.
+pub const DAMPER_TOLERANCE: f64 = 0.40;
+
+/// The manual's tolerance on base parameter `name` when the tool calibrates it, if it is one of
+/// the base parameters the contract gives a prior (masses, spring and tire rates, damper
+/// coefficients).
+pub fn default_tolerance(name: &str) -> Option<f64> {
+    match name {
+        "m1" | "m2" => Some(MASS_TOLERANCE),
+        "spring.c1" | "spring.c2" | "tire.c3" | "tire.c4" | "tire.c5" => Some(RATE_TOLERANCE),
+        "damper.x1" | "damper.x2" | "damper.x3" | "damper.x4" => Some(DAMPER_TOLERANCE),
+        _ => None,
+    }
+}
+
+/// How far a calibrated parameter may move from the manual (`--calibrate NAME=TOL|free`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Tolerance {
+    /// A bare `NAME`: the kind's prior ([`default_tolerance`]), none for other parameters.
+    Default,
+    /// A prior of this tolerance (0.2: 20 %).
+    Within(f64),
+    /// No prior, only the bounds.
+    Free,
+}
+
+/// A parameter named in `--calibrate` with its tolerance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Named {
+    pub name: &'static str,
+    pub tolerance: Tolerance,
+}
+
+impl Named {
+    /// `NAME`, `NAME=TOL` (0.2 or 20%) or `NAME=free`.
+    pub fn parse(arg: &str) -> Result<Self, String> {
+        let (name, value) = match arg.split_once('=') {
+            Some((n, v)) => (n.trim(), Some(v.trim())),
+            None => (arg.trim(), None),
+        };
+        let name = calibratable(name)?;
+        let tolerance = match value {
+            None => Tolerance::Default,
+            Some("free") => Tolerance::Free,
+            Some(v) => {
+                let (number, scale) = match v.strip_suffix('%') {
+                    Some(n) => (n.trim(), 0.01),
+                    None => (v, 1.0),
+                };
+                match number.parse::<f64>().ok().map(|t| t * scale) {
+                    Some(t) if t.is_finite() && t > 0.0 && t <= 10.0 => Tolerance::Within(t),
+                    _ => {
+                        return Err(format!(
+                            "{arg}: '{v}' is not free or a tolerance between 0 and 10 (e.g. 0.3 or 30%)"
+                        ))
+                    }
+                }
+            }
+        };
+        Ok(Self { name, tolerance })
+    }
+
+    /// The prior's tolerance, if it has a prior.
+    pub fn prior_tolerance(&self) -> Option<f64> {
+        match self.tolerance {
+            Tolerance::Default => default_tolerance(self.name),
+            Tolerance::Within(t) => Some(t),
+            Tolerance::Free => None,
+        }
+    }
+}
+
+/// Every `--calibrate` argument parsed, each name once (the last of a repeated one wins).
+pub fn named(calibrate: &[String]) -> Result<Vec<Named>, DiagnosisError> {
+    let mut out: Vec<Named> = Vec::new();
+    for arg in calibrate {
+        let n =
+            Named::parse(arg).map_err(|e| DiagnosisError::Input(format!("--calibrate: {e}")))?;
+        match out.iter_mut().find(|o| o.name == n.name) {
+            Some(o) => *o = n,
+            None => out.push(n),
+        }
+    }
+    Ok(out)
+}
+
+/// A spec for parameter `named` started at its baseline value: log scale for positive ones, else
+/// a linear scale of its magnitude (of the vehicle's typical value of its unit if it is 0) within
+/// ten of those and its declared minimum. A parameter with a prior (the manual's tolerance) gets
+/// it around the baseline's value, normal in the log for a positive one, and bounds of a factor
+/// [`PRIOR_SPAN`] (the prior, not the bounds, says what is plausible: a rig's damper may be ten
+/// times its manual's); without one, a factor 10 (a damper's slopes also from a hundredth of the
+/// body mode's critical damping to three times it).
+fn calibrate_spec(named: Named, base: &Params) -> Spec {
+    let name = named.name;
     let x0 = value_of(base, name);
     let scales = Scales::of(base);
+    let tolerance = named.prior_tolerance();
     if POSITIVE.contains(&name) && x0 > 0.0 {
-        let (mut lower, mut upper) = (x0 / 10.0, x0 * 10.0);
+        let span = if tolerance.is_some() {
+            PRIOR_SPAN
+        } else {
+            10.0
+        };
+        let (mut lower, mut upper) = (x0 / span, x0 * span);
         if matches!(name, "damper.x2" | "damper.x3") {
             lower = lower.min(0.01 * scales.critical);
             upper = upper.max(3.0 * scales.critical);
         }
-        return Spec::param(name, x0, lower, upper, Transform::Log);
+        let spec = Spec::param(name, x0, lower, upper, Transform::Log);
+        return match tolerance {
+            Some(t) => spec.with_prior(x0, t.ln_1p()),
+            None => spec,
+        };
     }
     let variable = by_name(name);
     let typical = scales.typical(variable.and_then(|v| v.unit));
     let scale = if x0 != 0.0 { x0.abs() } else { typical };
     let min = variable.and_then(|v| v.min).unwrap_or(f64::NEG_INFINITY);
-    Spec::param(
+    let spec = Spec::param(
         name,
         x0,
         (x0 - 10.0 * scale).max(min),
         x0 + 10.0 * scale,
         Transform::Linear(scale),
-    )
+    );
+    // A linear parameter's prior is its tolerance of its own magnitude: none for a 0.
+    match tolerance {
+        Some(t) if x0 != 0.0 => spec.with_prior(x0, t * x0.abs() / scale),
+        _ => spec,
+    }
 }
+
+/// The bounds of a calibrated positive parameter with a prior span this factor either way.
+pub const PRIOR_SPAN: f64 = 30.0;
 
 /// The signed payload from its baseline value, from -0.45 to 2 times `m2`.
 pub fn payload_spec(base: &Params) -> Spec {
@@ -251,14 +433,7 @@ pub fn plan(
     sensors: &Overrides,
 ) -> Result<Plan, DiagnosisError> {
     let sensor_priors = priors(rec, sensors)?;
-    let mut names: Vec<&'static str> = Vec::new();
-    for n in calibrate {
-        let name = calibratable(n.trim())
-            .map_err(|e| DiagnosisError::Input(format!("--calibrate: {e}")))?;
-        if !names.contains(&name) {
-            names.push(name);
-        }
-    }
+    let mut named = named(calibrate)?;
     let mut not_identifiable = Vec::new();
     let mut held = Vec::new();
     let mut hold = |name: &'static str, why: String, held: &mut Vec<Held>| {
@@ -268,21 +443,14 @@ pub fn plan(
             value: value_of(base, name),
         });
     };
+    let is_named = |named: &[Named], n: &str| named.iter().any(|m| m.name == n);
     // Exact confounding: a wear factor scales what --calibrate frees.
     let mut wear: Vec<&'static str> = vec!["degradation.k1", "degradation.k2", "degradation.k3"];
-    let confounded = [
-        ("degradation.k1", &["spring.c1", "spring.c2"][..]),
-        (
-            "degradation.k2",
-            &["damper.x1", "damper.x2", "damper.x3", "damper.x4"][..],
-        ),
-        ("degradation.k3", &["tire.c3", "tire.c4", "tire.c5"][..]),
-    ];
-    for (k, scaled) in confounded {
+    for (k, scaled) in CONFOUNDED {
         let freed: Vec<&str> = scaled
             .iter()
             .copied()
-            .filter(|s| names.contains(s))
+            .filter(|s| is_named(&named, s))
             .collect();
         if !freed.is_empty() {
             wear.retain(|w| *w != k);
@@ -298,17 +466,19 @@ pub fn plan(
             );
         }
     }
-    if names.contains(&"m2") {
-        names.retain(|n| *n != "m2");
+    // The sprung mass is estimated as the payload: `m2` named asks for that.
+    let body_named = is_named(&named, "m2") || is_named(&named, "payload.mass");
+    if is_named(&named, "m2") {
+        named.retain(|n| n.name != "m2");
         hold(
             "m2",
             "m2 with payload.mass (only the sprung mass m2 + payload.mass acts: m2 held, the payload estimated)".into(),
             &mut held,
         );
     }
-    names.retain(|n| {
+    named.retain(|n| {
         !matches!(
-            *n,
+            n.name,
             "degradation.k1"
                 | "degradation.k2"
                 | "degradation.k3"
@@ -317,11 +487,41 @@ pub fn plan(
                 | "actuator.lag"
         )
     });
+    // The vehicle's scale (diagnosis.md): with the wheel mass and a rate of the spring, the tire
+    // and the damper all free (each itself or through its wear factor), every mass and force
+    // multiplied together leaves every acceleration and travel unchanged. The sprung mass keeps
+    // the manual's value unless the engineer names the body's mass.
+    let free = |n: &str| is_named(&named, n) || wear.contains(&n);
+    let scale_free = free("m1")
+        && SCALE_FAMILY
+            .iter()
+            .all(|members| members.iter().any(|n| free(n)));
+    let payload_free = !scale_free || body_named;
+    if !payload_free {
+        let members: Vec<&str> = std::iter::once("m1")
+            .chain(
+                SCALE_FAMILY
+                    .iter()
+                    .filter_map(|members| members.iter().copied().find(|n| free(n))),
+            )
+            .collect();
+        hold(
+            "payload.mass",
+            format!(
+                "payload.mass with {} (the vehicle's scale: every mass and force multiplied together leaves the motion unchanged): payload.mass held at {}",
+                members.join(", "),
+                super::report::round6(base.payload_mass)
+            ),
+            &mut held,
+        );
+    }
     let mut specs: Vec<Spec> = wear
         .iter()
         .map(|&k| wear_spec(k, value_of(base, k)))
         .collect();
-    specs.push(payload_spec(base));
+    if payload_free {
+        specs.push(payload_spec(base));
+    }
     if rec.has_actuator {
         let g0 = base.actuator_gain;
         let span = 50.0 * g0.abs().max(1.0);
@@ -341,7 +541,7 @@ pub fn plan(
             Transform::Log,
         ));
     }
-    specs.extend(names.iter().map(|&n| calibrate_spec(n, base)));
+    specs.extend(named.iter().map(|&n| calibrate_spec(n, base)));
     for (i, prior) in sensor_priors.iter().enumerate() {
         specs.extend(prior.specs(i, rec.rate_hz));
     }
@@ -352,6 +552,24 @@ pub fn plan(
         priors: sensor_priors,
     })
 }
+
+/// The wear factors and the rates each scales exactly.
+const CONFOUNDED: [(&str, &[&str]); 3] = [
+    ("degradation.k1", &["spring.c1", "spring.c2"]),
+    (
+        "degradation.k2",
+        &["damper.x1", "damper.x2", "damper.x3", "damper.x4"],
+    ),
+    ("degradation.k3", &["tire.c3", "tire.c4", "tire.c5"]),
+];
+
+/// The spring's, the damper's and the tire's rates (each through itself or its wear factor):
+/// with the wheel mass, the members of the vehicle's scale a recording cannot see.
+const SCALE_FAMILY: [&[&str]; 3] = [
+    &["spring.c1", "degradation.k1"],
+    &["damper.x2", "damper.x3", "degradation.k2"],
+    &["tire.c3", "degradation.k3"],
+];
 
 /// A fit of `specs` (plus `fixed`) on the fit samples `part`; returns the parameters, the
 /// sensors and the fit.
@@ -440,10 +658,16 @@ pub fn calibrate(
 
 /// Where a calibration after another starts: the sensors as that one left them, and the
 /// engineer's baseline, whose values the bounds of the calibrated parameters reach as well as
-/// the start's (a rate the wear-only fit bent far from the manual may be the manual's after all).
+/// the start's (a rate the wear-only fit bent far from the manual may be the manual's after all)
+/// and whose values the priors stay centred on.
 pub struct After<'a> {
     pub sensors: &'a Sensors,
     pub baseline: &'a Params,
+    /// Effects' parameters fitted beside the calibration (found before it), started where they
+    /// are.
+    pub effects: &'a [Spec],
+    /// Channels whose fixed gains the one before found suspect: calibrated here too.
+    pub suspect: &'a [usize],
 }
 
 /// [`calibrate`] from where another calibration left off ([`After`]).
@@ -462,23 +686,42 @@ pub fn calibrate_from(
         mut held,
         priors,
     } = plan(rec, base, calibrate, sensors)?;
+    let suspect = after.as_ref().map_or(vec![], |a| a.suspect.to_vec());
     if let Some(after) = after {
+        let named = named(calibrate)?;
         for s in &mut specs {
             let value = match s.target {
                 Target::Gain(i) => after.sensors.gain[i],
                 Target::Delay(i) => after.sensors.delay_s[i],
                 Target::Param(name) => {
-                    if calibrate.iter().any(|n| n.trim() == name) {
-                        let reference = calibrate_spec(name, after.baseline);
+                    // The manual's prior stays the manual's, wherever this calibration starts (its
+                    // standard deviation in this spec's own transformed units).
+                    if let Some(&n) = named.iter().find(|n| n.name == name) {
+                        let reference = calibrate_spec(n, after.baseline);
                         s.lower = s.lower.min(reference.lower);
                         s.upper = s.upper.max(reference.upper);
+                        s.prior = reference.prior.map(|p| Prior {
+                            sd: match (s.transform, reference.transform) {
+                                (Transform::Linear(own), Transform::Linear(theirs)) => {
+                                    p.sd * theirs / own
+                                }
+                                _ => p.sd,
+                            },
+                            ..p
+                        });
                     }
                     continue;
                 }
             };
             s.initial = value.clamp(s.lower, s.upper);
         }
+        specs.splice(0..0, after.effects.iter().cloned());
+        specs.extend(after.suspect.iter().map(|&i| Spec {
+            initial: after.sensors.gain[i],
+            ..suspect_spec(i)
+        }));
     }
+
     let failed = || {
         let foreign = foreign_nonlinear(base);
         let hint = if foreign.is_empty() {
@@ -506,9 +749,11 @@ pub fn calibrate_from(
         ITERATIONS,
     )
     .ok_or_else(failed)?;
-    // Numerical identifiability: hold one member of each barely constrained direction.
+    // Numerical identifiability: hold one member of each direction neither the recording nor a
+    // prior constrains.
     for _ in 0..MAX_HELD {
-        let Some(weak) = weakest_direction(&result.jacobian, result.sigma2) else {
+        let information = result.information_jacobian();
+        let Some(weak) = weakest_direction(&information, result.sigma2) else {
             break;
         };
         if weak.index <= MAX_COLLINEARITY && weak.sd <= MAX_DIRECTION_SD {
@@ -520,7 +765,7 @@ pub fn calibrate_from(
             .map(|(j, _)| specs[*j].name(rec))
             .collect();
         let ranks: Vec<usize> = specs.iter().map(|s| hold_rank(&s.name(rec))).collect();
-        let Some(j) = to_hold(&result.jacobian, &weak, &ranks) else {
+        let Some(j) = to_hold(&information, &weak, &ranks) else {
             break;
         };
         let name = specs[j].name(rec);
@@ -585,18 +830,7 @@ pub fn calibrate_from(
         sensors = s;
         result = r;
     }
-    let estimates = specs
-        .iter()
-        .enumerate()
-        .map(|(j, s)| Estimate {
-            name: s.name(rec),
-            value: result.x[j],
-            sd: result.sd[j],
-            at_bound: result.at_bound[j],
-            lower: s.lower,
-            upper: s.upper,
-        })
-        .collect();
+    let estimates = Estimate::all(rec, &specs, &result);
     let specs = restarted(&specs, &result.x);
     Ok(Calibration {
         params,
@@ -608,6 +842,7 @@ pub fn calibrate_from(
         priors,
         fit: result,
         escalated: None,
+        suspect,
     })
 }
 
@@ -666,66 +901,6 @@ pub struct Escalation {
     pub reasons: Vec<String>,
     /// The base parameters calibrated besides the engineer's `--calibrate`.
     pub parameters: Vec<&'static str>,
-    /// Set when the findings explain what had driven the wear out of its range, so the final
-    /// model is the baseline's rates with the wear factors after all ([`wear_instead`]): why.
-    pub withdrawn: Option<String>,
-}
-
-/// A wheel mass within this share of the baseline's is the manual's (it has no wear factor).
-pub const SAME_WHEEL_MASS: f64 = 0.1;
-/// The damper's compression and rebound slopes moved alike (one wear factor scales both):
-/// their ratios to the baseline's within this share of each other.
-pub const SAME_DAMPER_RATIO: f64 = 0.15;
-
-/// After the search for physics, for an escalated calibration: when the final model's escalated
-/// rates are the baseline's within the wear law's physical range ([`MIN_PHYSICAL_WEAR`] to
-/// [`MAX_PHYSICAL_WEAR`], the wheel mass within [`SAME_WHEEL_MASS`], the damper's two slopes
-/// moved alike), the wear-only calibration left its range because of physics the findings now
-/// model (a truck's friction taken for damping), not a manual that is off. Returns the start of
-/// the same fit with the wear factors instead of those rates: the parameters (the baseline's
-/// rates, the wear factors at the rates' ratios) and the free variables; `None` otherwise.
-pub fn wear_instead(
-    baseline: &Params,
-    escalated: &Params,
-    specs: &[Spec],
-    parameters: &[&'static str],
-) -> Option<(Params, Vec<Spec>)> {
-    let ratio = |name: &str| {
-        let b = value_of(baseline, name);
-        (b > 0.0).then(|| value_of(escalated, name) / b)
-    };
-    let in_range = |r: f64| (MIN_PHYSICAL_WEAR..=MAX_PHYSICAL_WEAR).contains(&r);
-    let mut p = escalated.clone();
-    for &name in parameters {
-        let r = ratio(name)?;
-        match name {
-            "m1" if (r - 1.0).abs() > SAME_WHEEL_MASS => return None,
-            "spring.c1" | "tire.c3" | "damper.x2" | "damper.x3" if !in_range(r) => return None,
-            _ => {}
-        }
-    }
-    let (r1, r3) = (ratio("spring.c1")?, ratio("tire.c3")?);
-    let (r2c, r2r) = (ratio("damper.x2")?, ratio("damper.x3")?);
-    if (r2c / r2r - 1.0).abs() > SAME_DAMPER_RATIO {
-        return None;
-    }
-    for &name in parameters {
-        crate::variables::set_parameter(&mut p, name, value_of(baseline, name)).ok()?;
-    }
-    p.k1 = baseline.k1 * r1;
-    p.k2 = baseline.k2 * (r2c * r2r).sqrt();
-    p.k3 = baseline.k3 * r3;
-    let mut free: Vec<Spec> = ["degradation.k1", "degradation.k2", "degradation.k3"]
-        .iter()
-        .map(|&k| wear_spec(k, value_of(&p, k)))
-        .collect();
-    free.extend(
-        specs
-            .iter()
-            .filter(|s| !matches!(s.target, Target::Param(n) if parameters.contains(&n)))
-            .cloned(),
-    );
-    Some((p, free))
 }
 
 /// Why the calibration `c` says the baseline is off, one reason per estimate: a wear factor
@@ -733,7 +908,12 @@ pub fn wear_instead(
 /// [`MIN_PHYSICAL_PAYLOAD_SHARE`] of the body or at a bound, a calibrated parameter at a bound
 /// (an actuator lag at its lower bound is a lag of zero, not a sign). Empty if none.
 pub fn escalation_reasons(c: &Calibration) -> Vec<String> {
-    c.estimates
+    reasons_of(&c.estimates, c.params.m2)
+}
+
+/// [`escalation_reasons`] of the estimates `estimates` of a model whose body mass is `m2`.
+pub fn reasons_of(estimates: &[Estimate], m2: f64) -> Vec<String> {
+    estimates
         .iter()
         .filter(|e| by_name(&e.name).is_some())
         .filter_map(|e| {
@@ -754,11 +934,11 @@ pub fn escalation_reasons(c: &Calibration) -> Vec<String> {
                     e.name, e.value
                 ));
             }
-            if e.name == "payload.mass" && e.value < MIN_PHYSICAL_PAYLOAD_SHARE * c.params.m2 {
+            if e.name == "payload.mass" && e.value < MIN_PHYSICAL_PAYLOAD_SHARE * m2 {
                 return Some(format!(
                     "payload.mass = {} kg: a body {:.0} % lighter than the baseline's m2",
                     super::report::round6(e.value),
-                    -100.0 * e.value / c.params.m2
+                    -100.0 * e.value / m2
                 ));
             }
             if e.name == "actuator.lag" && e.at_bound == Some(Bound::Lower) {
@@ -775,12 +955,12 @@ pub fn escalation_reasons(c: &Calibration) -> Vec<String> {
         .collect()
 }
 
-/// The start of the escalated calibration: the calibrated model `c` of `base` with its wear
+/// The start of an escalated calibration: the model `p` (calibrated from `base`) with its wear
 /// folded into the rates the factors scale and the factors back at the baseline's, so that the
-/// escalated fit starts where the wear-only one ended; the payload back at the baseline's (the
-/// body mass is weighed: it is what the scale is held at when nothing else sets it).
-pub fn folded(base: &Params, c: &Calibration) -> Params {
-    let mut p = c.params.clone();
+/// escalated fit starts where the one before ended; the payload back at the baseline's (the body
+/// mass is weighed: it is what the scale is held at when nothing else sets it).
+pub fn folded(base: &Params, p: &Params) -> Params {
+    let mut p = p.clone();
     let ratio = |k: f64, k0: f64| if k0 != 0.0 { k / k0 } else { 1.0 };
     let (f1, f2, f3) = (
         ratio(p.k1, base.k1),
@@ -802,34 +982,54 @@ pub fn folded(base: &Params, c: &Calibration) -> Params {
     p
 }
 
-/// The calibration of `base` on the fit data, escalated ([`ESCALATED`]) when the wear-only one
-/// says the baseline is off ([`escalation_reasons`]) and some base rate is not yet calibrated.
-pub fn calibrate_escalating(
-    data: &Data,
-    base: &Params,
-    requested: &[String],
-    sensors: &Overrides,
-) -> Result<Calibration, DiagnosisError> {
-    let first = calibrate(data, Part::Fit, base, requested, sensors)?;
-    let reasons = escalation_reasons(&first);
-    let named: Vec<&str> = requested.iter().map(|n| n.trim()).collect();
-    let parameters: Vec<&'static str> = ESCALATED
+/// What an escalation calibrates: the [`ESCALATED`] base parameters the engineer did not name and
+/// any nonlinear coefficient of another vehicle's in the model `start` ([`foreign_nonlinear`]);
+/// with the engineer's names first, the `--calibrate` list of the escalated calibration.
+pub fn escalated_names(requested: &[String], start: &Params) -> (Vec<&'static str>, Vec<String>) {
+    let named: Vec<&str> = requested
+        .iter()
+        .map(|n| n.split_once('=').map_or(n.as_str(), |(n, _)| n).trim())
+        .collect();
+    let mut parameters: Vec<&'static str> = ESCALATED
         .iter()
         .copied()
         .filter(|n| !named.contains(n))
         .collect();
-    if reasons.is_empty() || parameters.is_empty() {
-        return Ok(first);
-    }
-    let start = folded(base, &first);
-    let mut parameters = parameters;
     parameters.extend(
-        foreign_nonlinear(&start)
+        foreign_nonlinear(start)
             .into_iter()
             .filter(|n| !named.contains(n)),
     );
+    // Another vehicle's nonlinear term has no prior: its value is not this vehicle's manual.
+    let foreign = foreign_nonlinear(start);
     let mut names: Vec<String> = requested.to_vec();
-    names.extend(parameters.iter().map(|n| n.to_string()));
+    names.extend(parameters.iter().map(|n| {
+        if foreign.contains(n) {
+            format!("{n}=free")
+        } else {
+            n.to_string()
+        }
+    }));
+    (parameters, names)
+}
+
+/// The escalated calibration of `base` on the fit data when the wear-only one, `first`, says
+/// the baseline is off ([`escalation_reasons`]) and some base rate is not yet calibrated: the
+/// base parameters calibrated within the manual's tolerances (soft priors around the
+/// baseline's values), the vehicle's scale held ([`plan`]). `None` when there is no reason.
+pub fn escalate(
+    data: &Data,
+    base: &Params,
+    requested: &[String],
+    sensors: &Overrides,
+    first: &Calibration,
+) -> Result<Option<Calibration>, DiagnosisError> {
+    let reasons = escalation_reasons(first);
+    let start = folded(base, &first.params);
+    let (parameters, names) = escalated_names(requested, &start);
+    if reasons.is_empty() || parameters.is_empty() {
+        return Ok(None);
+    }
     let mut escalated = calibrate_from(
         data,
         Part::Fit,
@@ -839,14 +1039,15 @@ pub fn calibrate_escalating(
         Some(After {
             sensors: &first.sensors,
             baseline: base,
+            effects: &[],
+            suspect: &[],
         }),
     )?;
     escalated.escalated = Some(Escalation {
         reasons,
         parameters,
-        withdrawn: None,
     });
-    Ok(escalated)
+    Ok(Some(escalated))
 }
 
 #[cfg(test)]
@@ -1086,5 +1287,177 @@ mod tests {
             ..Params::plausible()
         };
         assert_eq!(foreign_nonlinear(&rig), ["tire.c4", "damper.x4"]);
+    }
+
+    /// An estimate of `name` at `value`, at `at_bound` if given, without a prior.
+    fn estimated(name: &str, value: f64, at_bound: Option<Bound>) -> Estimate {
+        Estimate {
+            name: name.into(),
+            value,
+            sd: 0.01,
+            at_bound,
+            lower: 0.1,
+            upper: 3.0,
+            prior: None,
+        }
+    }
+
+    #[test]
+    fn each_escalation_trigger_fires_on_its_side_of_its_threshold() {
+        // The thresholds as the contract states them, written out: moving a constant fails here.
+        let m2 = 250.0;
+        let reasons = |name: &str, value: f64, at_bound: Option<Bound>| {
+            reasons_of(&[estimated(name, value, at_bound)], m2)
+        };
+        // A wear factor above 1.2 is a part better than new, below 0.3 one that no longer works.
+        assert!(reasons("degradation.k2", 1.21, None)[0].contains("above 1.2"));
+        assert!(reasons("degradation.k1", 1.19, None).is_empty());
+        assert!(reasons("degradation.k3", 0.29, None)[0].contains("below 0.3"));
+        assert!(reasons("degradation.k3", 0.31, None).is_empty());
+        // A payload below -0.3 m2 (-75 kg on a 250 kg body) is a wrong manual.
+        assert!(reasons("payload.mass", -76.0, None)[0].contains("30 % lighter"));
+        assert!(reasons("payload.mass", -74.0, None).is_empty());
+        // Any model parameter at a bound, either side.
+        assert!(reasons("m1", 20.0, Some(Bound::Upper))[0].contains("at its upper bound 3"));
+        assert!(reasons("payload.mass", 10.0, Some(Bound::Lower))[0].contains("lower bound 0.1"));
+        assert!(reasons("degradation.k2", 1.0, Some(Bound::Lower))[0].contains("lower bound"));
+        // An actuator lag at its lower bound is a lag of zero; at its upper one it is a sign.
+        assert!(reasons("actuator.lag", 2e-4, Some(Bound::Lower)).is_empty());
+        assert!(!reasons("actuator.lag", 0.5, Some(Bound::Upper)).is_empty());
+        // A sensor's gain at its bound is the sensor's matter (flagged, not an escalation).
+        assert!(reasons("body_accel.gain", 1.1, Some(Bound::Upper)).is_empty());
+    }
+
+    #[test]
+    fn the_manuals_tolerances_are_priors_a_name_can_change() {
+        let rec = Setup::car(Params::plausible(), 20.0, 100.0, 0.02, 5).record();
+        let base = Params::plausible();
+        let spec_of = |args: &[&str], name: &str| {
+            let args: Vec<String> = args.iter().map(|a| a.to_string()).collect();
+            let p = plan(&rec, &base, &args, &Overrides::default()).unwrap();
+            p.specs
+                .into_iter()
+                .find(|s| s.name(&rec) == name)
+                .unwrap_or_else(|| panic!("no {name}"))
+        };
+        // Masses 15 %, spring and tire rates 30 %, dampers 40 %: the sd of ln(value / manual).
+        for (name, tolerance) in [
+            ("m1", 0.15),
+            ("spring.c1", 0.30),
+            ("tire.c3", 0.30),
+            ("damper.x2", 0.40),
+        ] {
+            let s = spec_of(&[name], name);
+            let p = s.prior.unwrap_or_else(|| panic!("{name}: no prior"));
+            assert_eq!(p.centre, value_of(&base, name), "{name}");
+            assert!((p.sd - (1.0f64 + tolerance).ln()).abs() < 1e-12, "{name}");
+            assert!((s.prior_tolerance() - tolerance).abs() < 1e-12, "{name}");
+            // Priors, not bounds: 30 times either way.
+            assert!(
+                (s.upper / value_of(&base, name) - 30.0).abs() < 1e-9,
+                "{name}"
+            );
+        }
+        // NAME=TOL and NAME=free change one; the last of a repeated name wins.
+        let s = spec_of(&["tire.c3=20%"], "tire.c3");
+        assert!((s.prior_tolerance() - 0.2).abs() < 1e-12);
+        let s = spec_of(&["tire.c3=0.5", "tire.c3=free"], "tire.c3");
+        assert_eq!(s.prior, None);
+        assert!((s.upper / base.c3 - 10.0).abs() < 1e-9);
+        let s = spec_of(&["spring.c1=free", "spring.c1=0.1"], "spring.c1");
+        assert!((s.prior_tolerance() - 0.1).abs() < 1e-12);
+        // A parameter the contract gives no prior has none unless a tolerance is named.
+        assert_eq!(spec_of(&["damper.sigma_dz"], "damper.sigma_dz").prior, None);
+        let s = spec_of(&["damper.sigma_dz=0.5"], "damper.sigma_dz");
+        assert!((s.prior_tolerance() - 0.5).abs() < 1e-12);
+        // Beyond two tolerances is flagged: 1.3^2 = 1.69 times the manual's rate is at z = 2.
+        let s = spec_of(&["spring.c1"], "spring.c1");
+        assert!((s.prior_z(1.69 * base.c1) - 2.0).abs() < 1e-9);
+        for (factor, beyond) in [(1.7, true), (1.68, false), (1.0 / 1.7, true), (0.6, false)] {
+            let prior = PriorOf {
+                value: base.c1,
+                tolerance: 0.3,
+                z: s.prior_z(factor * base.c1),
+            };
+            assert_eq!(prior.beyond_tolerance(), beyond, "{factor}");
+        }
+        for bad in ["m1=0", "m1=-0.2", "m1=lots", "m1=11"] {
+            let e = plan(&rec, &base, &[bad.to_string()], &Overrides::default())
+                .err()
+                .unwrap()
+                .to_string();
+            assert!(
+                e.starts_with("--calibrate: m1=") && e.contains("tolerance"),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_vehicles_scale_is_held_when_masses_and_rates_are_all_free() {
+        let rec = Setup::car(Params::plausible(), 20.0, 100.0, 0.02, 5).record();
+        let base = Params::plausible();
+        let planned = |args: &[&str]| {
+            let args: Vec<String> = args.iter().map(|a| a.to_string()).collect();
+            plan(&rec, &base, &args, &Overrides::default()).unwrap()
+        };
+        let free = |p: &Plan| -> Vec<String> { p.specs.iter().map(|s| s.name(&rec)).collect() };
+        // The wheel mass with the wear factors (each scales its rate): the scale is free, so the
+        // sprung mass keeps the manual's value.
+        let p = planned(&["m1"]);
+        assert!(
+            !free(&p).contains(&"payload.mass".to_string()),
+            "{:?}",
+            free(&p)
+        );
+        assert!(p
+            .held
+            .iter()
+            .any(|h| h.name == "payload.mass" && h.value == 0.0));
+        assert!(p
+            .not_identifiable
+            .iter()
+            .any(|n| n.starts_with("payload.mass with m1, spring.c1")
+                || n.starts_with("payload.mass with m1, degradation.k1")));
+        // The wheel mass fixed: the wear factors alone leave the scale seen, the payload free.
+        assert!(free(&planned(&[])).contains(&"payload.mass".to_string()));
+        assert!(free(&planned(&["spring.c1", "tire.c3"])).contains(&"payload.mass".to_string()));
+        // The body's mass named by the engineer: free after all.
+        assert!(free(&planned(&["m1", "payload.mass"])).contains(&"payload.mass".to_string()));
+        assert!(free(&planned(&["m1", "m2"])).contains(&"payload.mass".to_string()));
+    }
+
+    #[test]
+    fn an_estimate_at_its_bound_is_flagged_and_a_parameters_escalates() {
+        // An actuator 70 times stronger than the manual's gain of 1 (its range is 50 times) and a
+        // body accelerometer reading 15 % high (its prior is 10 %): both end at their bounds.
+        let truth = Params {
+            actuator_gain: 70.0,
+            ..baseline()
+        };
+        let mut setup = Setup::car(truth, 30.0, 100.0, 0.02, 8);
+        setup.actuator_rms = 1.0;
+        setup.channels[0].1 = 1.15;
+        let rec = setup.record();
+        let data = Data {
+            rec: &rec,
+            other: None,
+            split: Split::new(&rec, 0.3).unwrap(),
+        };
+        let c = calibrate(&data, Part::Fit, &baseline(), &[], &Overrides::default()).unwrap();
+        let summary = format!("{:#?}", c.estimates);
+        let gain = estimate(&c, "actuator.gain");
+        assert_eq!(gain.at_bound, Some(Bound::Upper), "{summary}");
+        assert_eq!(gain.value, 50.0, "{summary}");
+        let sensor = estimate(&c, "body_accel.gain");
+        assert_eq!(sensor.at_bound, Some(Bound::Upper), "{summary}");
+        assert!((sensor.value - 1.1).abs() < 1e-9, "{summary}");
+        // The parameter's bound says the baseline is off; the sensor's does not.
+        let reasons = escalation_reasons(&c);
+        assert_eq!(
+            reasons,
+            ["actuator.gain at its upper bound 50"],
+            "{summary}"
+        );
     }
 }

@@ -1,5 +1,5 @@
 //! `qcar diagnose RECORDING.csv [--baseline PARAMS.json] [--validation-fraction F]
-//! [--validate-with OTHER.csv] [--calibrate NAME,...] [--sensor-gain CHANNEL=PRIOR]...
+//! [--validate-with OTHER.csv] [--calibrate NAME[=TOL|free],...] [--sensor-gain CHANNEL=PRIOR]...
 //! [--sensor-delay CHANNEL=PRIOR]... [--out DIR]`.
 
 use std::path::PathBuf;
@@ -25,7 +25,7 @@ pub struct DiagnoseArgs {
     /// A second recording of the same vehicle or rig that validates: the whole RECORDING then fits.
     #[arg(long)]
     pub validate_with: Option<PathBuf>,
-    /// Baseline parameters to calibrate besides wear, payload, actuator and sensors, comma-separated FMI names (e.g. m1,spring.c1,tire.c3,damper.x2,damper.x3).
+    /// Baseline parameters to calibrate besides wear, payload, actuator and sensors, comma-separated FMI names (e.g. m1,spring.c1,tire.c3,damper.x2,damper.x3), each NAME, NAME=TOL (a prior of that tolerance around the baseline's value, e.g. 0.2 or 20%) or NAME=free (no prior). A bare NAME keeps its kind's prior: masses 15 %, spring and tire rates 30 %, damper coefficients 40 %.
     #[arg(long, value_delimiter = ',')]
     pub calibrate: Vec<String>,
     /// A channel's sensor gain: CHANNEL=free, fixed, or a tolerance such as 0.05 or 5% (repeatable). Without it: accelerometers within ±10 %, susp_travel within ±5 %, encoders (body_pos, wheel_pos) fixed at 1.
@@ -170,14 +170,68 @@ pub fn summary(d: &super::Diagnosis, out: &std::path::Path, elapsed: f64) -> Str
     if !bounded.is_empty() {
         s.push_str(&format!("at a bound: {}\n", bounded.join(", ")));
     }
-    if let Some(e) = &d.calibration.escalated {
+    if let Some(w) = &d.weighing {
+        let e = &w.escalation;
         s.push_str(&format!(
-            "escalated: the baseline looked off ({}); calibrated {} itself before the search for physics\n",
+            "the baseline looked off ({}): weighed the manual as given with the wear and the library's effects against the manual calibrated ({}) within its tolerances, and both\n",
             e.reasons.join("; "),
             e.parameters.join(", ")
         ));
-        if let Some(w) = &e.withdrawn {
-            s.push_str(&format!("escalation withdrawn: {w}\n"));
+        for h in &w.hypotheses {
+            s.push_str(&format!(
+                "  {}: {}; criterion {:.1}{}{}\n",
+                h.name,
+                if h.findings.is_empty() {
+                    "no finding".to_string()
+                } else {
+                    h.findings.join(", ")
+                },
+                h.criterion,
+                h.implausible
+                    .as_ref()
+                    .map_or(String::new(), |why| format!(", not plausible: {why}")),
+                if std::ptr::eq(h, &w.hypotheses[w.kept]) {
+                    " (kept)"
+                } else {
+                    ""
+                }
+            ));
+        }
+        if let Some(lost) = w.lost_to() {
+            s.push_str(&format!("escalation lost to {lost}\n"));
+        }
+    }
+    let beyond: Vec<String> = super::report::calibration_estimates(d)
+        .into_iter()
+        .filter_map(|e| {
+            let p = e.prior.filter(|p| p.beyond_tolerance())?;
+            Some(format!(
+                "{} {} against the manual's {} ({:.1} tolerances of {:.0} %)",
+                e.name,
+                super::report::round6(e.value),
+                super::report::round6(p.value),
+                p.z.abs(),
+                100.0 * p.tolerance
+            ))
+        })
+        .collect();
+    if !beyond.is_empty() {
+        s.push_str(&format!(
+            "beyond two tolerances of the manual: {}\n",
+            beyond.join("; ")
+        ));
+    }
+    for (i, (c, _)) in d.recording.channels.iter().enumerate() {
+        if let Some((g, sd)) =
+            super::suspect::suspect_gain(&d.calibration, &d.improved_estimates, i, c.name())
+        {
+            s.push_str(&format!(
+                "suspect gain: {} reads {:+.2} % off ({:.5} ± {:.1e}; its gain is fixed by its kind): check its scale\n",
+                c.name(),
+                100.0 * (g - 1.0),
+                g,
+                sd
+            ));
         }
     }
     for n in &d.calibration.not_identifiable {

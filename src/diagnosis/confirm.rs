@@ -17,20 +17,21 @@
 //! Findings are added greedily: in each round every remaining candidate is refitted on top of
 //! the findings so far (in parallel threads) and the one with the lowest selection cost among
 //! those that pass is kept; the rounds stop when none passes. A candidate whose refit did not
-//! even lower the estimation BIC is not tried again. The validation data only measure each
-//! finding's gain afterwards.
+//! even lower the estimation BIC is not tried again. Once none passes, each finding is checked
+//! again with the others in ([`recheck`]): switched off and the rest refitted, the model with it
+//! must still pass the same rule. The validation data only measure each finding's gain
+//! afterwards.
 //!
-//! A named effect must also beat the unnamed: before a round's best candidate is kept, the
-//! generic correction ([`super::correct`]) is fitted from the same start as its rival; if its
-//! selection cost is lower, the residual is not that effect's signature (a digressive damper
-//! curve is not strut friction although friction takes up part of it) and the search ends with
-//! the correction. The beaten candidate is then refitted once on top of the correction and named
-//! as well only if it passes the same rule against the corrected model.
+//! A named effect must also hold against the unnamed: when what the named effects leave is
+//! structured and the generic correction ([`super::correct`]) is kept on top of them, each named
+//! finding is taken out, the correction fitted again from what is left, and the finding refitted
+//! on top of that ([`against_correction`]): a finding the correction makes redundant (a friction
+//! that was a digressive damper curve's low-speed shape) is dropped; one the correction cannot
+//! stand in for (a lag through a compliant mount, a second effect beside the first) stays.
 
 use crate::model::Params;
 
 use super::compare::{Comparison, Data, Sensors};
-use super::correct::Kept;
 use super::fit::Spec;
 use super::library::{Context, Effect};
 use super::rank::{autocorrelation_time, Ranked};
@@ -128,14 +129,11 @@ pub struct State {
 }
 
 /// The findings, the trials and the model they lead to (fitted on the estimation blocks).
+#[derive(Clone)]
 pub struct Outcome {
     pub findings: Vec<Finding>,
     pub trials: Vec<Trial>,
     pub last: State,
-    /// Set when the generic correction, as a rival, ended the search: its verdict from `last`
-    /// (the correction to keep, if it passed), already among the trials, so the correction
-    /// stage need not fit it again.
-    pub correction_at_last: Option<Option<Kept>>,
 }
 
 /// Upper 0.1 % point of chi-square with `p` degrees of freedom (p = 1..=8).
@@ -177,8 +175,8 @@ pub fn judge(
     let j1 = candidate.cost_over(rec, &estimation);
     let v1 = candidate.cost_over(rec, &selection);
     let b1 = candidate.body_nrmse_over(rec, &selection);
-    let n_fit = effective(data, candidate, &estimation);
-    let n_sel = effective(data, candidate, &selection);
+    let n_fit = effective_samples(data, candidate, &estimation);
+    let n_sel = effective_samples(data, candidate, &selection);
     let delta_bic = n_fit * (j1 / j0).ln() + free as f64 * n_fit.ln();
     let lr = n_sel * (v0 / v1).ln();
     let mut reasons = Vec::new();
@@ -237,6 +235,50 @@ struct Refit {
     free: usize,
 }
 
+/// `current` refitted on the estimation blocks with `effect_specs` free beside its own and
+/// `effect_fixed` switched on; the state and the fitted values of `effect_specs`.
+fn refit_with(
+    data: &Data,
+    effect_specs: &[Spec],
+    effect_fixed: Vec<(&'static str, f64)>,
+    current: &State,
+) -> Option<(State, Vec<(&'static str, f64)>)> {
+    let mut specs = effect_specs.to_vec();
+    specs.extend(current.specs.iter().cloned());
+    let mut fixed = current.fixed.clone();
+    fixed.extend(effect_fixed.iter().copied());
+    let (params, sensors, result) = super::calibrate::run(
+        data,
+        Part::Estimation,
+        &current.params,
+        &current.sensors,
+        fixed.clone(),
+        specs.clone(),
+        REFIT_ITERATIONS,
+    )?;
+    let comparison = Comparison::new(&params, &sensors, data).ok()?;
+    let mut values = effect_fixed;
+    values.extend(
+        effect_specs
+            .iter()
+            .zip(&result.x)
+            .filter_map(|(s, &v)| match s.target {
+                super::fit::Target::Param(n) => Some((n, v)),
+                _ => None,
+            }),
+    );
+    Some((
+        State {
+            params,
+            sensors,
+            specs: super::calibrate::restarted(&specs, &result.x),
+            fixed,
+            comparison,
+        },
+        values,
+    ))
+}
+
 fn refit(
     data: &Data,
     effect: &dyn Effect,
@@ -251,40 +293,11 @@ fn refit(
         data.rec.dt(),
     );
     let free = effect_specs.len().max(1);
-    let mut specs = effect_specs.clone();
-    specs.extend(current.specs.iter().cloned());
-    let mut fixed = current.fixed.clone();
-    fixed.extend(effect.fixed());
-    let (params, sensors, result) = super::calibrate::run(
-        data,
-        Part::Estimation,
-        &current.params,
-        &current.sensors,
-        fixed.clone(),
-        specs.clone(),
-        REFIT_ITERATIONS,
-    )?;
-    let comparison = Comparison::new(&params, &sensors, data).ok()?;
-    let mut values: Vec<(&'static str, f64)> = effect.fixed();
-    values.extend(
-        effect_specs
-            .iter()
-            .zip(&result.x)
-            .filter_map(|(s, &v)| match s.target {
-                super::fit::Target::Param(n) => Some((n, v)),
-                _ => None,
-            }),
-    );
+    let (state, values) = refit_with(data, &effect_specs, effect.fixed(), current)?;
     Some(Refit {
         index,
         values,
-        state: State {
-            params,
-            sensors,
-            specs: super::calibrate::restarted(&specs, &result.x),
-            fixed,
-            comparison,
-        },
+        state,
         free,
     })
 }
@@ -342,62 +355,17 @@ fn finding(
     }
 }
 
-/// A round's best named candidate refitted on top of the generic correction that beat it.
-struct OnTop {
-    trial: Trial,
-    /// Its finding and the model with both, if it passes there as well.
-    kept: Option<(Finding, State)>,
-}
-
-/// The candidate `ranked` (beaten by the correction `k` as a rival) refitted from the corrected
-/// model and judged against it by the same rule: named as well if it still explains significantly
-/// more there. A correction can follow a curve's shape but not what a state of its own does (a
-/// lag through a compliant mount), so the two together can be the better model; a name the
-/// correction makes redundant (a friction that was the curve's low-speed shape) fails here.
-fn on_top_of_correction(
-    data: &Data,
-    library: &[Box<dyn Effect>],
-    ranked: &Ranked,
-    ctx: &Context,
-    k: &Kept,
-    round: usize,
-) -> OnTop {
-    let effect = library[ranked.effect].as_ref();
-    let base = &k.state.comparison;
-    let Some(r) = refit(data, effect, ranked, &k.state, ranked.effect) else {
-        return OnTop {
-            trial: Trial::not_simulated(
-                round,
-                effect.name(),
-                "on top of the generic correction: the refit could not be simulated",
-            ),
-            kept: None,
-        };
-    };
-    let (_, floor) = super::noise::selection_noise(data, base);
-    let mut trial = judge_refit(data, round, base, floor, effect, &r, ctx);
-    trial.verdict = format!("on top of the generic correction: {}", trial.verdict);
-    if !trial.accepted {
-        return OnTop { trial, kept: None };
-    }
-    let finding = finding(data, effect, ranked.effect, &r, base, ctx);
-    OnTop {
-        trial,
-        kept: Some((finding, r.state)),
-    }
-}
-
 /// Effective number of independent samples of the body-channel residual over `indices`.
-fn effective(data: &Data, c: &Comparison, indices: &[usize]) -> f64 {
+pub fn effective_samples(data: &Data, c: &Comparison, indices: &[usize]) -> f64 {
     let r = c.residual(data.rec, c.body);
     let x: Vec<f64> = indices.iter().map(|&k| r[k]).collect();
     indices.len() as f64 / autocorrelation_time(&x)
 }
 
-/// The unnamed rival of a round's best named candidate: the generic correction fitted from a
-/// state, its trial and what it keeps if it passes (None where it does not apply: a residual at
-/// the noise, no term supported).
-pub type Rival<'r> = &'r (dyn Fn(&State, usize) -> Option<(Trial, Option<Kept>)> + Sync);
+/// The generic correction fitted on top of a state (its trial in round `round`), with the
+/// state it leads to when kept; `None` where it does not apply (a residual at the noise, no
+/// term supported).
+pub type Unnamed<'r> = &'r (dyn Fn(&State, usize) -> Option<(Trial, Option<State>)> + Sync);
 
 /// Runs the greedy confirmation from `start` (calibrated on the estimation blocks).
 pub fn confirm(
@@ -406,7 +374,6 @@ pub fn confirm(
     ranking: &[Ranked],
     ctx: &Context,
     start: State,
-    rival: Rival,
 ) -> Outcome {
     let rec = data.rec;
     let estimation = data.split.indices(Part::Estimation);
@@ -415,7 +382,6 @@ pub fn confirm(
     let mut findings = Vec::new();
     let mut trials = Vec::new();
     let mut remaining: Vec<&Ranked> = ranking.iter().collect();
-    let mut correction_at_last = None;
     for round in 1..=library.len() {
         if remaining.is_empty() {
             break;
@@ -449,51 +415,10 @@ pub fn confirm(
                 best = Some((v1, r));
             }
         }
-        let Some((v1, r)) = best else {
+        let Some((_, r)) = best else {
             break;
         };
         let chosen = remaining[r.index].effect;
-        if let Some((mut unnamed, kept)) = rival(&current, round) {
-            let v_rival = unnamed.selection_cost[1];
-            let beaten = v_rival < v1;
-            let rivalry = format!(
-                "rival of {}: selection cost {:.4} against its {:.4}",
-                library[chosen].name(),
-                v_rival,
-                v1
-            );
-            if beaten {
-                // It is the correction stage's own verdict from this state: kept or not.
-                unnamed.accepted = kept.is_some();
-                unnamed.verdict = format!(
-                    "{rivalry} (the unnamed model explains more); {}",
-                    unnamed.verdict
-                );
-            } else {
-                unnamed.accepted = false;
-                unnamed.verdict = rivalry;
-            }
-            trials.push(unnamed);
-            if beaten {
-                if let Some(t) = trials.iter_mut().rev().find(|t| {
-                    t.round == round && t.effect == library[chosen].name() && t.verdict == "passes"
-                }) {
-                    t.verdict = "passed, but the generic correction explains more".into();
-                }
-                let mut kept = kept;
-                if let Some(k) = kept.as_mut() {
-                    let ranked = remaining[r.index];
-                    let on_top = on_top_of_correction(data, library, ranked, ctx, k, round);
-                    trials.push(on_top.trial);
-                    if let Some((finding, state)) = on_top.kept {
-                        k.on_top = Some(finding);
-                        k.state = state;
-                    }
-                }
-                correction_at_last = Some(kept);
-                break;
-            }
-        }
         let hopeless: Vec<usize> = trials
             .iter()
             .filter(|t| t.round == round && (t.delta_bic.is_nan() || t.delta_bic >= 0.0))
@@ -512,12 +437,216 @@ pub fn confirm(
         current = r.state;
         remaining.retain(|c| c.effect != chosen && !hopeless.contains(&c.effect));
     }
+    let round = trials.iter().map(|t| t.round).max().unwrap_or(0) + 1;
+    (current, findings) = recheck(data, library, current, findings, &mut trials, round);
     Outcome {
         findings,
         trials,
         last: current,
-        correction_at_last,
     }
+}
+
+/// The named findings of `outcome` held against the generic correction kept on top of them
+/// (module documentation): each taken out of `outcome.last`, the correction fitted again from
+/// what is left (`unnamed`), and the finding refitted on top of that and judged against it.
+/// Returns the findings that fail (the correction stands in for them), by index, and the
+/// trials of the checks.
+pub fn against_correction(
+    data: &Data,
+    library: &[Box<dyn Effect>],
+    outcome: &Outcome,
+    unnamed: Unnamed,
+    round: usize,
+) -> (Vec<usize>, Vec<Trial>) {
+    let last = &outcome.last;
+    let checks = super::fit::par_map(outcome.findings.len(), |i| {
+        let f = &outcome.findings[i];
+        let effect = library[f.index].as_ref();
+        let reduced = without(data, effect, f, last)?;
+        let (_, corrected) = unnamed(&reduced, round)?;
+        let corrected = corrected?;
+        let names: Vec<&str> = f.parameters.iter().map(|(n, _)| *n).collect();
+        let effect_specs: Vec<Spec> = last
+            .specs
+            .iter()
+            .filter(|s| matches!(s.target, super::fit::Target::Param(n) if names.contains(&n)))
+            .cloned()
+            .collect();
+        let (with, values) = refit_with(data, &effect_specs, effect.fixed(), &corrected)?;
+        let (_, floor) = super::noise::selection_noise(data, &corrected.comparison);
+        let mut trial = judge(
+            data,
+            round,
+            &corrected.comparison,
+            floor,
+            Candidate {
+                effect: f.effect,
+                parameters: values,
+                comparison: &with.comparison,
+                free: effect_specs.len().max(1),
+            },
+        );
+        trial.verdict = format!(
+            "on top of the generic correction fitted without it: {}",
+            if trial.accepted {
+                "still passes".to_string()
+            } else {
+                format!(
+                    "{}; the correction stands in for it: dropped",
+                    trial.verdict
+                )
+            }
+        );
+        Some(trial)
+    });
+    let mut dropped = Vec::new();
+    let mut trials = Vec::new();
+    for (i, trial) in checks.into_iter().enumerate() {
+        // A finding whose check could not be made (the correction does not even apply without
+        // it) stays.
+        let Some(trial) = trial else {
+            continue;
+        };
+        if !trial.accepted {
+            dropped.push(i);
+        }
+        trials.push(trial);
+    }
+    (dropped, trials)
+}
+
+/// `state` without the findings `dropped` of `findings` (each switched off, the rest
+/// refitted), or `None` if that cannot be simulated.
+pub fn without_all(
+    data: &Data,
+    library: &[Box<dyn Effect>],
+    findings: &[Finding],
+    dropped: &[usize],
+    state: &State,
+) -> Option<State> {
+    let mut state = state.clone();
+    for &i in dropped {
+        let f = &findings[i];
+        state = without(data, library[f.index].as_ref(), f, &state)?;
+    }
+    Some(state)
+}
+
+/// `state` with the finding `f` (of `effect`) switched off and the rest refitted on the
+/// estimation blocks; `None` if that cannot be simulated.
+fn without(data: &Data, effect: &dyn Effect, f: &Finding, state: &State) -> Option<State> {
+    let names: Vec<&str> = f.parameters.iter().map(|(n, _)| *n).collect();
+    let off = effect.off();
+    let specs: Vec<Spec> = state
+        .specs
+        .iter()
+        .filter(|s| !matches!(s.target, super::fit::Target::Param(n) if names.contains(&n)))
+        .cloned()
+        .collect();
+    let mut fixed: Vec<(&'static str, f64)> = state
+        .fixed
+        .iter()
+        .filter(|(n, _)| !off.iter().any(|(o, _)| o == n))
+        .copied()
+        .collect();
+    fixed.extend(off);
+    let (params, sensors, result) = super::calibrate::run(
+        data,
+        Part::Estimation,
+        &state.params,
+        &state.sensors,
+        fixed.clone(),
+        specs.clone(),
+        REFIT_ITERATIONS,
+    )?;
+    let comparison = Comparison::new(&params, &sensors, data).ok()?;
+    Some(State {
+        params,
+        sensors,
+        specs: super::calibrate::restarted(&specs, &result.x),
+        fixed,
+        comparison,
+    })
+}
+
+/// Every kept finding checked again once the others are in (diagnosis.md: several effects at
+/// once): each is switched off and the rest refitted; the model with it must still pass the
+/// significance rule against that one. The finding that fails by most (the least selection cost
+/// it buys) is dropped and the rest checked again, until all pass. Returns the model and the
+/// findings left; the trials of the checks are appended to `trials`.
+fn recheck(
+    data: &Data,
+    library: &[Box<dyn Effect>],
+    mut current: State,
+    mut findings: Vec<Finding>,
+    trials: &mut Vec<Trial>,
+    round: usize,
+) -> (State, Vec<Finding>) {
+    while findings.len() >= 2 {
+        let reduced = super::fit::par_map(findings.len(), |i| {
+            without(
+                data,
+                library[findings[i].index].as_ref(),
+                &findings[i],
+                &current,
+            )
+        });
+        let mut weakest: Option<(f64, usize, State)> = None;
+        for (i, reduced) in reduced.into_iter().enumerate() {
+            let f = &findings[i];
+            let Some(reduced) = reduced else {
+                continue;
+            };
+            let (_, floor) = super::noise::selection_noise(data, &reduced.comparison);
+            let effect = library[f.index].as_ref();
+            let free = f
+                .parameters
+                .iter()
+                .filter(|(n, _)| !effect.fixed().iter().any(|(m, _)| m == n))
+                .count()
+                .max(1);
+            let mut trial = judge(
+                data,
+                round,
+                &reduced.comparison,
+                floor,
+                Candidate {
+                    effect: f.effect,
+                    parameters: f.parameters.clone(),
+                    comparison: &current.comparison,
+                    free,
+                },
+            );
+            trial.verdict = format!(
+                "checked again with the other findings in: {}",
+                if trial.accepted {
+                    "still passes"
+                } else {
+                    trial.verdict.as_str()
+                }
+            );
+            let gain = trial.selection_cost[0] - trial.selection_cost[1];
+            let failed = !trial.accepted;
+            trials.push(trial);
+            if failed && weakest.as_ref().is_none_or(|(g, _, _)| gain < *g) {
+                weakest = Some((gain, i, reduced));
+            }
+        }
+        let Some((_, i, reduced)) = weakest else {
+            break;
+        };
+        // Only the weakest goes; the others are checked again without it.
+        let dropped = findings.remove(i).effect;
+        if let Some(t) = trials
+            .iter_mut()
+            .rev()
+            .find(|t| t.round == round && t.effect == dropped)
+        {
+            t.verdict.push_str("; dropped");
+        }
+        current = reduced;
+    }
+    (current, findings)
 }
 
 #[cfg(test)]

@@ -203,15 +203,10 @@ fn evidence(terms: &[(usize, f64)]) -> String {
 }
 
 /// A kept correction: its coefficients, its evidence and the model with it.
+#[derive(Clone)]
 pub struct Kept {
     pub parameters: Vec<(&'static str, f64)>,
     pub evidence: String,
-    /// The model with the correction alone (before any named effect on top of it).
-    pub corrected: super::compare::Comparison,
-    /// A named effect the correction beat as a rival that still passes on top of it
-    /// (`confirm`), found after the correction.
-    pub on_top: Option<super::confirm::Finding>,
-    /// The model with the correction (and `on_top`, if any).
     pub state: State,
 }
 
@@ -304,8 +299,6 @@ pub fn correct(
         Some(Kept {
             parameters: values,
             evidence: evidence(&terms),
-            corrected: state.comparison.clone(),
-            on_top: None,
             state,
         }),
     ))

@@ -43,7 +43,20 @@ pub enum Transform {
     Linear(f64),
 }
 
-/// One free variable: target, start value, bounds and transform.
+/// A soft prior on a free variable: normal in its transformed variable (log-normal for a
+/// [`Transform::Log`] one), around `centre` with the standard deviation `sd` in transformed units
+/// (for a log-scaled parameter, `ln(1 + tolerance)`: 0.26 for a tolerance of 30 %). The fit
+/// minimizes the data's cost plus the prior's penalty weighted by the residual variance, as a
+/// posterior would: strong evidence overrules it, a direction the data cannot see keeps it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prior {
+    /// The prior's centre, in the variable's own units.
+    pub centre: f64,
+    /// Its standard deviation in transformed units.
+    pub sd: f64,
+}
+
+/// One free variable: target, start value, bounds, transform and an optional soft prior.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Spec {
     pub target: Target,
@@ -51,6 +64,7 @@ pub struct Spec {
     pub lower: f64,
     pub upper: f64,
     pub transform: Transform,
+    pub prior: Option<Prior>,
 }
 
 impl Spec {
@@ -61,7 +75,32 @@ impl Spec {
             lower,
             upper,
             transform: t,
+            prior: None,
         }
+    }
+
+    /// The same variable with a soft prior around `centre` of `sd` in transformed units.
+    pub fn with_prior(self, centre: f64, sd: f64) -> Self {
+        Self {
+            prior: Some(Prior { centre, sd }),
+            ..self
+        }
+    }
+
+    /// The prior's tolerance as a share of its centre (`e^sd - 1` on a log scale), NaN without
+    /// a prior.
+    pub fn prior_tolerance(&self) -> f64 {
+        self.prior.map_or(f64::NAN, |p| match self.transform {
+            Transform::Log => p.sd.exp_m1(),
+            Transform::Linear(scale) => p.sd * scale / p.centre.abs().max(f64::MIN_POSITIVE),
+        })
+    }
+
+    /// How many of its prior's standard deviations `x` lies from the prior's centre (0 without
+    /// a prior).
+    pub fn prior_z(&self, x: f64) -> f64 {
+        self.prior
+            .map_or(0.0, |p| (self.to_u(x) - self.to_u(p.centre)) / p.sd)
     }
 
     fn to_u(&self, x: f64) -> f64 {
@@ -255,8 +294,11 @@ pub enum Bound {
 #[derive(Debug, Clone)]
 pub struct FitResult {
     pub x: Vec<f64>,
-    /// Sum of squared weighted residuals (sum over channels of the squared NRMSE).
+    /// Sum of squared weighted residuals (sum over channels of the squared NRMSE), the priors'
+    /// penalty not included.
     pub cost: f64,
+    /// The priors' penalty at `x`: the sum of each prior's `z^2` (0 without priors).
+    pub prior_penalty: f64,
     pub iterations: usize,
     /// Simulations of the fit as tried in turn (steps simulated early and not needed are not
     /// counted).
@@ -272,8 +314,32 @@ pub struct FitResult {
     pub at_bound: Vec<Option<Bound>>,
     /// Jacobian of the weighted residuals in the transformed variables at the optimum.
     pub jacobian: DMatrix<f64>,
+    /// Each variable's prior information on the scale of the weighted residuals (`sigma2 /
+    /// sd^2`, 0 without a prior): the rows a prior adds below [`FitResult::jacobian`].
+    pub prior_information: Vec<f64>,
     /// Residual variance per sample times the autocorrelation time (the covariance's factor).
     pub sigma2: f64,
+}
+
+impl FitResult {
+    /// The Jacobian with a row below it per prior (`sqrt(prior_information)` on its variable's
+    /// column): the information of data and priors together, for the collinearity analysis (a
+    /// direction a prior holds is not one the fit leaves free).
+    pub fn information_jacobian(&self) -> DMatrix<f64> {
+        let priors: Vec<(usize, f64)> = self
+            .prior_information
+            .iter()
+            .copied()
+            .enumerate()
+            .filter(|(_, p)| *p > 0.0)
+            .collect();
+        let (rows, m) = self.jacobian.shape();
+        let mut out = self.jacobian.clone().resize(rows + priors.len(), m, 0.0);
+        for (k, (j, p)) in priors.into_iter().enumerate() {
+            out[(rows + k, j)] = p.sqrt();
+        }
+        out
+    }
 }
 
 fn cost_of(r: &[f64]) -> f64 {
@@ -344,10 +410,41 @@ pub fn fit(problem: &Problem, max_iterations: usize) -> Option<FitResult> {
     fit_to(problem, max_iterations, STEP_TOLERANCE)
 }
 
+/// The soft priors of `specs` in transformed units: (centre, precision `1 / sd^2`) per
+/// variable, `None` where it has none.
+fn priors_of(specs: &[Spec]) -> Vec<Option<(f64, f64)>> {
+    specs
+        .iter()
+        .map(|s| {
+            s.prior
+                .map(|p| (s.to_u(p.centre), 1.0 / (p.sd * p.sd).max(1e-300)))
+        })
+        .collect()
+}
+
+/// The priors' penalty `sum ((u - centre) / sd)^2` at `u` (transformed units).
+fn penalty_at(priors: &[Option<(f64, f64)>], u: &[f64]) -> f64 {
+    priors
+        .iter()
+        .zip(u)
+        .map(|(p, &v)| p.map_or(0.0, |(c, precision)| precision * (v - c) * (v - c)))
+        .sum()
+}
+
+/// Times the prior's weight is set again from the residual variance of the fit it led to.
+const REWEIGHTS: usize = 2;
+
 /// [`fit`] ended by a step below `step_tolerance` standard errors.
+///
+/// With soft priors ([`Prior`]) the fit minimizes `cost + w * penalty`, the weight `w` the
+/// residual variance per independent sample (the covariance's factor, [`residual_variance`]):
+/// a posterior with the data's noise estimated from the residual itself. `w` is taken at the
+/// start and set again, at most [`REWEIGHTS`] times, when the fit it led to leaves the residual
+/// variance more than a factor 2 away.
 fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Option<FitResult> {
     let specs = &problem.specs;
     let m = specs.len();
+    let channels = problem.rec.channels.len();
     let lo: Vec<f64> = specs.iter().map(|s| s.to_u(s.lower)).collect();
     let hi: Vec<f64> = specs.iter().map(|s| s.to_u(s.upper)).collect();
     let clamp = |u: &mut [f64]| {
@@ -356,11 +453,20 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
         }
     };
     let to_x = |u: &[f64]| -> Vec<f64> { specs.iter().zip(u).map(|(s, &v)| s.to_x(v)).collect() };
+    let priors = priors_of(specs);
+    let has_priors = priors.iter().any(Option::is_some);
     let mut u: Vec<f64> = specs.iter().map(|s| s.to_u(s.initial)).collect();
     clamp(&mut u);
     let mut sim = problem.simulate(&to_x(&u))?;
     let mut r = problem.residuals_of(&sim, &problem.sensors_at(&to_x(&u)));
     let mut cost = cost_of(&r);
+    let mut weight = if has_priors {
+        residual_variance(&r, channels, m)
+    } else {
+        0.0
+    };
+    let mut reweights = 0;
+    let mut objective = cost + weight * penalty_at(&priors, &u);
     let mut evaluations = 1;
     let mut rejected = 0;
     let mut ahead = 0;
@@ -369,13 +475,34 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
     let mut jac = DMatrix::<f64>::zeros(r.len(), m);
     let mut fresh = false;
     let mut last_step_within_error = false;
+    // At a converged fit whose residual variance has moved far from the priors' weight: the
+    // weight set again, and the fit goes on from there.
+    let mut reweighted = |r: &[f64], u: &[f64], weight: &mut f64, objective: &mut f64| {
+        if !has_priors || reweights >= REWEIGHTS {
+            return false;
+        }
+        let now = residual_variance(r, channels, m);
+        if (0.5..=2.0).contains(&(now / weight.max(1e-300))) {
+            return false;
+        }
+        reweights += 1;
+        *weight = now;
+        *objective = cost_of(r) + now * penalty_at(&priors, u);
+        true
+    };
     while iterations < max_iterations && m > 0 {
         iterations += 1;
         jac = jacobian(problem, &u, &r, &sim)?;
         fresh = true;
         evaluations += specs.iter().filter(|s| !s.is_sensor()).count();
-        let jtj = jac.transpose() * &jac;
-        let g = jac.transpose() * DVector::from_column_slice(&r);
+        let mut jtj = jac.transpose() * &jac;
+        let mut g = jac.transpose() * DVector::from_column_slice(&r);
+        for (j, p) in priors.iter().enumerate() {
+            if let Some((c, precision)) = p {
+                jtj[(j, j)] += weight * precision;
+                g[j] += weight * precision * (u[j] - c);
+            }
+        }
         // Active set: a variable at a bound whose descent direction leaves the box stays there.
         let free: Vec<usize> = (0..m)
             .filter(|&j| {
@@ -398,7 +525,7 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
             .collect();
         let inverse = free_inverse(&jtj, &informed);
         if let Some(inverse) = &inverse {
-            let sigma2 = residual_variance(&r, problem.rec.channels.len(), m);
+            let sigma2 = residual_variance(&r, channels, m);
             let gauss_newton: Vec<f64> = (0..informed.len())
                 .map(|p| {
                     -(0..informed.len())
@@ -407,19 +534,23 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
                 })
                 .collect();
             if within_error(inverse, sigma2, &gauss_newton, step_tolerance) {
+                if reweighted(&r, &u, &mut weight, &mut objective) {
+                    continue;
+                }
                 break;
             }
         }
-        // The damped steps of this iteration, tried in turn until one lowers the cost. The step
-        // after a rejection depends on the damping only, so it is known before the rejection
-        // and simulated beside the current one whenever a thread of the pool is idle: the fit
-        // takes the same steps as one tried strictly in turn.
-        let evaluate = |un: &[f64]| -> Option<(SimRun, Vec<f64>, f64)> {
+        // The damped steps of this iteration, tried in turn until one lowers the objective.
+        // The step after a rejection depends on the damping only, so it is known before the
+        // rejection and simulated beside the current one whenever a thread of the pool is
+        // idle: the fit takes the same steps as one tried strictly in turn.
+        let evaluate = |un: &[f64]| -> Option<(SimRun, Vec<f64>, f64, f64)> {
             let xn = to_x(un);
             let sn = problem.simulate(&xn)?;
             let rn = problem.residuals_of(&sn, &problem.sensors_at(&xn));
             let cn = cost_of(&rn);
-            (cn < cost).then_some((sn, rn, cn))
+            let on = cn + weight * penalty_at(&priors, un);
+            (on < objective).then_some((sn, rn, cn, on))
         };
         let damped = |lambda: f64, attempt: usize| {
             damped_step(&u, &jtj, &g, &free, (&lo, &hi), lambda, attempt)
@@ -464,14 +595,14 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
                 }
             };
             evaluations += 1;
-            let Some((sn, rn, cn)) = outcome else {
+            let Some((sn, rn, cn, on)) = outcome else {
                 rejected += 1;
                 next = following;
                 known = speculated;
                 continue;
             };
-            let relative = (cost - cn) / cost.max(1e-300);
-            let sigma2 = residual_variance(&rn, problem.rec.channels.len(), m);
+            let relative = (objective - on) / objective.max(1e-300);
+            let sigma2 = residual_variance(&rn, channels, m);
             let taken: Vec<f64> = informed.iter().map(|&j| current.u[j] - u[j]).collect();
             let small = inverse
                 .as_ref()
@@ -480,6 +611,7 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
             r = rn;
             sim = sn;
             cost = cn;
+            objective = on;
             fresh = false;
             lambda = (current.lambda / 3.0).max(1e-9);
             improved = true;
@@ -488,6 +620,9 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
             break;
         }
         if !improved || converged {
+            if reweighted(&r, &u, &mut weight, &mut objective) {
+                continue;
+            }
             break;
         }
     }
@@ -510,8 +645,14 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
             }
         })
         .collect();
-    let sigma2 = residual_variance(&r, problem.rec.channels.len(), m);
-    let covariance = covariance(&jac, sigma2);
+    let sigma2 = residual_variance(&r, channels, m);
+    // The priors' information on the scale of the weighted residuals (a posterior's precision
+    // is the data's `J^T J / sigma2` plus the prior's `1 / sd^2`).
+    let prior_information: Vec<f64> = priors
+        .iter()
+        .map(|p| p.map_or(0.0, |(_, precision)| sigma2 * precision))
+        .collect();
+    let covariance = covariance_with(&jac, sigma2, &prior_information);
     let sd = (0..m)
         .map(|j| {
             covariance.as_ref().map_or(f64::NAN, |c| {
@@ -522,6 +663,7 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
     Some(FitResult {
         x,
         cost,
+        prior_penalty: penalty_at(&priors, &u),
         iterations,
         evaluations,
         rejected,
@@ -529,6 +671,7 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
         sd,
         at_bound,
         jacobian: jac,
+        prior_information,
         sigma2,
     })
 }
@@ -651,10 +794,17 @@ fn within_error(inverse: &DMatrix<f64>, sigma2: f64, step: &[f64], tolerance: f6
     })
 }
 
-/// `sigma2 (J^T J)^-1`, or `None` if singular.
-pub fn covariance(jac: &DMatrix<f64>, sigma2: f64) -> Option<DMatrix<f64>> {
-    let jtj = jac.transpose() * jac;
-    let inv = jtj.clone().try_inverse()?;
+/// `sigma2 (J^T J + diag(prior_information))^-1`, or `None` if singular.
+pub fn covariance_with(
+    jac: &DMatrix<f64>,
+    sigma2: f64,
+    prior_information: &[f64],
+) -> Option<DMatrix<f64>> {
+    let mut jtj = jac.transpose() * jac;
+    for (j, p) in prior_information.iter().enumerate() {
+        jtj[(j, j)] += p;
+    }
+    let inv = jtj.try_inverse()?;
     if inv.iter().any(|v| !v.is_finite()) {
         return None;
     }

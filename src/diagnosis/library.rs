@@ -80,6 +80,8 @@ pub trait Effect: Sync {
     fn fixed(&self) -> Vec<(&'static str, f64)> {
         vec![]
     }
+    /// The values that switch the effect off again.
+    fn off(&self) -> Vec<(&'static str, f64)>;
     /// The name of the main parameter (diagnosis.md), if any.
     fn main_parameter(&self) -> Option<&'static str>;
     /// One sentence a vehicle engineer can check, for the fitted parameter values.
@@ -112,6 +114,9 @@ pub struct StrutFriction;
 impl Effect for StrutFriction {
     fn name(&self) -> &'static str {
         "strut_friction"
+    }
+    fn off(&self) -> Vec<(&'static str, f64)> {
+        vec![("friction.force", 0.0)]
     }
     fn signature(&self) -> &'static str {
         "a suspension-force step at zero suspension velocity (sticking at reversals), strongest at small amplitudes"
@@ -195,6 +200,9 @@ impl Effect for BumpStop {
     fn name(&self) -> &'static str {
         "bump_stop"
     }
+    fn off(&self) -> Vec<(&'static str, f64)> {
+        vec![("bump_stop.stiffness", 0.0)]
+    }
     fn signature(&self) -> &'static str {
         "a stiffening suspension force beyond some compression, only at the largest compressions (few events)"
     }
@@ -273,6 +281,9 @@ impl Effect for TireLiftOff {
     fn name(&self) -> &'static str {
         "tire_lift_off"
     }
+    fn off(&self) -> Vec<(&'static str, f64)> {
+        vec![("tire.lift_off", 0.0)]
+    }
     fn signature(&self) -> &'static str {
         "the model's tire force goes negative (the tire pulls the wheel down) where the measured accelerations say the tire force is about zero"
     }
@@ -319,6 +330,9 @@ pub struct TireDamping;
 impl Effect for TireDamping {
     fn name(&self) -> &'static str {
         "tire_damping"
+    }
+    fn off(&self) -> Vec<(&'static str, f64)> {
+        vec![("tire.damping", 0.0)]
     }
     fn signature(&self) -> &'static str {
         "a tire-force residual in phase with the tire compression rate: a better damped wheel hop"
@@ -376,6 +390,9 @@ impl TopMount {
 impl Effect for TopMount {
     fn name(&self) -> &'static str {
         "top_mount"
+    }
+    fn off(&self) -> Vec<(&'static str, f64)> {
+        vec![("top_mount.stiffness", 0.0)]
     }
     fn signature(&self) -> &'static str {
         "the damper's force lags its velocity, as through a compliant mount: a less damped wheel hop and a stiffer wheel-to-body path above km / (2 pi c)"

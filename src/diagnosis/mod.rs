@@ -6,14 +6,20 @@
 //!   estimation and selection blocks) and validation data that decide nothing;
 //! - [`compare`]: simulate a parameter set with the recorded road and see it through the
 //!   sensors (gain, delay, offset per channel); NRMSE, residuals, spectra, FRFs;
-//! - [`fit`]: bounded Levenberg-Marquardt with standard errors and collinearity analysis;
+//! - [`fit`]: bounded Levenberg-Marquardt with soft priors, standard errors and collinearity
+//!   analysis;
 //! - [`calibrate`]: wear, signed payload, actuator gain and lag, `--calibrate` parameters and
-//!   the sensors, estimated before anything is called missing physics;
+//!   the sensors; escalated to the manual's base parameters (within its tolerances) when the
+//!   wear-only calibration says the baseline is off; [`suspect`]: the gains of fixed sensors
+//!   checked;
 //! - [`locate`]: frequency bands, state regions and time windows of the remaining mismatch, the
 //!   recording's own noise level;
 //! - [`library`](mod@library): the open library of candidate effects (signature, regressors, parameters);
 //! - [`rank`]: sparse regression of the residual forces on the candidates' terms;
-//! - [`confirm`]: refits with each candidate switched on, judged on the selection blocks;
+//! - [`confirm`]: refits with each candidate switched on, judged on the selection blocks, every
+//!   kept one checked again once the others are in; [`search`]: the whole search from one
+//!   calibration;
+//! - [`hypotheses`]: the manual as given, calibrated, or both, weighed on the fit data;
 //! - [`report`]: diagnosis.json, report.md with plots, improved.json; [`cli`]: the command.
 
 pub mod bandwidth;
@@ -23,6 +29,7 @@ pub mod compare;
 pub mod confirm;
 pub mod correct;
 pub mod fit;
+pub mod hypotheses;
 pub mod library;
 pub mod locate;
 pub mod noise;
@@ -31,8 +38,10 @@ pub mod priors;
 pub mod rank;
 pub mod recording;
 pub mod report;
+pub mod search;
 pub mod signal;
 pub mod split;
+pub mod suspect;
 #[cfg(test)]
 pub mod synthetic;
 
@@ -54,12 +63,13 @@ use crate::model::Params;
 
 use calibrate::{Calibration, Estimate};
 use compare::{Comparison, Data, Sensors};
-use confirm::{Finding, Outcome, State};
-use library::{library, Context};
+use confirm::{Finding, Outcome};
+use hypotheses::Weighing;
+use library::library;
 use locate::Mismatch;
 use rank::Ranked;
 use recording::{Channel, Recording};
-use split::{Part, Split};
+use split::Split;
 
 /// What the engineer asks for besides the recording and the baseline.
 #[derive(Debug, Clone, PartialEq)]
@@ -98,6 +108,8 @@ pub struct Diagnosis {
     /// The same model alone, seen by perfect sensors (what its parameter file predicts in an FMU).
     pub calibrated_alone: Comparison,
     pub calibration: Calibration,
+    /// The hypotheses of the manual weighed, when the wear-only calibration said it is off.
+    pub weighing: Option<Weighing>,
     /// Candidates by evidence, with their library names.
     pub ranking: Vec<(&'static str, Ranked)>,
     pub outcome: Outcome,
@@ -126,121 +138,6 @@ impl Diagnosis {
         &self.outcome.findings
     }
 }
-
-/// The restoring-force context of a model over the fit segment.
-pub fn context<'a>(rec: &Recording, cmp: &'a Comparison, split: &Split) -> Context<'a> {
-    let (susp, tire) = locate::residual_forces(rec, cmp, split.fit());
-    let g = cmp.params.gravity;
-    let (m1, m2) = (cmp.params.m1, cmp.params.sprung_mass());
-    let tire_force_estimate = match (
-        cmp.measured_accel(rec, Channel::WheelAccel),
-        cmp.measured_accel(rec, Channel::BodyAccel),
-    ) {
-        (Some(a1), Some(a2)) => Some(
-            a1.iter()
-                .zip(&a2)
-                .map(|(a1, a2)| m1 * (a1 + g) + m2 * (a2 + g))
-                .collect(),
-        ),
-        _ => None,
-    };
-    Context {
-        params: &cmp.params,
-        sim: cmp.sim(),
-        range: split.fit(),
-        susp_residual: susp,
-        tire_residual: tire,
-        tire_force_estimate,
-        dt: rec.dt(),
-    }
-}
-
-/// The estimates of a fit of `specs` with their standard errors and bounds.
-fn estimates_of(rec: &Recording, specs: &[fit::Spec], r: &fit::FitResult) -> Vec<Estimate> {
-    specs
-        .iter()
-        .enumerate()
-        .map(|(j, spec)| Estimate {
-            name: spec.name(rec),
-            value: r.x[j],
-            sd: r.sd[j],
-            at_bound: r.at_bound[j],
-            lower: spec.lower,
-            upper: spec.upper,
-        })
-        .collect()
-}
-
-/// A final model from an escalated calibration (`escalated`: its parameters, sensors and fit,
-/// the search having ended in `last` with `findings`), fitted again with the baseline's rates and
-/// the wear factors ([`calibrate::wear_instead`]), and why, when that is the better answer: the
-/// wear inside its physical range, and the rates the escalation freed buying less than a finding
-/// must (a tenth of the wear model's cost above the noise, or of the noise when it is at it). The
-/// wheel mass back at the baseline's sets the scale again, so the payload, held while it could
-/// not, is free.
-fn wear_after_all(
-    data: &Data,
-    baseline: &Params,
-    last: &State,
-    (params, sensors, fit): (&Params, &Sensors, &fit::FitResult),
-    parameters: &[&'static str],
-    findings: &[&str],
-) -> Result<Option<(Final, String)>, DiagnosisError> {
-    let Some((start, mut specs)) =
-        calibrate::wear_instead(baseline, params, &last.specs, parameters)
-    else {
-        return Ok(None);
-    };
-    let payload = fit::Target::Param("payload.mass");
-    let fixed: Vec<(&'static str, f64)> = last
-        .fixed
-        .iter()
-        .filter(|(n, _)| *n != "payload.mass")
-        .copied()
-        .collect();
-    if !specs.iter().any(|s| s.target == payload) {
-        specs.push(calibrate::payload_spec(&start));
-    }
-    let refit = calibrate::run(
-        data,
-        Part::Fit,
-        &start,
-        sensors,
-        fixed,
-        specs.clone(),
-        calibrate::ITERATIONS,
-    );
-    let Some((pw, sw, rw)) = refit else {
-        return Ok(None);
-    };
-    let estimates = estimates_of(data.rec, &specs, &rw);
-    let physical = estimates.iter().all(|e| {
-        !e.name.starts_with("degradation.")
-            || (e.at_bound.is_none()
-                && (calibrate::MIN_PHYSICAL_WEAR..=calibrate::MAX_PHYSICAL_WEAR).contains(&e.value))
-    });
-    let escalated = Comparison::new(params, sensors, data).map_err(|e| {
-        DiagnosisError::Model(format!(
-            "{}: the model cannot be simulated with the recorded road: {e}",
-            data.rec.file
-        ))
-    })?;
-    let (_, floor) = noise::selection_noise(data, &escalated);
-    let bought = rw.cost - fit.cost;
-    let earned = bought >= confirm::MIN_SELECTION_REDUCTION * (rw.cost - floor).max(floor);
-    if !physical || earned {
-        return Ok(None);
-    }
-    let why = format!(
-        "with {} the baseline's rates fit with the wear factors inside their physical range, and the freed rates took less than {:.0} % of that fit's cost above the noise away: the wear had left its range for the physics found, not for the manual",
-        findings.join(", "),
-        100.0 * confirm::MIN_SELECTION_REDUCTION
-    );
-    Ok(Some(((pw, sw, estimates), why)))
-}
-
-/// The final model's parameters, sensors and estimates.
-type Final = (Params, Sensors, Vec<Estimate>);
 
 /// The channels of the validation recording must be those of the fit recording.
 fn check_other(rec: &Recording, other: &Recording) -> Result<(), DiagnosisError> {
@@ -272,54 +169,57 @@ fn check_other(rec: &Recording, other: &Recording) -> Result<(), DiagnosisError>
     Ok(())
 }
 
-fn parameter_value(p: &Params, name: &str) -> Option<f64> {
-    match crate::variables::by_name(name)?.slot {
-        crate::variables::Slot::Param(param) => Some(param.get(p)),
-        _ => None,
-    }
-}
-
-/// The findings' parameters and evidence with the final model's values.
-fn final_findings(outcome: &Outcome, improved: &Params, ctx: &Context) -> Vec<Finding> {
-    let lib = library();
-    outcome
-        .findings
-        .iter()
-        .map(|f| {
-            let parameters: Vec<(&'static str, f64)> = f
-                .parameters
-                .iter()
-                .map(|(n, v)| (*n, parameter_value(improved, n).unwrap_or(*v)))
-                .collect();
-            if f.effect == correct::NAME {
-                return Finding {
-                    parameters,
-                    ..f.clone()
-                };
-            }
-            Finding {
-                evidence: lib[f.index].evidence(&parameters, ctx),
-                parameters,
-                ..f.clone()
-            }
-        })
-        .collect()
-}
-
-/// The recordings as the diagnosis judges them, their split and their calibration.
+/// The recordings as the diagnosis judges them, their split and their calibrations.
 struct Judged {
     rec: Recording,
     other: Option<Recording>,
     split: Split,
     limits: Vec<bandwidth::BandLimit>,
-    calibration: Calibration,
-    calibrated: Comparison,
+    /// The wear-only calibration and its model.
+    wear: (Calibration, Comparison),
+    /// The escalated one, when the wear-only one said the baseline is off.
+    escalated: Option<(Calibration, Comparison)>,
+    /// The sensors' priors as the calibrations had them (the engineer's overrides and the
+    /// delays measured without a model).
+    sensors: priors::Overrides,
+}
+
+/// The wear-only calibration of `baseline` on `data` and, when it says the baseline is off, the
+/// escalated one ([`calibrate::escalate`]), each with the gains of its fixed sensors checked
+/// ([`suspect`]) and its model.
+type Calibrations = ((Calibration, Comparison), Option<(Calibration, Comparison)>);
+
+fn calibrations(
+    data: &Data,
+    baseline: &Params,
+    options: &Options,
+    sensors: &priors::Overrides,
+) -> Result<Calibrations, DiagnosisError> {
+    let compared = |c: Calibration| {
+        let c = suspect::with_suspect_gains(data, c);
+        let cmp = Comparison::new(&c.params, &c.sensors, data).map_err(|e| {
+            DiagnosisError::Model(format!(
+                "{}: the model cannot be simulated with the recorded road: {e}",
+                data.rec.file
+            ))
+        })?;
+        Ok::<_, DiagnosisError>((c, cmp))
+    };
+    let first = calibrate::calibrate(
+        data,
+        split::Part::Fit,
+        baseline,
+        &options.calibrate,
+        sensors,
+    )?;
+    let escalated = calibrate::escalate(data, baseline, &options.calibrate, sensors, &first)?;
+    Ok((compared(first)?, escalated.map(compared).transpose()?))
 }
 
 /// Finds the channels whose bandwidth is narrower than the recording's ([`bandwidth`]): first
-/// against their own mass's encoder, before any model, then against the calibrated model; each
-/// is judged in its trusted band from then on, and the calibration made on the recordings as
-/// judged.
+/// against their own mass's encoder, before any model, then against the calibrated model (the
+/// escalated one if any); each is judged in its trusted band from then on, and the calibrations
+/// made on the recordings as judged.
 fn judge_and_calibrate(
     rec: &Recording,
     other: Option<&Recording>,
@@ -342,14 +242,7 @@ fn judge_and_calibrate(
                 other: o,
                 split: split.clone(),
             };
-            let c = calibrate::calibrate_escalating(&data, baseline, &options.calibrate, sensors)?;
-            let cmp = Comparison::new(&c.params, &c.sensors, &data).map_err(|e| {
-                DiagnosisError::Model(format!(
-                    "{}: the model cannot be simulated with the recorded road: {e}",
-                    rec.file
-                ))
-            })?;
-            Ok::<_, DiagnosisError>((c, cmp))
+            calibrations(&data, baseline, options, sensors)
         };
     let mut limits = bandwidth::kinematic(rec, split.fit());
     let mut sensors = options.sensors.clone();
@@ -358,22 +251,23 @@ fn judge_and_calibrate(
         .filter_map(|l| l.delay_s.map(|d| (l.channel, d)))
         .collect();
     let (mut judged, mut judged_other, mut guarded) = judge(&limits);
-    let (mut calibration, mut comparison) =
-        calibrated(&judged, judged_other.as_ref(), &guarded, &sensors)?;
+    let (mut wear, mut escalated) = calibrated(&judged, judged_other.as_ref(), &guarded, &sensors)?;
     let known: Vec<Channel> = limits.iter().map(|l| l.channel).collect();
-    let more = bandwidth::against_model(&judged, &comparison, guarded.fit(), &known);
+    let model = &escalated.as_ref().unwrap_or(&wear).1;
+    let more = bandwidth::against_model(&judged, model, guarded.fit(), &known);
     if !more.is_empty() {
         limits.extend(more);
         (judged, judged_other, guarded) = judge(&limits);
-        (calibration, comparison) = calibrated(&judged, judged_other.as_ref(), &guarded, &sensors)?;
+        (wear, escalated) = calibrated(&judged, judged_other.as_ref(), &guarded, &sensors)?;
     }
     Ok(Judged {
         rec: judged,
         other: judged_other,
         split: guarded,
         limits,
-        calibration,
-        calibrated: comparison,
+        wear,
+        escalated,
+        sensors,
     })
 }
 
@@ -402,8 +296,9 @@ pub fn diagnose(
         other: judged_other,
         split,
         limits,
-        calibration,
-        calibrated,
+        wear,
+        escalated,
+        sensors,
     } = judge_and_calibrate(rec, other, &split, baseline, options)?;
     let data = Data {
         rec: &judged,
@@ -413,104 +308,30 @@ pub fn diagnose(
     let rec = data.rec;
     let n = rec.channels.len();
     let base = Comparison::new(baseline, &Sensors::identity(n), &data).map_err(model_error)?;
-    let calibrated_alone = calibrated.alone(&data).map_err(model_error)?;
-    let lib = library();
-    let ctx = context(rec, &calibrated, &data.split);
-    let ranked = rank::rank(&ctx, &lib);
-    let mismatch = locate::locate(&data, &calibrated);
-    // The greedy search starts from the calibration refitted on the estimation blocks only.
-    let failed = || {
-        DiagnosisError::Model(format!(
-            "{}: refitting the calibration failed (the model cannot be simulated)",
-            rec.file
-        ))
-    };
-    let (p, s, r) = calibrate::run(
+    // Each hypothesis of the manual searched, then weighed on the fit data.
+    let wear = search::search(&data, wear.0, wear.1)?;
+    let (chosen, weighing) = hypotheses::weigh(
         &data,
-        Part::Estimation,
-        &calibration.params,
-        &calibration.sensors,
-        vec![],
-        calibration.specs.clone(),
-        confirm::REFIT_ITERATIONS,
-    )
-    .ok_or_else(failed)?;
-    let start = State {
-        comparison: Comparison::new(&p, &s, &data).map_err(model_error)?,
-        specs: calibrate::restarted(&calibration.specs, &r.x),
-        params: p,
-        sensors: s,
-        fixed: vec![],
-    };
-    let unnamed = |state: &State, round: usize| {
-        let c = context(rec, &state.comparison, &data.split);
-        correct::correct(&data, &c, state, round)
-    };
-    let mut outcome = confirm::confirm(&data, &lib, &ranked, &ctx, start, &unnamed);
-    // What the named effects leave, if structured, gets the generic correction (already fitted
-    // from there if it ended the search as a rival).
-    let kept = match outcome.correction_at_last.take() {
-        Some(kept) => kept,
-        None => {
-            let round = outcome.trials.iter().map(|t| t.round).max().unwrap_or(0) + 1;
-            unnamed(&outcome.last, round).and_then(|(trial, kept)| {
-                outcome.trials.push(trial);
-                kept
-            })
-        }
-    };
-    let corrected = kept.is_some();
-    if let Some(kept) = kept {
-        let (validation_gain, validation_gain_model) =
-            confirm::validation_gains(&data, &outcome.last.comparison, &kept.corrected);
-        outcome.findings.push(Finding {
-            effect: correct::NAME,
-            index: usize::MAX,
-            parameters: kept.parameters,
-            evidence: kept.evidence,
-            validation_gain,
-            validation_gain_model,
-        });
-        outcome.findings.extend(kept.on_top);
-        outcome.last = kept.state;
-    }
-    // The final model: everything refitted together on the whole fit data.
-    let mut calibration = calibration;
-    let (improved, improved_estimates) = if outcome.findings.is_empty() {
-        (calibrated.clone(), calibration.estimates.clone())
-    } else {
-        let last = &outcome.last;
-        let (p, s, r) = calibrate::run(
-            &data,
-            Part::Fit,
-            &last.params,
-            &last.sensors,
-            last.fixed.clone(),
-            last.specs.clone(),
-            calibrate::ITERATIONS,
-        )
-        .ok_or_else(failed)?;
-        let mut best = (p, s, estimates_of(rec, &last.specs, &r));
-        // An escalation the findings explain: the baseline's rates and the wear after all.
-        if let Some(e) = calibration.escalated.as_mut() {
-            let findings: Vec<&str> = outcome.findings.iter().map(|f| f.effect).collect();
-            let escalated = (&best.0, &best.1, &r);
-            if let Some((wear, why)) =
-                wear_after_all(&data, baseline, last, escalated, &e.parameters, &findings)?
-            {
-                e.withdrawn = Some(why);
-                best = wear;
-            }
-        }
-        let (p, s, estimates) = best;
-        (
-            Comparison::new(&p, &s, &data).map_err(model_error)?,
-            estimates,
-        )
-    };
+        baseline,
+        &options.calibrate,
+        &sensors,
+        wear,
+        escalated,
+    )?;
+    let search::Searched {
+        calibration,
+        calibrated,
+        ranking: ranked,
+        outcome,
+        corrected,
+        improved,
+        estimates: improved_estimates,
+        ..
+    } = chosen;
+    let calibrated_alone = calibrated.alone(&data).map_err(model_error)?;
+    let mismatch = locate::locate(&data, &calibrated);
     let improved_alone = improved.alone(&data).map_err(model_error)?;
     let improved_held = compare::held_validation_nrmse(&improved.params, &data);
-    outcome.findings = final_findings(&outcome, &improved.params, &ctx);
     let remaining = locate::locate(&data, &improved);
     let noise = noise::noise_levels(&data, &improved);
     // Unexplained: the named effects leave a structured mismatch (the generic correction was
@@ -520,6 +341,7 @@ pub fn diagnose(
     // (`improved.json` is the same whatever it says).
     let unexplained = corrected || locate::unexplained(&noise);
     let mismatch = locate::reported(&mismatch, &remaining, &noise.excess_bands_hz, unexplained);
+    let lib = library();
     let ranking = ranked
         .into_iter()
         .map(|r| (lib[r.effect].name(), r))
@@ -541,6 +363,7 @@ pub fn diagnose(
         calibrated,
         calibrated_alone,
         calibration,
+        weighing,
         ranking,
         outcome,
         improved,
@@ -834,9 +657,10 @@ mod tests {
                 |d: &Diagnosis| -> Vec<&str> { d.findings().iter().map(|f| f.effect).collect() };
             assert_eq!(names(&d), names(&car), "scale {s}\n{s_d}\n{s_car}");
             assert_eq!(d.unexplained, car.unexplained);
+            assert_eq!(d.weighing.is_some(), car.weighing.is_some());
             assert_eq!(
-                d.calibration.escalated.is_some(),
-                car.calibration.escalated.is_some()
+                d.weighing.as_ref().map(|w| w.kept),
+                car.weighing.as_ref().map(|w| w.kept)
             );
             for (f, g) in d.findings().iter().zip(car.findings()) {
                 for ((n, a), (_, b)) in f.parameters.iter().zip(&g.parameters) {
@@ -1033,15 +857,18 @@ mod tests {
         };
         let d = diagnose(&rec, None, &manual, &Options::default()).unwrap();
         let s = summary(&d);
-        let e = d
-            .calibration
-            .escalated
+        let w = d
+            .weighing
             .as_ref()
             .unwrap_or_else(|| panic!("not escalated: {s}"));
+        let e = &w.escalation;
         assert!(
             !e.reasons.is_empty() && e.parameters.contains(&"spring.c1"),
             "{s}"
         );
+        // The manual's rates are off: the calibrated manual wins the weighing.
+        assert!(w.escalation_kept() && w.lost_to().is_none(), "{s}");
+        assert!(d.calibration.escalated.is_some(), "{s}");
         // The car's tire law does not belong to the rig: freed as well.
         assert!(e.parameters.contains(&"tire.c4"), "{s}");
         // Encoders count: their gains are not estimated.
@@ -1193,10 +1020,10 @@ mod tests {
     }
 
     #[test]
-    fn a_friction_the_wear_took_for_damping_withdraws_the_escalation() {
+    fn a_friction_the_wear_took_for_damping_wins_over_a_calibrated_manual() {
         // Much strut friction on a worn damper: without the friction the wear-only calibration
         // drives k2 out of its range, which looks like a wrong manual; once the friction is found
-        // the manual's rates with the wear fit as well, and the wear is the answer.
+        // the manual's rates with the wear fit as well, and the weighing keeps the wear.
         let truth = Params {
             friction_force: 200.0,
             k2: 0.8,
@@ -1210,12 +1037,12 @@ mod tests {
         };
         let d = diagnose(&rec, None, &base, &Options::default()).unwrap();
         let s = summary(&d);
-        let e = d
-            .calibration
-            .escalated
+        let w = d
+            .weighing
             .as_ref()
             .unwrap_or_else(|| panic!("not escalated: {s}"));
-        assert!(e.withdrawn.is_some(), "{s}");
+        assert!(!w.escalation_kept() && w.lost_to().is_some(), "{s}");
+        assert!(d.calibration.escalated.is_none(), "{s}");
         let f = d.findings();
         assert!(f.len() == 1 && f[0].effect == "strut_friction", "{s}");
         assert!((f[0].parameters[0].1 - 200.0).abs() < 0.1 * 200.0, "{s}");

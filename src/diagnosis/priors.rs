@@ -111,6 +111,7 @@ impl SensorPrior {
                 lower,
                 upper,
                 transform: Transform::Linear(0.1),
+                prior: None,
             });
         }
         let delay = match self.delay {
@@ -130,6 +131,7 @@ impl SensorPrior {
                 lower: centre - span,
                 upper: centre + span,
                 transform: Transform::Linear(0.005),
+                prior: None,
             });
         }
         specs

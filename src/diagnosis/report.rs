@@ -94,6 +94,12 @@ fn calibration_value(rec: &Recording, d: &Diagnosis) -> Value {
                 "at_bound": e.at_bound.is_some(),
                 "bound": bound_name(e.at_bound),
                 "bounds": [number(e.lower), number(e.upper)],
+                "prior": e.prior.map_or(Value::Null, |p| json!({
+                    "value": number(p.value),
+                    "tolerance": number(p.tolerance),
+                    "z": number(p.z),
+                })),
+                "beyond_tolerance": e.prior.is_some_and(|p| p.beyond_tolerance()),
             }),
         );
     }
@@ -111,6 +117,8 @@ fn calibration_value(rec: &Recording, d: &Diagnosis) -> Value {
                 "offset": number(d.improved.fit.offsets[i]),
                 "prior": d.calibration.priors[i].describe(rec.rate_hz),
                 "at_bound": gain.is_some_and(|e| e.at_bound.is_some()) || delay.is_some_and(|e| e.at_bound.is_some()),
+                "suspect_gain": super::suspect::suspect_gain(&d.calibration, &d.improved_estimates, i, c.name())
+                    .map_or(Value::Null, |(value, sd)| json!({"value": number(value), "sd": number(sd)})),
             }),
         );
     }
@@ -118,10 +126,34 @@ fn calibration_value(rec: &Recording, d: &Diagnosis) -> Value {
     for h in &d.calibration.held {
         held.insert(h.name.clone(), number(h.value));
     }
-    let escalated = d.calibration.escalated.as_ref().map_or(
-        Value::Null,
-        |e| json!({"parameters": e.parameters, "reasons": e.reasons, "withdrawn": e.withdrawn}),
-    );
+    let escalated = d.weighing.as_ref().map_or(Value::Null, |w| {
+        let hypotheses: Vec<Value> = w
+            .hypotheses
+            .iter()
+            .enumerate()
+            .map(|(i, h)| {
+                json!({
+                    "name": h.name,
+                    "description": h.description,
+                    "findings": h.findings,
+                    "cost": number(h.cost),
+                    "freed": h.freed,
+                    "prior_penalty": number(h.prior_penalty),
+                    "criterion": number(h.criterion),
+                    "implausible": h.implausible,
+                    "kept": i == w.kept,
+                })
+            })
+            .collect();
+        json!({
+            "parameters": w.escalation.parameters,
+            "reasons": w.escalation.reasons,
+            "kept": w.escalation_kept(),
+            "withdrawn": w.lost_to(),
+            "effective_samples": number(w.effective_samples),
+            "hypotheses": hypotheses,
+        })
+    });
     json!({
         "parameters": Value::Object(parameters),
         "sensors": Value::Object(sensors),
@@ -493,28 +525,66 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
         s,
         "Estimated on the whole fit segment before any effect is sought, and refitted with the findings (final values below; standard errors from the Jacobian at the optimum, inflated for the residuals' autocorrelation). Wear, calibration and sensor nuisances are not missing physics.\n"
     );
-    if let Some(e) = &d.calibration.escalated {
+    if let Some(w) = &d.weighing {
+        let e = &w.escalation;
         let _ = writeln!(
             s,
-            "**The baseline was checked before the wear.** The wear-only calibration said it is off ({}), so the tool calibrated the base parameters {} itself before it searched for physics; the wear factors they scale are held at the baseline's values (a rate off the manual is not wear).\n",
+            "**The manual was weighed against missing physics.** The wear-only calibration said the baseline is off ({}): the manual may be off, physics may be missing that the wear stands in for, or both. Each was searched and refitted on the fit data, the base parameters {} calibrated within the manual's tolerances (soft priors around its values), and compared by `n_eff ln J + k ln n_eff + P` (J the fit's sum of squared NRMSE, k its free variables, P its priors' penalty, n_eff = {:.0} effective samples):\n",
             e.reasons.join("; "),
-            e.parameters.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
+            e.parameters.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", "),
+            w.effective_samples
         );
-        if let Some(w) = &e.withdrawn {
+        let _ = writeln!(
+            s,
+            "| hypothesis | findings | J | k | P | criterion | |\n|---|---|---|---|---|---|---|"
+        );
+        for (i, h) in w.hypotheses.iter().enumerate() {
             let _ = writeln!(
                 s,
-                "**Escalation withdrawn after the search for physics**: {w}. The final model keeps the baseline's rates with the wear factors below.\n"
+                "| {} ({}) | {} | {:.5} | {} | {:.2} | {:.1} | {} |",
+                h.name,
+                h.description,
+                if h.findings.is_empty() {
+                    "none".to_string()
+                } else {
+                    h.findings.join(", ")
+                },
+                h.cost,
+                h.freed,
+                h.prior_penalty,
+                h.criterion,
+                if i == w.kept {
+                    "**kept**".to_string()
+                } else {
+                    h.implausible
+                        .as_ref()
+                        .map_or(String::new(), |why| format!("not plausible: {why}"))
+                }
             );
         }
+        let _ = writeln!(s);
     }
     let _ = writeln!(
         s,
-        "| parameter | baseline | estimate | standard error | bounds | |\n|---|---|---|---|---|---|"
+        "| parameter | baseline | estimate | standard error | bounds | manual's prior | |\n|---|---|---|---|---|---|---|"
     );
     for e in calibration_estimates(d) {
+        let prior = e.prior.map_or("–".to_string(), |p| {
+            format!(
+                "{} ± {:.0} % ({:+.1} tolerances{})",
+                round6(p.value),
+                100.0 * p.tolerance,
+                p.z,
+                if p.beyond_tolerance() {
+                    ", **beyond two**"
+                } else {
+                    ""
+                }
+            )
+        });
         let _ = writeln!(
             s,
-            "| `{}` | {} | {} | {} | [{}, {}] | {} |",
+            "| `{}` | {} | {} | {} | [{}, {}] | {prior} | {} |",
             e.name,
             round6(baseline_value(d, &e.name)),
             round6(e.value),
@@ -539,12 +609,21 @@ pub fn report_md(rec: &Recording, d: &Diagnosis, elapsed_s: f64) -> String {
             e.filter(|e| e.sd.is_finite())
                 .map_or(String::new(), |e| format!(" ± {:.3}", scale * e.sd))
         };
-        let flags: Vec<&str> = [gain, delay]
+        let mut flags: Vec<String> = [gain, delay]
             .iter()
             .flatten()
-            .map(|e| flag(e))
+            .map(|e| flag(e).to_string())
             .filter(|f| !f.is_empty())
             .collect();
+        if let Some((g, _)) =
+            super::suspect::suspect_gain(&d.calibration, &d.improved_estimates, i, c.name())
+        {
+            flags.push(format!(
+                "**suspect gain**: its fixed gain, freed within ±{:.0} %, reads {:+.2} % off and accounts for the mismatch (check its scale)",
+                100.0 * super::calibrate::SUSPECT_GAIN,
+                100.0 * (g - 1.0)
+            ));
+        }
         let _ = writeln!(
             s,
             "| `{}` | {:.4}{} | {:.3}{} | {} {} | {} | {} |",
