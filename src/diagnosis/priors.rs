@@ -5,9 +5,12 @@
 //!
 //! - an accelerometer (`body_accel`, `wheel_accel`): gain within ±10 % ([`ACCELEROMETER_GAIN`]);
 //! - a travel sensor (`susp_travel`): gain within ±5 % ([`TRAVEL_GAIN`]);
-//! - a position encoder (`body_pos`, `wheel_pos`): gain fixed at 1 (an encoder counts);
+//! - a position encoder (`body_pos`, `wheel_pos`): gain fixed at 1 (an encoder counts) and delay
+//!   fixed at 0 (it is read on the clock of the road's encoder, with no analogue filter before
+//!   it: a delay fitted there would only take up the model's own error in phase, a lagging
+//!   actuator's say, which the model alone in an FMU then lacks);
 //! - the road (`road_height`) is the reference the others are measured against: gain 1, delay 0;
-//! - every channel: a delay of at most [`DELAY_SAMPLES`] samples against the road.
+//! - every other channel: a delay of at most [`DELAY_SAMPLES`] samples against the road.
 //!
 //! `--sensor-gain CHANNEL=free|fixed|TOL` and `--sensor-delay CHANNEL=free|fixed|SAMPLES` (both
 //! repeatable) override a channel's prior; `free` is the wide range of a sensor the engineer knows
@@ -63,14 +66,20 @@ pub struct SensorPrior {
 impl SensorPrior {
     /// The prior of a sensor of `c`'s kind (module documentation).
     pub fn of_kind(c: Channel) -> Self {
-        let gain = match c {
-            Channel::BodyAccel | Channel::WheelAccel => GainPrior::Within(ACCELEROMETER_GAIN),
-            Channel::SuspTravel => GainPrior::Within(TRAVEL_GAIN),
-            Channel::BodyPos | Channel::WheelPos => GainPrior::Fixed,
+        let (gain, delay) = match c {
+            Channel::BodyAccel | Channel::WheelAccel => (
+                GainPrior::Within(ACCELEROMETER_GAIN),
+                DelayPrior::Samples(DELAY_SAMPLES),
+            ),
+            Channel::SuspTravel => (
+                GainPrior::Within(TRAVEL_GAIN),
+                DelayPrior::Samples(DELAY_SAMPLES),
+            ),
+            Channel::BodyPos | Channel::WheelPos => (GainPrior::Fixed, DelayPrior::Fixed),
         };
         Self {
             gain,
-            delay: DelayPrior::Samples(DELAY_SAMPLES),
+            delay,
             delay_centre_s: 0.0,
         }
     }
@@ -267,10 +276,19 @@ mod tests {
         assert!((accel[1].2 - 0.015).abs() < 1e-12, "{accel:?}");
         let travel = bounds(SensorPrior::of_kind(Channel::SuspTravel));
         assert!((travel[0].1 - 0.95).abs() < 1e-12 && (travel[0].2 - 1.05).abs() < 1e-12);
-        // An encoder's gain is not estimated, its delay is.
-        let encoder = bounds(SensorPrior::of_kind(Channel::BodyPos));
+        // An encoder's gain and delay are not estimated (it counts, on the road's clock); a
+        // delay named on the command line is.
+        assert!(bounds(SensorPrior::of_kind(Channel::WheelPos)).is_empty());
+        let freed = SensorPrior {
+            delay: DelayPrior::Samples(2.0),
+            ..SensorPrior::of_kind(Channel::BodyPos)
+        };
+        let encoder = bounds(freed);
         assert_eq!(encoder.len(), 1);
-        assert!(encoder[0].0.starts_with("Delay"), "{encoder:?}");
+        assert!(
+            encoder[0].0.starts_with("Delay") && (encoder[0].2 - 0.01).abs() < 1e-12,
+            "{encoder:?}"
+        );
         assert_eq!(
             parse_gain("body_pos=free").unwrap(),
             (Channel::BodyPos, GainPrior::Free)
@@ -288,5 +306,56 @@ mod tests {
             assert!(e.starts_with("--sensor-gain") && e.contains(bad), "{e}");
         }
         assert!(parse_delay("body_accel=-1").is_err());
+    }
+
+    #[test]
+    fn overrides_apply_to_their_channel_the_last_one_winning() {
+        use crate::diagnosis::synthetic::Setup;
+        let rec = Setup::car(crate::model::Params::plausible(), 20.0, 100.0, 0.02, 5).record();
+        let overrides = Overrides {
+            gain: vec![
+                (Channel::WheelAccel, GainPrior::Free),
+                (Channel::BodyAccel, GainPrior::Within(0.02)),
+                (Channel::WheelAccel, GainPrior::Fixed),
+            ],
+            delay: vec![
+                (Channel::SuspTravel, DelayPrior::Samples(5.0)),
+                (Channel::SuspTravel, DelayPrior::Fixed),
+            ],
+            measured_delay: vec![(Channel::BodyAccel, 0.004)],
+        };
+        let p = priors(&rec, &overrides).unwrap();
+        let names = rec.names();
+        let of = |c: &str| p[names.iter().position(|n| *n == c).unwrap()];
+        assert_eq!(of("body_accel").gain, GainPrior::Within(0.02));
+        assert_eq!(of("wheel_accel").gain, GainPrior::Fixed);
+        assert_eq!(of("susp_travel").delay, DelayPrior::Fixed);
+        // The others keep their kind's; a measured delay centres the channel's range.
+        assert_eq!(of("susp_travel").gain, GainPrior::Within(TRAVEL_GAIN));
+        assert_eq!(of("body_accel").delay, DelayPrior::Samples(DELAY_SAMPLES));
+        assert_eq!(of("body_accel").delay_centre_s, 0.004);
+        let body = of("body_accel").specs(0, rec.rate_hz);
+        assert!((body[1].initial - 0.004).abs() < 1e-15 && (body[1].upper - 0.034).abs() < 1e-12);
+        // A fixed gain and a fixed delay are not estimated at all.
+        assert_eq!(of("wheel_accel").specs(1, rec.rate_hz).len(), 1);
+        assert_eq!(of("susp_travel").specs(2, rec.rate_hz).len(), 1);
+        // A channel the recording does not have is refused, naming it and what the file has.
+        for bad in [
+            Overrides {
+                gain: vec![(Channel::BodyPos, GainPrior::Free)],
+                ..Overrides::default()
+            },
+            Overrides {
+                delay: vec![(Channel::WheelPos, DelayPrior::Fixed)],
+                ..Overrides::default()
+            },
+        ] {
+            let e = priors(&rec, &bad).unwrap_err().to_string();
+            assert!(
+                e.contains("has no such channel") && e.contains("body_accel, wheel_accel"),
+                "{e}"
+            );
+            assert!(e.contains("body_pos") || e.contains("wheel_pos"), "{e}");
+        }
     }
 }

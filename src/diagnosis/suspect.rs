@@ -58,33 +58,12 @@ pub fn with_suspect_gains(data: &Data, c: Calibration) -> Calibration {
         let cmp = Comparison::new(&p, &s, data).ok()?;
         Some((p, s, r, cmp))
     };
-    let Some((p0, s0, r0, without)) = refit(&c.specs, &c.params, &c.sensors) else {
-        return c;
-    };
     let rec = data.rec;
-    let c = Calibration {
-        params: p0,
-        sensors: s0,
-        estimates: Estimate::all(rec, &c.specs, &r0),
-        specs: calibrate::restarted(&c.specs, &r0.x),
-        fit: r0,
-        ..c
-    };
     let mut specs = c.specs.clone();
     specs.extend(fixed.iter().map(|&i| suspect_spec(i)));
     let Some((params, sensors, r, with)) = refit(&specs, &c.params, &c.sensors) else {
         return c;
     };
-    let selection = data.split.indices(Part::Selection);
-    let (_, floor) = super::noise::selection_noise(data, &without);
-    let (v0, v1) = (
-        without.cost_over(rec, &selection),
-        with.cost_over(rec, &selection),
-    );
-    let n_eff = confirm::effective_samples(data, &with, &data.split.indices(Part::Fit));
-    let delta_bic = n_eff * (r.cost / c.fit.cost).ln() + fixed.len() as f64 * n_eff.ln();
-    let structured = v0 - floor;
-    let accounts = structured > 0.0 && v0 - v1 >= SUSPECT_SHARE * structured;
     let estimates = Estimate::all(rec, &specs, &r);
     let off = fixed.iter().any(|&i| {
         let name = format!("{}.gain", rec.channels[i].0.name());
@@ -92,10 +71,40 @@ pub fn with_suspect_gains(data: &Data, c: Calibration) -> Calibration {
             .iter()
             .any(|e| e.name == name && (e.value - 1.0).abs() > 2.0 * e.sd)
     });
-    if delta_bic >= -confirm::BIC_MARGIN || !accounts || !off {
+    // The gains freed against the calibration without them (its model and its fit's cost).
+    let selection = data.split.indices(Part::Selection);
+    let n_eff = confirm::effective_samples(data, &with, &data.split.indices(Part::Fit));
+    let suspected = |without: &Comparison, cost: f64| {
+        let (_, floor) = super::noise::selection_noise(data, without);
+        let (v0, v1) = (
+            without.cost_over(rec, &selection),
+            with.cost_over(rec, &selection),
+        );
+        let delta_bic = n_eff * (r.cost / cost).ln() + fixed.len() as f64 * n_eff.ln();
+        let structured = v0 - floor;
+        off && delta_bic < -confirm::BIC_MARGIN
+            && structured > 0.0
+            && v0 - v1 >= SUSPECT_SHARE * structured
+    };
+    // Not even against the calibration as it ended: not against one refitted further either.
+    if !suspected(&ended, c.fit.cost) {
         return c;
     }
-    let mut suspect = c.suspect.clone();
+    let Some((p0, s0, r0, without)) = refit(&c.specs, &c.params, &c.sensors) else {
+        return c;
+    };
+    let refitted = Calibration {
+        params: p0,
+        sensors: s0,
+        estimates: Estimate::all(rec, &c.specs, &r0),
+        specs: calibrate::restarted(&c.specs, &r0.x),
+        fit: r0,
+        ..c
+    };
+    if !suspected(&without, refitted.fit.cost) {
+        return refitted;
+    }
+    let mut suspect = refitted.suspect.clone();
     suspect.extend(&fixed);
     Calibration {
         params,
@@ -104,7 +113,7 @@ pub fn with_suspect_gains(data: &Data, c: Calibration) -> Calibration {
         specs: calibrate::restarted(&specs, &r.x),
         fit: r,
         suspect,
-        ..c
+        ..refitted
     }
 }
 

@@ -194,6 +194,29 @@ def test_calibration_recovers_the_sensors_and_car_and_the_friction_is_found(fric
         assert implied == pytest.approx(sigma, rel=0.25), (c, implied, sigma)
 
 
+def test_sensor_priors_given_on_the_command_line_are_the_ones_fitted(friction_case, tmp_path):
+    """--sensor-gain and --sensor-delay end to end, against the sensors this file put in: a
+    tolerance narrower than the true gain error ends at its bound and is flagged, the last of two
+    overrides of one channel wins, a fixed gain or delay is not estimated at all."""
+    _, rec, _, _, _ = friction_case
+    out = tmp_path / "out"
+    proc = diagnose(rec, out, "--sensor-gain", "body_accel=0.02", "--sensor-gain", "wheel_accel=free",
+                    "--sensor-gain", "wheel_accel=fixed", "--sensor-delay", "susp_travel=fixed")
+    assert proc.returncode == 0, proc.stderr
+    sensors = json.loads((out / "diagnosis.json").read_text())["calibration"]["sensors"]
+    body, wheel, travel = sensors["body_accel"], sensors["wheel_accel"], sensors["susp_travel"]
+    # body_accel reads 5 % high (SENSORS): within 2 % it ends at 1.02, flagged
+    assert SENSORS["body_accel"][0] > 1.02
+    assert body["gain"] == pytest.approx(1.02, abs=1e-9) and body["at_bound"] is True, body
+    assert "±2 %" in body["prior"], body
+    # the last override of wheel_accel (fixed) wins over the first (free)
+    assert wheel["gain"] == 1.0 and wheel["gain_sd"] is None, wheel
+    assert "fixed" in wheel["prior"], wheel
+    # a fixed delay: exactly 0, no standard error; the gain is still estimated (within 5 %)
+    assert travel["delay_s"] == 0.0 and travel["delay_sd"] is None, travel
+    assert travel["gain_sd"] is not None and abs(travel["gain"] - 1.0) <= 0.05 + 1e-12, travel
+
+
 def test_the_held_figure_is_improved_json_run_by_qcar_simulate(friction_case, tmp_path):
     """validation_nrmse_model_held is what `qcar simulate` makes of improved.json on the recording
     (its samples held over each interval), recomputed here with numpy: offsets from the fit
@@ -373,6 +396,11 @@ def test_bad_options_exit_2_and_write_nothing(tmp_path, qcar_bin):
     out = tmp_path / "out"
     check_refused(diagnose(rec, out, "--calibrate", "spring.c9"), out, "--calibrate", "spring.c9")
     check_refused(diagnose(rec, out, "--calibrate", "solver.step"), out, "solver.step")
+    check_refused(diagnose(rec, out, "--calibrate", "spring.c1=lots"), out, "--calibrate", "spring.c1=lots")
+    check_refused(diagnose(rec, out, "--calibrate", "tire.c3=0"), out, "--calibrate", "tire.c3=0")
+    # a sensor prior for a channel the recording does not have, and one for no channel at all
+    check_refused(diagnose(rec, out, "--sensor-gain", "body_pos=free"), out, "--sensor-gain", "body_pos")
+    check_refused(diagnose(rec, out, "--sensor-delay", "elbow=2"), out, "--sensor-delay", "elbow")
     other = tmp_path / "other.csv"
     write_rows(other, "time,road_height,body_accel", [r[:3] for r in good_rows()])
     check_refused(diagnose(rec, out, "--validate-with", other), out, "other.csv", "--validate-with")

@@ -4,7 +4,8 @@ body stays clean with its sensors and body calibrated, a concealed strut frictio
 laboratory rig (the manual off by up to 3 times, an actuator of unknown gain and lag, position
 encoders only) is calibrated to its truth and validated on its second recording, and the model's
 own error against the true motion falls; a body-only control stays clean (no finding, not
-unexplained) and a damper curve outside the model is never given a wrong library name. The full benchmark (every case, three seeds, 120 s) is
+unexplained) and a damper curve outside the model is never given a wrong library name.
+test_diagnose_weighed.py holds the manual weighed against missing physics. The full benchmark (every case, three seeds, 120 s) is
 scripts/bench_diagnosis.py; this is its smoke test in the test command.
 """
 
@@ -33,7 +34,10 @@ def qcar():
     return QCAR_BIN
 
 
-def diagnose(case, tmp_path, qcar, seed=5, duration=DURATION, rate=RATE):
+def diagnose(case, tmp_path, qcar, seed=5, duration=DURATION, rate=RATE, against_truth=True):
+    """Generates `case`, diagnoses it with its engineer's options and scores it; `against_truth`
+    False skips the scores that read the case's directory (the model error against the true
+    motion, a rig's linear grey-box fit)."""
     tr = truth.generate(case, tmp_path, seed=seed, duration=duration, rate=rate, reference=False)
     out = tmp_path / "diagnosis"
     options = [str(tmp_path / o) if o.endswith(".csv") else o for o in tr["diagnose_options"]]
@@ -43,7 +47,7 @@ def diagnose(case, tmp_path, qcar, seed=5, duration=DURATION, rate=RATE):
     assert proc.returncode == 0, f"{' '.join(cmd)}: {proc.stderr}"
     diag = json.loads((out / "diagnosis.json").read_text())
     improved = json.loads((out / "improved.json").read_text())
-    return tr, diag, bench_diagnosis.score(tr, diag, improved, 0.0, "", tmp_path)
+    return tr, diag, bench_diagnosis.score(tr, diag, improved, 0.0, "", tmp_path if against_truth else None)
 
 
 def test_a_lighter_body_behind_imperfect_sensors_is_calibration_not_physics(tmp_path, qcar):
