@@ -140,7 +140,7 @@ def diagnose(
     recording: PathLike,
     baseline: Params | None = None,
     validate_with: PathLike | None = None,
-    calibrate: Union[str, Sequence[str], None] = None,
+    calibrate: Union[str, Sequence[str], Mapping[str, Union[str, float, None]], None] = None,
     out: PathLike | None = None,
     validation_fraction: float = 0.3,
     sensor_gain: Union[Mapping[str, Union[str, float]], Sequence[str], None] = None,
@@ -149,7 +149,9 @@ def diagnose(
     """`qcar diagnose`: the contents of diagnosis.json, as a dict.
 
     `recording` and `validate_with` are recording CSV paths; `baseline` as `params` elsewhere
-    (`plausible` when None); `calibrate` parameter names (a list or one comma-separated str);
+    (`plausible` when None); `calibrate` the parameters to calibrate, "NAME", "NAME=TOL" or
+    "NAME=free" (a list or one comma-separated str), or a dict of name to tolerance
+    ({"spring.c1": 0.2, "damper.x2": "free", "m1": None}: None keeps the kind's prior);
     `sensor_gain`, `sensor_delay` the `--sensor-gain` / `--sensor-delay` priors, a dict of
     channel to prior ({"body_accel": "free"}) or a list of "CHANNEL=PRIOR" str.
     With `out` every file of `qcar diagnose --out` is written there too (all or nothing).

@@ -46,9 +46,10 @@ against the truth, on data that decided nothing:
   as improved.json has them in effect (a rate times its wear factor), a wear factor likewise (times
   its rate over the baseline's, for a tool that calibrated the rate itself);
 - runtime of `qcar diagnose` per case (targets for the 120 s recordings at 200 Hz: each under
-  30 s, their median under 3 s). The diagnoses run one after another, so each has both cores.
-  After each diagnosis the C loop of the core bench (`benches/c-loop`, compiled with `cc`) is
-  timed, and the runtimes are also given at the speed of the machine the targets were set on.
+  20 s since issue 29 (30 s before), their median under 3 s). The diagnoses run one after
+  another, so each has both cores. After each diagnosis the C loop of the core bench
+  (`benches/c-loop`, compiled with `cc`) is timed, and the runtimes are also given at the speed
+  of the machine the targets were set on.
 
 The per-seed table also says how an escalation ended (`calibration.escalated`: "escalation kept",
 or "escalation lost to" the winning hypothesis and its findings) and which parameters the tool
@@ -98,7 +99,7 @@ SECOND_FILE_TARGET = 1.2     # on a second recording, within 1.2 times the true 
 GREYBOX_TARGET = 1.0         # improved.json alone at most the linear grey-box's NRMSE (issue 29; 1.2 in issue 21)
 MAX_PHYSICAL_WEAR = 1.2      # no wear factor above this without a flag (issue 21)
 QCAR_FOR_GREYBOX = [QCAR]    # the qcar that simulates improved.json (set from --qcar)
-RUNTIME_TARGET_S = 30.0      # for a 120 s recording at 200 Hz
+RUNTIME_TARGET_S = 20.0      # for a 120 s recording at 200 Hz (issue 29; 30 s before)
 MEDIAN_RUNTIME_TARGET_S = 3.0  # the median over the 120 s recordings at 200 Hz (issue 11)
 # The machine the runtime targets were set on ran the C loop of the core bench in 87 ns per step
 # (issue 11). These machines differ in speed by two to three times from day to day, so each

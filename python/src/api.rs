@@ -422,7 +422,8 @@ pub fn spectra<'py>(
     Ok(out)
 }
 
-/// The `--calibrate` names of a `str` (comma-separated) or a sequence of `str`.
+/// The `--calibrate` arguments of a `str` (comma-separated `NAME[=TOL|free]`), a sequence of
+/// such `str`, or a dict of name to tolerance (a number, `"free"`, or None for the kind's).
 fn calibrate_names(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<String>> {
     let Some(obj) = obj else {
         return Ok(vec![]);
@@ -430,9 +431,22 @@ fn calibrate_names(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<String>> {
     if let Ok(text) = obj.extract::<String>() {
         return Ok(text.split(',').map(str::to_string).collect());
     }
+    if let Ok(dict) = obj.cast::<PyDict>() {
+        return dict
+            .iter()
+            .map(|(k, v)| {
+                let name = k.str()?.to_string();
+                Ok(if v.is_none() {
+                    name
+                } else {
+                    format!("{name}={}", v.str()?)
+                })
+            })
+            .collect();
+    }
     obj.extract::<Vec<String>>().map_err(|_| {
         PyValueError::new_err(
-            "calibrate: expected parameter names, a list of str or one comma-separated str",
+            "calibrate: expected parameter names (NAME, NAME=TOL or NAME=free), a list of str, one comma-separated str or a dict of name to tolerance",
         )
     })
 }
@@ -462,6 +476,8 @@ fn sensor_priors(obj: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Vec<Str
 /// `qcar diagnose`: the recording (a CSV path) against the model of `baseline` (a dict, a set's
 /// name or a parameter file; `plausible` when None). Returns the contents of `diagnosis.json`;
 /// with `out` (a directory path) it also writes every file `qcar diagnose --out` writes.
+/// `calibrate`: the `--calibrate` parameters, `NAME`, `NAME=TOL` or `NAME=free` (a list or one
+/// comma-separated str), or a dict of name to tolerance (`{"spring.c1": 0.2, "m1": None}`).
 /// `sensor_gain`, `sensor_delay`: the `--sensor-gain` / `--sensor-delay` priors, as a dict of
 /// channel to prior (`{"body_accel": "free"}`) or a list of `"CHANNEL=PRIOR"`.
 #[pyfunction]

@@ -134,6 +134,10 @@ pub struct Outcome {
     pub findings: Vec<Finding>,
     pub trials: Vec<Trial>,
     pub last: State,
+    /// Set when the search stopped in its first round for a better calibration than it was
+    /// given (a candidate's refit that ended with its effect switched off, much better than
+    /// the model it started from): the search is to start again from it, ranked anew.
+    pub restart: Option<State>,
 }
 
 /// Upper 0.1 % point of chi-square with `p` degrees of freedom (p = 1..=8).
@@ -362,6 +366,50 @@ pub fn effective_samples(data: &Data, c: &Comparison, indices: &[usize]) -> f64 
     indices.len() as f64 / autocorrelation_time(&x)
 }
 
+/// The search starts again from a candidate's refit that ended with its effect off when that is
+/// better than the refitted current model by this share of the estimation cost ...
+pub const RESTART_GAIN: f64 = 0.01;
+/// ... at most this many times in one search.
+pub const MAX_RESTARTS: usize = 2;
+
+/// Whether the fitted `values` of `effect` switch it off ([`Effect::off`]: a friction or a tire
+/// damping of 0, a bump stop without stiffness).
+fn ends_off(effect: &dyn Effect, values: &[(&'static str, f64)]) -> bool {
+    let off = effect.off();
+    !off.is_empty()
+        && off.iter().all(|(name, v)| {
+            values
+                .iter()
+                .find(|(n, _)| n == name)
+                .is_some_and(|(_, x)| (x - v).abs() <= 1e-12 * v.abs().max(1.0))
+        })
+}
+
+/// `state`, a refit with `effect` whose fitted `values` switch it off, as the model without it:
+/// the effect's parameters no longer free, its off values fixed (the parameters are those
+/// already).
+fn switched_off(effect: &dyn Effect, values: &[(&'static str, f64)], state: &State) -> State {
+    let names: Vec<&str> = values.iter().map(|(n, _)| *n).collect();
+    let off = effect.off();
+    let mut fixed: Vec<(&'static str, f64)> = state
+        .fixed
+        .iter()
+        .filter(|(n, _)| !off.iter().any(|(o, _)| o == n))
+        .copied()
+        .collect();
+    fixed.extend(off);
+    State {
+        specs: state
+            .specs
+            .iter()
+            .filter(|s| !matches!(s.target, super::fit::Target::Param(n) if names.contains(&n)))
+            .cloned()
+            .collect(),
+        fixed,
+        ..state.clone()
+    }
+}
+
 /// The generic correction fitted on top of a state (its trial in round `round`), with the
 /// state it leads to when kept; `None` where it does not apply (a residual at the noise, no
 /// term supported).
@@ -372,8 +420,8 @@ pub fn confirm(
     data: &Data,
     library: &[Box<dyn Effect>],
     ranking: &[Ranked],
-    ctx: &Context,
     start: State,
+    may_restart: bool,
 ) -> Outcome {
     let rec = data.rec;
     let estimation = data.split.indices(Part::Estimation);
@@ -386,11 +434,64 @@ pub fn confirm(
         if remaining.is_empty() {
             break;
         }
-        let refits = super::fit::par_map(remaining.len(), |i| {
-            let r = remaining[i];
-            refit(data, library[r.effect].as_ref(), r, &current, i)
-        });
+        // The current model refitted as the candidates are, from the same start and with the
+        // same iterations (the null candidate): a candidate is judged against that, so that what
+        // a refit of a calibration that had not converged gains is not credited to an effect.
+        let (null, mut refits) = rayon::join(
+            || refit_with(data, &[], vec![], &current),
+            || {
+                super::fit::par_map(remaining.len(), |i| {
+                    let r = remaining[i];
+                    refit(data, library[r.effect].as_ref(), r, &current, i)
+                })
+            },
+        );
+        let cost = |s: &State| s.comparison.cost_over(rec, &estimation);
+        if let Some((null, _)) = null {
+            if cost(&null) < cost(&current) {
+                current = null;
+            }
+        }
+        // A candidate whose refit ends with its effect switched off (its parameter at 0) found a
+        // better calibration, not the effect. Before any finding, when that model (without the
+        // effect) is much better than the refitted current one, the search starts again from it:
+        // the other candidates' refits started from a worse place, their ranking from its
+        // residual.
+        let off: Vec<(usize, State)> = refits
+            .iter()
+            .enumerate()
+            .filter_map(|(i, r)| {
+                let r = r.as_ref()?;
+                let effect = library[remaining[i].effect].as_ref();
+                ends_off(effect, &r.values).then(|| (i, switched_off(effect, &r.values, &r.state)))
+            })
+            .collect();
+        if let Some((i, better)) = off
+            .iter()
+            .filter(|(_, s)| cost(s) < (1.0 - RESTART_GAIN) * cost(&current))
+            .min_by(|a, b| cost(&a.1).total_cmp(&cost(&b.1)))
+        {
+            if may_restart && findings.is_empty() {
+                trials.push(Trial::not_simulated(
+                    round,
+                    library[remaining[*i].effect].name(),
+                    "the refit ends with the effect switched off at a much better calibration: the search starts again from it",
+                ));
+                return Outcome {
+                    findings,
+                    trials,
+                    last: current,
+                    restart: Some(better.clone()),
+                };
+            }
+        }
+        for (i, _) in &off {
+            refits[*i] = None;
+        }
         let cur = &current.comparison;
+        // Each candidate judged on the residual of the model it is added to (a friction's two
+        // sides, a bump stop's share of the samples, the evidence).
+        let ctx = &super::locate::context(rec, cur, &data.split);
         let (_, floor) = super::noise::selection_noise(data, cur);
         let j0 = cur.cost_over(rec, &estimation);
         let v0 = cur.cost_over(rec, &selection);
@@ -399,11 +500,16 @@ pub fn confirm(
         for (i, r) in refits.into_iter().enumerate() {
             let effect = library[remaining[i].effect].as_ref();
             let Some(r) = r else {
+                let why = if off.iter().any(|(j, _)| *j == i) {
+                    "the refit ends with the effect switched off: a better calibration, not the effect"
+                } else {
+                    "the refit could not be simulated"
+                };
                 trials.push(Trial {
                     fit_cost: [j0, f64::NAN],
                     selection_cost: [v0, f64::NAN],
                     body_nrmse: [b0, f64::NAN],
-                    ..Trial::not_simulated(round, effect.name(), "the refit could not be simulated")
+                    ..Trial::not_simulated(round, effect.name(), why)
                 });
                 continue;
             };
@@ -438,11 +544,12 @@ pub fn confirm(
         remaining.retain(|c| c.effect != chosen && !hopeless.contains(&c.effect));
     }
     let round = trials.iter().map(|t| t.round).max().unwrap_or(0) + 1;
-    (current, findings) = recheck(data, library, current, findings, &mut trials, round);
+    (current, findings) = recheck(data, library, current, findings, &mut trials, (round, 2));
     Outcome {
         findings,
         trials,
         last: current,
+        restart: None,
     }
 }
 
@@ -461,7 +568,7 @@ pub fn against_correction(
     let last = &outcome.last;
     let checks = super::fit::par_map(outcome.findings.len(), |i| {
         let f = &outcome.findings[i];
-        let effect = library[f.index].as_ref();
+        let effect = library.get(f.index)?.as_ref();
         let reduced = without(data, effect, f, last)?;
         let (_, corrected) = unnamed(&reduced, round)?;
         let corrected = corrected?;
@@ -527,7 +634,7 @@ pub fn without_all(
     let mut state = state.clone();
     for &i in dropped {
         let f = &findings[i];
-        state = without(data, library[f.index].as_ref(), f, &state)?;
+        state = without(data, library.get(f.index)?.as_ref(), f, &state)?;
     }
     Some(state)
 }
@@ -572,33 +679,32 @@ fn without(data: &Data, effect: &dyn Effect, f: &Finding, state: &State) -> Opti
 /// Every kept finding checked again once the others are in (diagnosis.md: several effects at
 /// once): each is switched off and the rest refitted; the model with it must still pass the
 /// significance rule against that one. The finding that fails by most (the least selection cost
-/// it buys) is dropped and the rest checked again, until all pass. Returns the model and the
-/// findings left; the trials of the checks are appended to `trials`.
-fn recheck(
+/// it buys) is dropped and the rest checked again, until all pass or fewer than `at_least`
+/// are left (2 after the greedy search, where a lone finding has just passed against the model
+/// without it; 1 after the model it was found on has changed). A generic correction among them
+/// (no library effect) is not checked and stays. Returns the model and the findings left; the
+/// trials of the checks are appended to `trials`.
+pub fn recheck(
     data: &Data,
     library: &[Box<dyn Effect>],
     mut current: State,
     mut findings: Vec<Finding>,
     trials: &mut Vec<Trial>,
-    round: usize,
+    (round, at_least): (usize, usize),
 ) -> (State, Vec<Finding>) {
-    while findings.len() >= 2 {
+    while findings.len() >= at_least.max(1) {
         let reduced = super::fit::par_map(findings.len(), |i| {
-            without(
-                data,
-                library[findings[i].index].as_ref(),
-                &findings[i],
-                &current,
-            )
+            let effect = library.get(findings[i].index)?;
+            without(data, effect.as_ref(), &findings[i], &current)
         });
         let mut weakest: Option<(f64, usize, State)> = None;
         for (i, reduced) in reduced.into_iter().enumerate() {
             let f = &findings[i];
-            let Some(reduced) = reduced else {
+            let (Some(reduced), Some(effect)) = (reduced, library.get(f.index)) else {
                 continue;
             };
             let (_, floor) = super::noise::selection_noise(data, &reduced.comparison);
-            let effect = library[f.index].as_ref();
+            let effect = effect.as_ref();
             let free = f
                 .parameters
                 .iter()

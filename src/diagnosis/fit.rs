@@ -431,16 +431,20 @@ fn penalty_at(priors: &[Option<(f64, f64)>], u: &[f64]) -> f64 {
         .sum()
 }
 
-/// Times the prior's weight is set again from the residual variance of the fit it led to.
+/// Times the effective sample count of a fit with priors is estimated again from the residual
+/// of the fit it led to.
 const REWEIGHTS: usize = 2;
 
 /// [`fit`] ended by a step below `step_tolerance` standard errors.
 ///
-/// With soft priors ([`Prior`]) the fit minimizes `cost + w * penalty`, the weight `w` the
-/// residual variance per independent sample (the covariance's factor, [`residual_variance`]):
-/// a posterior with the data's noise estimated from the residual itself. `w` is taken at the
-/// start and set again, at most [`REWEIGHTS`] times, when the fit it led to leaves the residual
-/// variance more than a factor 2 away.
+/// With soft priors ([`Prior`]) the fit minimizes `n ln(cost) + penalty`, n the residual's
+/// effective sample count (its degrees of freedom over its autocorrelation time,
+/// [`residual_variance`]): the posterior of the parameters with the data's noise level profiled
+/// out, estimated from the residual itself. Its Gauss-Newton step is that of `cost + w penalty`
+/// with `w = cost / n`, the residual variance per independent sample where the fit stands, so the
+/// priors weigh more while the model fits badly and less as it improves. n is taken at the start
+/// and estimated again, at most [`REWEIGHTS`] times, when the fit it led to has a residual whose
+/// autocorrelation leaves it more than a factor 2 away. Without priors this is least squares.
 fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Option<FitResult> {
     let specs = &problem.specs;
     let m = specs.len();
@@ -460,13 +464,20 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
     let mut sim = problem.simulate(&to_x(&u))?;
     let mut r = problem.residuals_of(&sim, &problem.sensors_at(&to_x(&u)));
     let mut cost = cost_of(&r);
-    let mut weight = if has_priors {
-        residual_variance(&r, channels, m)
+    let mut effective = if has_priors {
+        cost / residual_variance(&r, channels, m).max(f64::MIN_POSITIVE)
     } else {
         0.0
     };
+    let objective_of = |cost: f64, effective: f64, u: &[f64]| {
+        if has_priors {
+            effective * cost.max(f64::MIN_POSITIVE).ln() + penalty_at(&priors, u)
+        } else {
+            cost
+        }
+    };
     let mut reweights = 0;
-    let mut objective = cost + weight * penalty_at(&priors, &u);
+    let mut objective = objective_of(cost, effective, &u);
     let mut evaluations = 1;
     let mut rejected = 0;
     let mut ahead = 0;
@@ -475,19 +486,20 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
     let mut jac = DMatrix::<f64>::zeros(r.len(), m);
     let mut fresh = false;
     let mut last_step_within_error = false;
-    // At a converged fit whose residual variance has moved far from the priors' weight: the
-    // weight set again, and the fit goes on from there.
-    let mut reweighted = |r: &[f64], u: &[f64], weight: &mut f64, objective: &mut f64| {
+    // At a converged fit whose residual's effective sample count has moved far from the one the
+    // objective counts: the count estimated again, and the fit goes on from there.
+    let mut reweighted = |r: &[f64], u: &[f64], effective: &mut f64, objective: &mut f64| {
         if !has_priors || reweights >= REWEIGHTS {
             return false;
         }
-        let now = residual_variance(r, channels, m);
-        if (0.5..=2.0).contains(&(now / weight.max(1e-300))) {
+        let cost = cost_of(r);
+        let now = cost / residual_variance(r, channels, m).max(f64::MIN_POSITIVE);
+        if (0.5..=2.0).contains(&(now / effective.max(1e-300))) {
             return false;
         }
         reweights += 1;
-        *weight = now;
-        *objective = cost_of(r) + now * penalty_at(&priors, u);
+        *effective = now;
+        *objective = objective_of(cost, now, u);
         true
     };
     while iterations < max_iterations && m > 0 {
@@ -497,6 +509,8 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
         evaluations += specs.iter().filter(|s| !s.is_sensor()).count();
         let mut jtj = jac.transpose() * &jac;
         let mut g = jac.transpose() * DVector::from_column_slice(&r);
+        // The priors weighed by the residual variance per independent sample here.
+        let weight = if has_priors { cost / effective } else { 0.0 };
         for (j, p) in priors.iter().enumerate() {
             if let Some((c, precision)) = p {
                 jtj[(j, j)] += weight * precision;
@@ -534,7 +548,7 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
                 })
                 .collect();
             if within_error(inverse, sigma2, &gauss_newton, step_tolerance) {
-                if reweighted(&r, &u, &mut weight, &mut objective) {
+                if reweighted(&r, &u, &mut effective, &mut objective) {
                     continue;
                 }
                 break;
@@ -549,7 +563,7 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
             let sn = problem.simulate(&xn)?;
             let rn = problem.residuals_of(&sn, &problem.sensors_at(&xn));
             let cn = cost_of(&rn);
-            let on = cn + weight * penalty_at(&priors, un);
+            let on = objective_of(cn, effective, un);
             (on < objective).then_some((sn, rn, cn, on))
         };
         let damped = |lambda: f64, attempt: usize| {
@@ -601,7 +615,13 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
                 known = speculated;
                 continue;
             };
-            let relative = (objective - on) / objective.max(1e-300);
+            // The objective's relative gain: the cost's, or per effective sample with priors
+            // (about the relative gain of the cost).
+            let relative = if has_priors {
+                (objective - on) / effective.max(1e-300)
+            } else {
+                (objective - on) / objective.max(1e-300)
+            };
             let sigma2 = residual_variance(&rn, channels, m);
             let taken: Vec<f64> = informed.iter().map(|&j| current.u[j] - u[j]).collect();
             let small = inverse
@@ -620,7 +640,7 @@ fn fit_to(problem: &Problem, max_iterations: usize, step_tolerance: f64) -> Opti
             break;
         }
         if !improved || converged {
-            if reweighted(&r, &u, &mut weight, &mut objective) {
+            if reweighted(&r, &u, &mut effective, &mut objective) {
                 continue;
             }
             break;

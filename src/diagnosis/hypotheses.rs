@@ -21,11 +21,12 @@
 
 use super::calibrate::{self, After, Calibration, Escalation, Estimate};
 use super::compare::{Comparison, Data};
-use super::confirm;
+use super::confirm::{self, State};
 use super::fit::Target;
 use super::library::library;
+use super::locate::context;
 use super::priors::Overrides;
-use super::search::{context, final_findings, search, unsearched, Searched};
+use super::search::{final_findings, search, unsearched, Searched};
 use super::split::Part;
 use super::DiagnosisError;
 use crate::model::Params;
@@ -178,12 +179,66 @@ fn both(
         return Ok(None);
     };
     c.escalated = Some(escalation.clone());
+    // The findings checked again around the calibrated manual (a finding of a manual as given
+    // that is off may stand in for its error): on the estimation blocks, as they were found.
+    let lib = library();
+    let mut outcome = wear.outcome.clone();
+    let Some((p, s, r)) = calibrate::run(
+        data,
+        Part::Estimation,
+        &c.params,
+        &c.sensors,
+        vec![],
+        c.specs.clone(),
+        confirm::REFIT_ITERATIONS,
+    ) else {
+        return Ok(None);
+    };
+    let Ok(comparison) = Comparison::new(&p, &s, data) else {
+        return Ok(None);
+    };
+    let state = State {
+        params: p,
+        sensors: s,
+        specs: calibrate::restarted(&c.specs, &r.x),
+        fixed: vec![],
+        comparison,
+    };
+    let round = outcome.trials.iter().map(|t| t.round).max().unwrap_or(0) + 1;
+    let found = outcome.findings.len();
+    let (state, findings) = confirm::recheck(
+        data,
+        &lib,
+        state,
+        outcome.findings.clone(),
+        &mut outcome.trials,
+        (round, 1),
+    );
+    if findings.len() < found {
+        // What is left refitted on the whole fit data.
+        let Some((p, s, r)) = calibrate::run(
+            data,
+            Part::Fit,
+            &state.params,
+            &state.sensors,
+            state.fixed.clone(),
+            state.specs.clone(),
+            calibrate::ITERATIONS,
+        ) else {
+            return Ok(None);
+        };
+        c.estimates = Estimate::all(data.rec, &state.specs, &r);
+        c.specs = calibrate::restarted(&state.specs, &r.x);
+        c.params = p;
+        c.sensors = s;
+        c.fit = r;
+    }
+    outcome.findings = findings;
     let Ok(improved) = Comparison::new(&c.params, &c.sensors, data) else {
         return Ok(None);
     };
-    let mut outcome = wear.outcome.clone();
     let ctx = context(data.rec, &wear.calibrated, &data.split);
-    outcome.findings = final_findings(&outcome, &c.params, &ctx, &library());
+    outcome.findings = final_findings(&outcome, &c.params, &ctx, &lib);
     Ok(Some(Searched {
         estimates: c.estimates.clone(),
         fit: c.fit.clone(),

@@ -5,6 +5,7 @@
 //! (`unexplained`).
 
 use super::compare::{frf, rms, Comparison, Data, Frf};
+use super::library::Context;
 use super::rank::autocorrelation_time;
 use super::recording::{Channel, Recording};
 use super::split::Split;
@@ -63,6 +64,34 @@ pub fn residual_forces(
             .collect()
     });
     (susp, tire)
+}
+
+/// The restoring-force context of a model over the fit segment.
+pub fn context<'a>(rec: &Recording, cmp: &'a Comparison, split: &Split) -> Context<'a> {
+    let (susp, tire) = residual_forces(rec, cmp, split.fit());
+    let g = cmp.params.gravity;
+    let (m1, m2) = (cmp.params.m1, cmp.params.sprung_mass());
+    let tire_force_estimate = match (
+        cmp.measured_accel(rec, Channel::WheelAccel),
+        cmp.measured_accel(rec, Channel::BodyAccel),
+    ) {
+        (Some(a1), Some(a2)) => Some(
+            a1.iter()
+                .zip(&a2)
+                .map(|(a1, a2)| m1 * (a1 + g) + m2 * (a2 + g))
+                .collect(),
+        ),
+        _ => None,
+    };
+    Context {
+        params: &cmp.params,
+        sim: cmp.sim(),
+        range: split.fit(),
+        susp_residual: susp,
+        tire_residual: tire,
+        tire_force_estimate,
+        dt: rec.dt(),
+    }
 }
 
 /// The bins compared: 0.5 Hz to `f_max`, measured coherence at least [`FRF_MIN_COHERENCE`], both

@@ -10,39 +10,12 @@ use super::confirm::{self, Finding, Outcome, State};
 use super::correct;
 use super::fit::{FitResult, Spec};
 use super::library::{library, Context, Effect};
+use super::locate::context;
 use super::rank::{self, Ranked};
 use super::recording::Recording;
-use super::split::{Part, Split};
+use super::split::Part;
 use super::DiagnosisError;
 use crate::model::Params;
-
-/// The restoring-force context of a model over the fit segment.
-pub fn context<'a>(rec: &Recording, cmp: &'a Comparison, split: &Split) -> Context<'a> {
-    let (susp, tire) = super::locate::residual_forces(rec, cmp, split.fit());
-    let g = cmp.params.gravity;
-    let (m1, m2) = (cmp.params.m1, cmp.params.sprung_mass());
-    let tire_force_estimate = match (
-        cmp.measured_accel(rec, super::recording::Channel::WheelAccel),
-        cmp.measured_accel(rec, super::recording::Channel::BodyAccel),
-    ) {
-        (Some(a1), Some(a2)) => Some(
-            a1.iter()
-                .zip(&a2)
-                .map(|(a1, a2)| m1 * (a1 + g) + m2 * (a2 + g))
-                .collect(),
-        ),
-        _ => None,
-    };
-    Context {
-        params: &cmp.params,
-        sim: cmp.sim(),
-        range: split.fit(),
-        susp_residual: susp,
-        tire_residual: tire,
-        tire_force_estimate,
-        dt: rec.dt(),
-    }
-}
 
 /// What a search from one calibration found.
 pub struct Searched {
@@ -86,6 +59,7 @@ pub fn unsearched(calibration: Calibration, calibrated: Comparison) -> Searched 
                 fixed: vec![],
                 comparison: calibrated.clone(),
             },
+            restart: None,
         },
         corrected: false,
         improved: calibrated.clone(),
@@ -105,8 +79,6 @@ pub fn search(
 ) -> Result<Searched, DiagnosisError> {
     let rec = data.rec;
     let lib = library();
-    let ctx = context(rec, &calibrated, &data.split);
-    let ranked = rank::rank(&ctx, &lib);
     // The greedy search starts from the calibration refitted on the estimation blocks only.
     let failed = || {
         DiagnosisError::Model(format!(
@@ -124,17 +96,48 @@ pub fn search(
         confirm::REFIT_ITERATIONS,
     )
     .ok_or_else(failed)?;
-    let start = State {
+    let mut start = State {
         comparison: Comparison::new(&p, &s, data).map_err(model_error(rec))?,
         specs: calibrate::restarted(&calibration.specs, &r.x),
         params: p,
         sensors: s,
         fixed: vec![],
     };
-    let mut outcome = confirm::confirm(data, &lib, &ranked, &ctx, start);
+    // Ranked on the calibrated model's residual forces; from a better calibration the search
+    // found on its way (confirm::Outcome::restart), ranked and searched again.
+    let mut ranked_on = calibrated.clone();
+    let mut earlier: Vec<confirm::Trial> = Vec::new();
+    let mut restarts = 0;
+    let (mut outcome, ranked) = loop {
+        let ctx = context(rec, &ranked_on, &data.split);
+        let ranked = rank::rank(&ctx, &lib);
+        let may_restart = restarts < confirm::MAX_RESTARTS;
+        let outcome = confirm::confirm(data, &lib, &ranked, start, may_restart);
+        match outcome.restart {
+            Some(better) => {
+                restarts += 1;
+                earlier.extend(outcome.trials);
+                ranked_on = better.comparison.clone();
+                start = better;
+            }
+            None => break (outcome, ranked),
+        }
+    };
+    let recalibrated = restarts > 0;
+    if recalibrated {
+        // The rounds before a restart, numbered before the search's own.
+        let offset = earlier.iter().map(|t| t.round).max().unwrap_or(0);
+        for t in &mut outcome.trials {
+            t.round += offset;
+        }
+        earlier.append(&mut outcome.trials);
+        outcome.trials = earlier;
+    }
+    let ctx = context(rec, &ranked_on, &data.split);
     let corrected = corrected(data, &lib, &mut outcome);
-    // The final model: everything refitted together on the whole fit data.
-    let (improved, estimates, fit, specs) = if outcome.findings.is_empty() {
+    // The final model: everything refitted together on the whole fit data (the calibration as
+    // it was when nothing was found from it).
+    let (improved, estimates, fit, specs) = if outcome.findings.is_empty() && !recalibrated {
         (
             calibrated.clone(),
             calibration.estimates.clone(),

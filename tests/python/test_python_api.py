@@ -280,9 +280,9 @@ def test_diagnose_equals_the_command(recording, tmp_path):
     """diagnosis.json rounds its numbers to 6 digits (report::round6): the API returns that same
     text's contents; improved.json and signals.csv, in full precision, are compared byte for
     byte."""
-    cli("diagnose", recording, "--calibrate", "tire.c3", "--sensor-gain", "susp_travel=free",
+    cli("diagnose", recording, "--calibrate", "tire.c3=0.2,m1", "--sensor-gain", "susp_travel=free",
         "--out", tmp_path / "cli")
-    got = qcar.diagnose(recording, baseline="plausible", calibrate=["tire.c3"],
+    got = qcar.diagnose(recording, baseline="plausible", calibrate={"tire.c3": 0.2, "m1": None},
                         sensor_gain={"susp_travel": "free"}, out=tmp_path / "api")
     want = json.loads((tmp_path / "cli" / "diagnosis.json").read_text())
     assert got == want
@@ -366,6 +366,10 @@ def test_bad_files_give_the_commands_message(tmp_path, recording):
                check=False)
     want = proc.stderr.strip().removeprefix("qcar: error: ")
     assert refused("body_accel", qcar.diagnose, recording, sensor_delay=["body_accel=soon"]) == want
+    proc = cli("diagnose", recording, "--calibrate", "tire.c3=lots", "--out", tmp_path / "y", check=False)
+    want = proc.stderr.strip().removeprefix("qcar: error: ")
+    assert refused("tire.c3=lots", qcar.diagnose, recording, calibrate={"tire.c3": "lots"}) == want
+    refused(r"^calibrate: expected parameter names", qcar.diagnose, recording, calibrate=[1, 2])
     refused(r"^run: no 'tire_force'", qcar.metrics, {"time": [0.0, 0.1], "body_accel": [0, 0],
                                                       "susp_travel": [0, 0]})
     refused(r"^iso_class: expected one letter", qcar.road, "AB")
