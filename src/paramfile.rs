@@ -1,7 +1,7 @@
-//! Parameter files (`../shared/spec/diagnosis.md`, "Baseline parameter file"): a flat JSON object
-//! of FMI parameter names to numbers (Booleans as 0/1 or true/false), or the name of a built-in set.
-//! Names not given keep their `plausible` defaults; an unknown name is an error. The file must be
-//! UTF-8 (a leading byte-order mark is allowed); errors are one line and quote at most
+//! Parameter files (docs/reference/formats.md, "Parameter files"): a flat JSON object of FMI
+//! parameter names to numbers (Booleans as 0/1 or true/false), or the name of a built-in set. Names
+//! not given keep their `plausible` defaults; an unknown name is an error. The file must be UTF-8
+//! (a leading byte-order mark is allowed); errors are one line and quote at most
 //! [`crate::timeseries::QUOTE_LIMIT`] characters of the file.
 
 use std::path::Path;

@@ -1,5 +1,5 @@
-//! Channels whose bandwidth is narrower than the recording's (diagnosis.md, "Filtered
-//! channels"): an acceleration differentiated from an encoder with some smoothing, or an
+//! Channels whose bandwidth is narrower than the recording's (docs/guide/diagnose.md, "Special
+//! recordings"): an acceleration differentiated from an encoder with some smoothing, or an
 //! accelerometer behind its own low-pass. Above its bandwidth such a channel holds less than the
 //! motion it measures; that is a property of the sensor, not missing physics. A band-limited
 //! channel is judged only where it is trustworthy: below [`TRUSTED_SHARE`] of its bandwidth both
@@ -29,9 +29,11 @@
 //! flat below `f_b / 2` (median ratio within [`FLAT`]), and `f_b` is at most [`MAX_SHARE`] of
 //! the sampling rate (a data-acquisition anti-alias filter sits higher and is a delay).
 
-use super::compare::{welch_settings, Comparison};
+use super::compare::Comparison;
 use super::recording::{AccelSource, Channel, Recording};
+use super::recording::{Band, BandLimit};
 use super::signal::second_difference;
+use super::spectra::welch_settings;
 use crate::spectral::welch::Complex64;
 use crate::spectral::Welch;
 
@@ -48,30 +50,6 @@ pub const MIN_COHERENCE: f64 = 0.8;
 /// A band is evaluable against the model where the model's prediction holds this many times the
 /// channel's noise there.
 pub const MIN_SIGNAL_OVER_NOISE: f64 = 4.0;
-
-/// How a band-limited channel is judged.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Band {
-    /// Below this frequency only \[Hz\]: [`TRUSTED_SHARE`] of the bandwidth.
-    pub trusted_hz: f64,
-    /// The sensor's response: (frequency \[Hz\], gain, phase \[rad\]) points, ascending, that every
-    /// prediction of the channel passes (a pure delay is the sensor's delay nuisance).
-    pub response: Vec<(f64, f64, f64)>,
-}
-
-/// A band-limited channel.
-#[derive(Debug, Clone, PartialEq)]
-pub struct BandLimit {
-    /// The channel (its kind: the same on the validation recording).
-    pub channel: Channel,
-    /// Where its amplitude ratio drops to [`DROPPED`] \[Hz\].
-    pub bandwidth_hz: f64,
-    pub band: Band,
-    /// Its delay against the position it was compared with \[s\], when measured so.
-    pub delay_s: Option<f64>,
-    /// How the bandwidth was found, in words.
-    pub how: String,
-}
 
 /// Samples left out of every residual at the edges of the band-limited channels' filters (two
 /// periods of the lowest trusted band's edge): their transients are the filter's, not the

@@ -1,6 +1,6 @@
-//! Calibration before the search for physics (diagnosis.md): a tester's model is only roughly
-//! right, sensors have gains and delays, actuators their own gain and lag. Estimated on the fit
-//! data, jointly, by [`super::fit`]:
+//! Calibration before the search for physics (docs/guide/diagnose.md, "1. Calibration first"): a
+//! tester's model is only roughly right, sensors have gains and delays, actuators their own gain
+//! and lag. Estimated on the fit data, jointly, by [`super::fit`]:
 //!
 //! - the wear factors `degradation.k1..k3` and the signed `payload.mass`, always;
 //! - `actuator.gain` and `actuator.lag` when an actuator force is recorded;
@@ -510,7 +510,7 @@ pub fn plan(
             format!(
                 "payload.mass with {} (the vehicle's scale: every mass and force multiplied together leaves the motion unchanged): payload.mass held at {}",
                 members.join(", "),
-                super::report::round6(base.payload_mass)
+                super::stats::round6(base.payload_mass)
             ),
             &mut held,
         );
@@ -780,7 +780,7 @@ pub fn calibrate_from(
             if others.is_empty() { "the rest of the model".to_string() } else { others.join(", ") },
             weak.index,
             weak.sd,
-            super::report::round6(value)
+            super::stats::round6(value)
         ));
         held.push(Held {
             name: name.clone(),
@@ -937,7 +937,7 @@ pub fn reasons_of(estimates: &[Estimate], m2: f64) -> Vec<String> {
             if e.name == "payload.mass" && e.value < MIN_PHYSICAL_PAYLOAD_SHARE * m2 {
                 return Some(format!(
                     "payload.mass = {} kg: a body {:.0} % lighter than the baseline's m2",
-                    super::report::round6(e.value),
+                    super::stats::round6(e.value),
                     -100.0 * e.value / m2
                 ));
             }
@@ -948,7 +948,7 @@ pub fn reasons_of(estimates: &[Estimate], m2: f64) -> Vec<String> {
                 format!(
                     "{} at its {side} bound {}",
                     e.name,
-                    super::report::round6(value)
+                    super::stats::round6(value)
                 )
             })
         })

@@ -208,8 +208,8 @@ pub fn summary(d: &super::Diagnosis, out: &std::path::Path, elapsed: f64) -> Str
             Some(format!(
                 "{} {} against the manual's {} ({:.1} tolerances of {:.0} %)",
                 e.name,
-                super::report::round6(e.value),
-                super::report::round6(p.value),
+                super::stats::round6(e.value),
+                super::stats::round6(p.value),
                 p.z.abs(),
                 100.0 * p.tolerance
             ))

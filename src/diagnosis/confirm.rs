@@ -1,4 +1,5 @@
-//! Confirming candidates on fit data alone (diagnosis.md: the validation data decide nothing).
+//! Confirming candidates on fit data alone (docs/guide/diagnose.md, "3. Missing physics,
+//! chosen on fit data alone").
 //! Each candidate is refitted on the **estimation** blocks of the fit segment with its term
 //! switched on (its parameters plus the whole calibration: wear, payload, actuator, the
 //! `--calibrate` parameters and the sensors) and judged on the **selection** blocks, which the
@@ -34,8 +35,9 @@ use crate::model::Params;
 use super::compare::{Comparison, Data, Sensors};
 use super::fit::Spec;
 use super::library::{Context, Effect};
-use super::rank::{autocorrelation_time, Ranked};
+use super::rank::Ranked;
 use super::split::Part;
+use super::stats::{autocorrelation_time, chi2_999};
 
 /// Required BIC improvement on the estimation blocks.
 pub const BIC_MARGIN: f64 = 10.0;
@@ -138,11 +140,6 @@ pub struct Outcome {
     /// given (a candidate's refit that ended with its effect switched off, much better than
     /// the model it started from): the search is to start again from it, ranked anew.
     pub restart: Option<State>,
-}
-
-/// Upper 0.1 % point of chi-square with `p` degrees of freedom (p = 1..=8).
-fn chi2_999(p: usize) -> f64 {
-    [10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12][p.clamp(1, 8) - 1]
 }
 
 /// A refitted candidate to judge: its name, its fitted parameters, its model and its number of

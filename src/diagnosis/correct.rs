@@ -12,12 +12,13 @@
 //! chance). The coefficients are FMU parameters (`correction.*`), so `improved.json` runs it; it
 //! is reported as the finding `generic_correction`, with where it acts.
 
-use super::compare::{rms, Data};
+use super::compare::Data;
 use super::confirm::{judge, Candidate, State, Trial, REFIT_ITERATIONS};
 use super::fit::{Spec, Target, Transform};
 use super::library::Context;
-use super::rank::{autocorrelation_time, least_squares, T_MIN};
+use super::rank::T_MIN;
 use super::split::Part;
+use super::stats::{autocorrelation_time, least_squares, rms};
 use crate::model::KNEE_VELOCITY;
 
 /// The effect name of the generic correction in diagnosis.json.

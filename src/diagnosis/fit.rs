@@ -19,9 +19,9 @@ use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use crate::model::Params;
 use crate::variables::set_parameter;
 
-use super::compare::{predict_channel_at, rms, simulate, Sensors, SimRun};
-use super::rank::autocorrelation_time;
+use super::compare::{predict_channel_at, simulate, Sensors, SimRun};
 use super::recording::Recording;
+use super::stats::{autocorrelation_time, rms};
 
 /// What a free variable of a fit acts on.
 #[derive(Debug, Clone, PartialEq)]

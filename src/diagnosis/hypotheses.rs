@@ -1,8 +1,8 @@
-//! Hypotheses of the manual weighed, not ordered (diagnosis.md, "Escalation"). When the wear-only
-//! calibration leaves the wear, the payload or an estimate at a bound or outside its physical
-//! range, the manual may be off, physics may be missing that the wear stands in for (friction
-//! makes a damper look stronger, a bump stop a spring stiffer), or both. Each is searched and
-//! refitted on the fit data:
+//! Hypotheses of the manual weighed, not ordered (docs/guide/diagnose.md, "1. Calibration first").
+//! When the wear-only calibration leaves the wear, the payload or an estimate at a bound or outside
+//! its physical range, the manual may be off, physics may be missing that the wear stands in for
+//! (friction makes a damper look stronger, a bump stop a spring stiffer), or both. Each is searched
+//! and refitted on the fit data:
 //!
 //! - `wear`: the manual as given, the wear and the library's effects (the search from the
 //!   wear-only calibration);

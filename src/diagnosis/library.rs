@@ -1,4 +1,5 @@
-//! The open library of candidate effects (model.md, "Physics the paper leaves out"). Each effect
+//! The open library of candidate effects (docs/model.md, "Optional physics";
+//! docs/guide/diagnose.md, "The effect library"). Each effect
 //! names itself, describes its signature, gives its regressor terms for the sparse regression of
 //! the residual forces ([`super::rank`]) and the parameters it switches on for the refit
 //! ([`super::confirm`]), with FMI names, start values and bounds. Adding an effect is adding one
@@ -189,7 +190,7 @@ pub fn friction_by_side(ctx: &Context) -> Option<(f64, f64)> {
         ctx.over(|k| side(k, false, -v(k) * v(k))),
     ];
     let (beta, _, _) =
-        super::rank::least_squares(&ctx.susp_residual, &columns, ctx.range.len() as f64)?;
+        super::stats::least_squares(&ctx.susp_residual, &columns, ctx.range.len() as f64)?;
     Some((beta[0], beta[1]))
 }
 

@@ -4,11 +4,12 @@
 //! recording's own noise level per channel and the test for a remaining, structured mismatch
 //! (`unexplained`).
 
-use super::compare::{frf, rms, Comparison, Data, Frf};
+use super::compare::{Comparison, Data};
 use super::library::Context;
-use super::rank::autocorrelation_time;
 use super::recording::{Channel, Recording};
+use super::spectra::{frf, Frf};
 use super::split::Split;
+use super::stats::{autocorrelation_time, rms};
 use crate::spectral::welch::Complex64;
 
 /// Relative FRF magnitude difference always tolerated (what a calibrated gain leaves).

@@ -1,7 +1,10 @@
-//! `qcar diagnose` (`../shared/spec/diagnosis.md`): where a quarter-car simulation and a recording
-//! disagree, which physics the model leaves out, and a better model.
+//! `qcar diagnose` (docs/guide/diagnose.md; its outputs: docs/reference/diagnosis-json.md): where a
+//! quarter-car simulation and a recording disagree, which physics the model leaves out, and a
+//! better model.
 //!
 //! The pipeline, one module per step:
+//! - [`stats`], [`spectra`], [`signal`]: the statistics, spectral estimates and filters the stages
+//!   share, at the bottom of the stack every import points down (docs/architecture.md);
 //! - [`recording`]: read and validate the recording; [`split`]: fit data (with its inner
 //!   estimation and selection blocks) and validation data that decide nothing;
 //! - [`compare`]: simulate a parameter set with the recorded road and see it through the
@@ -14,7 +17,8 @@
 //!   checked;
 //! - [`locate`]: frequency bands, state regions and time windows of the remaining mismatch, the
 //!   recording's own noise level;
-//! - [`library`](mod@library): the open library of candidate effects (signature, regressors, parameters);
+//! - [`library`](mod@library): the open library of candidate effects (signature, regressors,
+//!   parameters);
 //! - [`rank`]: sparse regression of the residual forces on the candidates' terms;
 //! - [`confirm`]: refits with each candidate switched on, judged on the selection blocks, every
 //!   kept one checked again once the others are in; [`search`]: the whole search from one
@@ -40,7 +44,9 @@ pub mod recording;
 pub mod report;
 pub mod search;
 pub mod signal;
+pub mod spectra;
 pub mod split;
+pub mod stats;
 pub mod suspect;
 #[cfg(test)]
 pub mod synthetic;
@@ -96,7 +102,7 @@ impl Default for Options {
 pub struct Diagnosis {
     pub split: Split,
     /// The channels narrower than the recording's band, judged in their trusted band.
-    pub band_limits: Vec<bandwidth::BandLimit>,
+    pub band_limits: Vec<recording::BandLimit>,
     /// The recording as judged (band-limited channels low-passed to their trusted band) and the
     /// validation recording likewise: what every figure of the diagnosis compares with.
     pub recording: Recording,
@@ -174,7 +180,7 @@ struct Judged {
     rec: Recording,
     other: Option<Recording>,
     split: Split,
-    limits: Vec<bandwidth::BandLimit>,
+    limits: Vec<recording::BandLimit>,
     /// The wear-only calibration and its model.
     wear: (Calibration, Comparison),
     /// The escalated one, when the wear-only one said the baseline is off.
@@ -228,7 +234,7 @@ fn judge_and_calibrate(
     options: &Options,
 ) -> Result<Judged, DiagnosisError> {
     let restart = (!split.separate()).then_some(split.validation_start);
-    let judge = |limits: &[bandwidth::BandLimit]| {
+    let judge = |limits: &[recording::BandLimit]| {
         (
             rec.band_limited(limits, restart),
             other.map(|o| o.band_limited(limits, None)),

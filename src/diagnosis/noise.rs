@@ -1,5 +1,6 @@
 //! The recording's own noise level, per channel, and the statistic that says whether a model's
-//! remaining residual is more than that noise (`residual_over_noise`, diagnosis.md).
+//! remaining residual is more than that noise (`residual_over_noise`, docs/guide/diagnose.md, "7.
+//! Unexplained").
 //!
 //! A channel's noise is estimated twice from the recording and the smaller taken, since each can
 //! only overestimate it:
@@ -15,10 +16,10 @@
 //! simulating the model once more with that much white noise added to the road
 //! (`road_noise_effect`). The noise level is the two together, in quadrature.
 
-use super::compare::{
-    predict, rms, simulate, welch_settings, Comparison, Data, Evaluated, Sensors,
-};
+use super::compare::{predict, simulate, Comparison, Data, Evaluated, Sensors};
 use super::recording::{Channel, Recording};
+use super::spectra::welch_settings;
+use super::stats::rms;
 use crate::model::Params;
 use crate::spectral::Welch;
 use rand_chacha::rand_core::{Rng, SeedableRng};
@@ -155,7 +156,7 @@ pub fn difference_level(x: &[f64]) -> f64 {
 /// there counts as noise: an overestimate, never an underestimate.
 pub fn road_noise_level(rec: &Recording, range: std::ops::Range<usize>) -> f64 {
     let q = &rec.road_height[range];
-    let Some((f, g)) = super::compare::psd(q, rec.rate_hz) else {
+    let Some((f, g)) = super::spectra::psd(q, rec.rate_hz) else {
         return f64::NAN;
     };
     let nyquist = 0.5 * rec.rate_hz;
@@ -232,8 +233,8 @@ fn excess_bands(
     let mut freqs: Vec<f64> = Vec::new();
     for (i, r) in residuals.iter().enumerate() {
         let (Some((f, grr)), Some((_, gnn))) = (
-            super::compare::psd(r, rec.rate_hz),
-            super::compare::psd(&road[i], rec.rate_hz),
+            super::spectra::psd(r, rec.rate_hz),
+            super::spectra::psd(&road[i], rec.rate_hz),
         ) else {
             continue;
         };

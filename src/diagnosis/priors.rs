@@ -1,7 +1,8 @@
 //! What the diagnosis assumes of each recorded channel's sensor before the data speak
-//! (diagnosis.md, "Sensor priors"). A sensor's gain and delay are nuisances of the measurement,
-//! never a place for the model's structural error, so each gets the range its kind of sensor
-//! really has:
+//! (docs/guide/diagnose.md, "1. Calibration first"; the recording's sensor comments:
+//! docs/reference/formats.md, "Recording"). A sensor's gain and delay are nuisances of the
+//! measurement, never a place for the model's structural error, so each gets the range its kind of
+//! sensor really has:
 //!
 //! - an accelerometer (`body_accel`, `wheel_accel`): gain within ±10 % ([`ACCELEROMETER_GAIN`]);
 //! - a travel sensor (`susp_travel`): gain within ±5 % ([`TRAVEL_GAIN`]);

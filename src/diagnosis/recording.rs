@@ -1,4 +1,4 @@
-//! Recordings (`../shared/spec/diagnosis.md`, "Recording file"): `# key: value` comment lines, one
+//! Recordings (docs/reference/formats.md, "Recording"): `# key: value` comment lines, one
 //! header row, then numbers. Required columns `time`, `road_height` and a body channel
 //! (`body_accel`, or `body_pos` for a rig with position encoders only); optional measured
 //! channels `wheel_accel`, `susp_travel`, `body_pos`, `wheel_pos` and the input `actuator_force`.
@@ -87,7 +87,7 @@ pub struct Recording {
     pub channels: Vec<(Channel, Vec<f64>)>,
     /// Per channel, where it is judged and its sensor's response when its bandwidth is narrower
     /// than the recording's ([`super::bandwidth`]); `None` for a channel of the recording's band.
-    pub bands: Vec<Option<super::bandwidth::Band>>,
+    pub bands: Vec<Option<Band>>,
     /// Where a band-limited channel's filter restarts (the first validation sample when the
     /// validation segment is this recording's end): neither side's filter sees the other's
     /// samples.
@@ -160,11 +160,7 @@ impl Recording {
     /// alike.
     /// `restart`: the first validation sample when the validation segment is this recording's
     /// end (the filter then restarts there).
-    pub fn band_limited(
-        &self,
-        limits: &[super::bandwidth::BandLimit],
-        restart: Option<usize>,
-    ) -> Self {
+    pub fn band_limited(&self, limits: &[BandLimit], restart: Option<usize>) -> Self {
         let mut out = self.clone();
         out.filter_restart = restart;
         for l in limits {
@@ -283,6 +279,30 @@ pub fn parse(text: &str, origin: &str) -> Result<Recording, DiagnosisError> {
         channels,
         rate_hz: table.rate_hz,
     })
+}
+
+/// How a band-limited channel is judged.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Band {
+    /// Below this frequency only \[Hz\]: [`TRUSTED_SHARE`](super::bandwidth::TRUSTED_SHARE) of the bandwidth.
+    pub trusted_hz: f64,
+    /// The sensor's response: (frequency \[Hz\], gain, phase \[rad\]) points, ascending, that every
+    /// prediction of the channel passes (a pure delay is the sensor's delay nuisance).
+    pub response: Vec<(f64, f64, f64)>,
+}
+
+/// A band-limited channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BandLimit {
+    /// The channel (its kind: the same on the validation recording).
+    pub channel: Channel,
+    /// Where its amplitude ratio drops to [`DROPPED`](super::bandwidth::DROPPED) \[Hz\].
+    pub bandwidth_hz: f64,
+    pub band: Band,
+    /// Its delay against the position it was compared with \[s\], when measured so.
+    pub delay_s: Option<f64>,
+    /// How the bandwidth was found, in words.
+    pub how: String,
 }
 
 #[cfg(test)]

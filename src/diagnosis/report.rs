@@ -1,8 +1,8 @@
-//! The outputs of `qcar diagnose` (diagnosis.md): `diagnosis.json` with the contract's keys,
-//! `report.md` with its figures, `improved.json` (the final model: the baseline with the
-//! calibration and every finding's parameters, a parameter file `paramfile::parse` reads and the
-//! FMU takes as start values) and `signals.csv` (the recording beside the models). Everything is
-//! rendered in memory first; [`write()`] then puts the files in place all or nothing.
+//! The outputs of `qcar diagnose` (docs/reference/diagnosis-json.md): `diagnosis.json` with the
+//! contract's keys, `report.md` with its figures, `improved.json` (the final model: the baseline
+//! with the calibration and every finding's parameters, a parameter file `paramfile::parse` reads
+//! and the FMU takes as start values) and `signals.csv` (the recording beside the models).
+//! Everything is rendered in memory first; [`write()`] then puts the files in place all or nothing.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -13,23 +13,17 @@ use crate::paramfile;
 use crate::timeseries::format_number;
 
 use super::calibrate::Estimate;
-use super::compare::{psd, rms, Comparison, Frf};
+use super::compare::Comparison;
 use super::fit::Bound;
 use super::locate::{frfs, located_range, measured_travel, residual_forces, Mismatch};
 use super::plot::{render_png, Panel, Series, COLORS, LIGHT_GREY};
 use super::recording::Recording;
 use super::signal::derivation_description;
+use super::spectra::{psd, Frf};
+use super::stats::{rms, round6};
 use super::{Diagnosis, DiagnosisError};
 use crate::spectral::estimates::unwrap_radians;
 use crate::spectral::welch::Complex64;
-
-/// `v` rounded to 6 significant digits (JSON and report readability).
-pub fn round6(v: f64) -> f64 {
-    if !v.is_finite() || v == 0.0 {
-        return if v.is_finite() { 0.0 } else { f64::NAN };
-    }
-    format!("{v:.5e}").parse().unwrap_or(v)
-}
 
 /// A JSON number, or null for a non-finite value (an undefined standard error).
 fn number(v: f64) -> Value {

@@ -1,4 +1,5 @@
-//! The data a diagnosis may use for what (diagnosis.md, "validation that decides nothing"):
+//! The data a diagnosis may use for what (docs/guide/diagnose.md, "6. Validation that
+//! decides nothing"):
 //!
 //! - the **fit segment** of the recording: everything the tool estimates and decides comes from
 //!   it. Inside it, interleaved blocks split the samples into **estimation** blocks (even ones)
@@ -10,8 +11,8 @@
 //! - a **warm-up** at the start of each simulated file (the simulation starts at rest, the
 //!   recorded car may not), left out of every residual.
 
-use super::compare::welch_settings;
 use super::recording::Recording;
+use super::spectra::welch_settings;
 use super::DiagnosisError;
 use crate::spectral::Welch;
 

@@ -1,4 +1,5 @@
-//! The gains of fixed sensors checked (diagnosis.md, "A fixed gain is still checked"). An
+//! The gains of fixed sensors checked (docs/guide/diagnose.md, "1. Calibration
+//! first"). An
 //! encoder counts, so its gain is fixed at 1 and never a place for the model's structural
 //! error; but a pulley's radius or a lever's arm can still be off by a share of a percent, and
 //! then the model cannot reach the recording's noise however it is calibrated. Each gain its

@@ -4,8 +4,8 @@
 
 use crate::model::{Inputs, Model, Outputs, Params};
 
-use super::compare::rms;
 use super::recording::{Channel, Recording};
+use super::stats::rms;
 
 /// splitmix64 normal noise for the synthetic recordings.
 pub struct Rng(u64);
