@@ -93,6 +93,10 @@ pub struct ClosedTrajectory {
     pub actuator_force: Vec<f64>,
 }
 
+/// Most control steps per road interval (`--control-substeps`): 10 000 controller samples
+/// between two road samples is far past where the closed loop has converged.
+pub const MAX_CONTROL_SUBSTEPS: usize = 10_000;
+
 /// Simulates the car with the controller closing the loop through `actuator_force`.
 /// `series` must not carry an actuator force of its own (the controller sets it).
 pub fn simulate(
@@ -101,10 +105,11 @@ pub fn simulate(
     control: &ClosedLoop,
 ) -> Result<ClosedTrajectory, ModelError> {
     control.law.validate().map_err(ModelError::BadInput)?;
-    if control.substeps == 0 {
-        return Err(ModelError::BadInput(
-            "--control-substeps must be >= 1".into(),
-        ));
+    if !(1..=MAX_CONTROL_SUBSTEPS).contains(&control.substeps) {
+        return Err(ModelError::BadInput(format!(
+            "--control-substeps must be from 1 to {MAX_CONTROL_SUBSTEPS}, got {}",
+            control.substeps
+        )));
     }
     series.check()?;
     let (time, inputs) = (&series.time, &series.inputs);
@@ -121,6 +126,11 @@ pub fn simulate(
         Coupling::Jacobi => law(before),
     };
     let mut model = crate::model::Model::initialize(params.clone(), time[0], inputs[0])?;
+    // Every interval within the substeps one step may take, before any runs.
+    let substep = model.prepared().substep();
+    for (t0, t1) in time.iter().zip(&time[1..]) {
+        crate::model::simulation::check_substeps(t1 - t0, substep)?;
+    }
     let mut now = model.outputs();
     // Jacobi: the outputs one control step before `now` (at t0: those of t0).
     let mut before = now;

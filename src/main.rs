@@ -129,8 +129,11 @@ impl ControlArgs {
         };
         law.validate().map_err(anyhow::Error::msg)?;
         let substeps = self.control_substeps.unwrap_or(1);
-        if substeps == 0 {
-            anyhow::bail!("--control-substeps must be >= 1");
+        if !(1..=qcar::control::MAX_CONTROL_SUBSTEPS).contains(&substeps) {
+            anyhow::bail!(
+                "--control-substeps must be from 1 to {}, got {substeps}",
+                qcar::control::MAX_CONTROL_SUBSTEPS
+            );
         }
         Ok(Some(ClosedLoop {
             law,

@@ -125,6 +125,14 @@ pub fn analytic_variance(gd0: f64, speed: f64, f_min: f64, f_max: f64) -> f64 {
     gd0 * N0 * N0 * (1.0 / n1 - 1.0 / n2)
 }
 
+/// Most samples of a road (`duration x rate`): 2^22 (35 minutes at 2 kHz), about 100 MB of
+/// time, height and velocity and a second of CPU.
+pub const MAX_ROAD_SAMPLES: usize = 1 << 22;
+
+/// Most terms (samples times lines) of a road summed line by line, when `duration x rate` is not
+/// a whole number of samples and the lines are not DFT bins: about a second of CPU.
+const MAX_DIRECT_TERMS: f64 = 1e9;
+
 impl RoadSpec {
     fn check(&self) -> Result<f64, RoadError> {
         let gd0 = class_gd0(self.class).ok_or_else(|| {
@@ -140,6 +148,12 @@ impl RoadSpec {
             if !(v.is_finite() && v > 0.0) {
                 return Err(RoadError(format!("{name} = {v} must be finite and > 0")));
             }
+        }
+        let samples = self.duration * self.rate;
+        if samples > MAX_ROAD_SAMPLES as f64 {
+            return Err(RoadError(format!(
+                "duration x rate = {samples:.4e} samples: at most {MAX_ROAD_SAMPLES} (2^22, e.g. 2000 s at 2 kHz)"
+            )));
         }
         if !(self.f_max.is_finite() && self.f_max > self.f_min) {
             return Err(RoadError(format!(
@@ -218,6 +232,11 @@ impl RoadSpec {
         let time: Vec<f64> = (0..n).map(|k| k as f64 / self.rate).collect();
         let (sum, sum_rate) = if (exact - n as f64).abs() < 1e-9 * exact.max(1.0) {
             multisine_by_fft(&lines, n, self.duration)
+        } else if n as f64 * lines.len() as f64 > MAX_DIRECT_TERMS {
+            return Err(RoadError(format!(
+                "duration x rate = {exact} is not a whole number of samples, and summing {} lines at {n} samples one by one takes more than {MAX_DIRECT_TERMS:e} terms: choose a duration of a whole number of samples",
+                lines.len()
+            )));
         } else {
             time.iter().map(|&t| multisine(&lines, t)).unzip()
         };
@@ -230,6 +249,16 @@ impl RoadSpec {
             let (q, qd) = self.shape(road.time[k], sum[k], sum_rate[k]);
             road.height.push(q);
             road.velocity.push(qd);
+        }
+        // Inputs each finite but extreme together (a speed of 1e308 m/s, an event's height of
+        // 1e300 m) can still overflow: no road with a value that is not a finite number.
+        let not_finite =
+            (0..n).find(|&k| !(road.height[k].is_finite() && road.velocity[k].is_finite()));
+        if let Some(k) = not_finite {
+            return Err(RoadError(format!(
+                "the road's height or velocity at t = {} s is {} / {} m/s, not a finite number: speed = {} m/s, duration = {} s, rate = {} Hz and the events overflow together",
+                road.time[k], road.height[k], road.velocity[k], self.speed, self.duration, self.rate
+            )));
         }
         Ok(road)
     }
@@ -327,6 +356,29 @@ impl Road {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_road_past_its_sample_limit_or_that_overflows_is_refused() {
+        let spec = |duration: f64, rate: f64, speed: f64| RoadSpec {
+            duration,
+            rate,
+            speed,
+            f_max: 10.0,
+            ..RoadSpec::default()
+        };
+        let samples = MAX_ROAD_SAMPLES as f64;
+        assert!(spec(samples / 1000.0, 1000.0, 20.0).check().is_ok());
+        let past = spec(samples / 1000.0 + 0.01, 1000.0, 20.0)
+            .check()
+            .unwrap_err();
+        assert!(past.0.contains("duration x rate"), "{}", past.0);
+        // A line spacing that is no DFT bin and too many terms to sum one by one.
+        let direct = spec(2000.0005, 1000.0, 20.0).generate().unwrap_err();
+        assert!(direct.0.contains("whole number of samples"), "{}", direct.0);
+        // Each input finite, the road's power not: refused, not NaN.
+        let overflow = spec(4.0, 100.0, 1e308).generate().unwrap_err();
+        assert!(overflow.0.contains("not a finite number"), "{}", overflow.0);
+    }
 
     #[test]
     fn potholes_go_down_whatever_the_sign_of_their_depth() {

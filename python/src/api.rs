@@ -15,6 +15,7 @@ use qcar::spectral::report::{analyse, check_finite, Analysis};
 use qcar::spectral::{estimates, Welch, WelchSettings};
 use qcar::timeseries::{self, Sampling};
 
+use crate::args;
 use crate::convert::{
     array_out, input_series, is_path, json_to_py, maybe_out, outputs_table, params_of, path_of,
     value_error, values, ArrayIn,
@@ -45,10 +46,10 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 pub fn simulate<'py>(
     py: Python<'py>,
     params: &Bound<'py, PyAny>,
-    time: ArrayIn<'py>,
-    road_height: ArrayIn<'py>,
-    road_velocity: Option<ArrayIn<'py>>,
-    actuator_force: Option<ArrayIn<'py>>,
+    #[pyo3(from_py_with = args::time)] time: ArrayIn<'py>,
+    #[pyo3(from_py_with = args::road_height)] road_height: ArrayIn<'py>,
+    #[pyo3(from_py_with = args::road_velocity_opt)] road_velocity: Option<ArrayIn<'py>>,
+    #[pyo3(from_py_with = args::actuator_force_opt)] actuator_force: Option<ArrayIn<'py>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let params = params_of(params, "params")?;
     let series = input_series(
@@ -85,15 +86,15 @@ pub fn simulate<'py>(
 pub fn road<'py>(
     py: Python<'py>,
     iso_class: &str,
-    speed: f64,
-    duration: f64,
-    rate: f64,
-    seed: u64,
-    f_min: f64,
-    f_max: f64,
-    fade: f64,
-    bumps: Vec<(f64, f64, f64)>,
-    potholes: Vec<(f64, f64, f64)>,
+    #[pyo3(from_py_with = args::speed)] speed: f64,
+    #[pyo3(from_py_with = args::duration)] duration: f64,
+    #[pyo3(from_py_with = args::rate)] rate: f64,
+    #[pyo3(from_py_with = args::seed)] seed: u64,
+    #[pyo3(from_py_with = args::f_min)] f_min: f64,
+    #[pyo3(from_py_with = args::f_max)] f_max: f64,
+    #[pyo3(from_py_with = args::fade)] fade: f64,
+    #[pyo3(from_py_with = args::bumps)] bumps: Vec<(f64, f64, f64)>,
+    #[pyo3(from_py_with = args::potholes)] potholes: Vec<(f64, f64, f64)>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut letters = iso_class.chars();
     let class = match (letters.next(), letters.next()) {
@@ -223,17 +224,17 @@ type Spectrum<'py, T> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<T>>);
 #[pyo3(signature = (x, fs, nperseg=256, noverlap=None, window="hann"))]
 pub fn welch<'py>(
     py: Python<'py>,
-    x: ArrayIn<'py>,
-    fs: f64,
-    nperseg: usize,
-    noverlap: Option<usize>,
+    #[pyo3(from_py_with = args::x)] x: ArrayIn<'py>,
+    #[pyo3(from_py_with = args::fs)] fs: f64,
+    #[pyo3(from_py_with = args::nperseg)] nperseg: usize,
+    #[pyo3(from_py_with = args::noverlap)] noverlap: Option<usize>,
     window: &str,
 ) -> PyResult<Spectrum<'py, f64>> {
     let s = settings(nperseg, noverlap, window)?;
     let x = values(&x);
     check("x", &x)?;
     let spectrum = py
-        .detach(|| Welch::new(s, fs)?.auto(&x))
+        .detach(|| Welch::for_series(s, fs, x.len())?.auto(&x))
         .map_err(value_error)?;
     Ok((
         array_out(py, spectrum.frequency_hz),
@@ -252,7 +253,7 @@ fn cross(
     let (x, y) = (values(x), values(y));
     check("x", &x)?;
     check("y", &y)?;
-    py.detach(|| Welch::new(s, fs)?.cross(&x, &y))
+    py.detach(|| Welch::for_series(s, fs, x.len())?.cross(&x, &y))
         .map_err(value_error)
 }
 
@@ -264,11 +265,11 @@ fn cross(
 #[pyo3(signature = (x, y, fs, nperseg=256, noverlap=None, window="hann"))]
 pub fn csd<'py>(
     py: Python<'py>,
-    x: ArrayIn<'py>,
-    y: ArrayIn<'py>,
-    fs: f64,
-    nperseg: usize,
-    noverlap: Option<usize>,
+    #[pyo3(from_py_with = args::x)] x: ArrayIn<'py>,
+    #[pyo3(from_py_with = args::y)] y: ArrayIn<'py>,
+    #[pyo3(from_py_with = args::fs)] fs: f64,
+    #[pyo3(from_py_with = args::nperseg)] nperseg: usize,
+    #[pyo3(from_py_with = args::noverlap)] noverlap: Option<usize>,
     window: &str,
 ) -> PyResult<Spectrum<'py, Complex64>> {
     let s = cross(py, &x, &y, fs, settings(nperseg, noverlap, window)?)?;
@@ -282,11 +283,11 @@ pub fn csd<'py>(
 #[pyo3(signature = (x, y, fs, nperseg=256, noverlap=None, window="hann"))]
 pub fn coherence<'py>(
     py: Python<'py>,
-    x: ArrayIn<'py>,
-    y: ArrayIn<'py>,
-    fs: f64,
-    nperseg: usize,
-    noverlap: Option<usize>,
+    #[pyo3(from_py_with = args::x)] x: ArrayIn<'py>,
+    #[pyo3(from_py_with = args::y)] y: ArrayIn<'py>,
+    #[pyo3(from_py_with = args::fs)] fs: f64,
+    #[pyo3(from_py_with = args::nperseg)] nperseg: usize,
+    #[pyo3(from_py_with = args::noverlap)] noverlap: Option<usize>,
     window: &str,
 ) -> PyResult<Spectrum<'py, f64>> {
     let s = cross(py, &x, &y, fs, settings(nperseg, noverlap, window)?)?;
@@ -345,11 +346,11 @@ fn put_transfer(out: &Bound<'_, PyDict>, a: &Analysis) -> PyResult<()> {
 #[pyo3(signature = (x, y, fs, nperseg=256, noverlap=None, window="hann"))]
 pub fn transfer<'py>(
     py: Python<'py>,
-    x: ArrayIn<'py>,
-    y: ArrayIn<'py>,
-    fs: f64,
-    nperseg: usize,
-    noverlap: Option<usize>,
+    #[pyo3(from_py_with = args::x)] x: ArrayIn<'py>,
+    #[pyo3(from_py_with = args::y)] y: ArrayIn<'py>,
+    #[pyo3(from_py_with = args::fs)] fs: f64,
+    #[pyo3(from_py_with = args::nperseg)] nperseg: usize,
+    #[pyo3(from_py_with = args::noverlap)] noverlap: Option<usize>,
     window: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     // No cross-correlation lags: only the spectral estimates are returned.
@@ -370,13 +371,13 @@ pub fn transfer<'py>(
 #[allow(clippy::too_many_arguments)]
 pub fn spectra<'py>(
     py: Python<'py>,
-    x: ArrayIn<'py>,
-    y: ArrayIn<'py>,
-    fs: f64,
-    nperseg: usize,
-    noverlap: Option<usize>,
+    #[pyo3(from_py_with = args::x)] x: ArrayIn<'py>,
+    #[pyo3(from_py_with = args::y)] y: ArrayIn<'py>,
+    #[pyo3(from_py_with = args::fs)] fs: f64,
+    #[pyo3(from_py_with = args::nperseg)] nperseg: usize,
+    #[pyo3(from_py_with = args::noverlap)] noverlap: Option<usize>,
     window: &str,
-    max_lag: f64,
+    #[pyo3(from_py_with = args::max_lag)] max_lag: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let a = analysis(
         py,
@@ -491,7 +492,7 @@ pub fn diagnose<'py>(
     validate_with: Option<&Bound<'py, PyAny>>,
     calibrate: Option<&Bound<'py, PyAny>>,
     out: Option<&Bound<'py, PyAny>>,
-    validation_fraction: f64,
+    #[pyo3(from_py_with = args::validation_fraction)] validation_fraction: f64,
     sensor_gain: Option<&Bound<'py, PyAny>>,
     sensor_delay: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {

@@ -6,7 +6,7 @@ use std::borrow::Cow;
 use std::path::PathBuf;
 
 use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayMethods};
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyOverflowError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyString};
 use qcar::model::{InputSeries, Outputs, Params};
@@ -69,6 +69,87 @@ pub fn outputs_table(py: Python<'_>, rows: Vec<Outputs>) -> PyResult<Bound<'_, P
 /// Per-bin values with undefined ones (`None`) as NaN, as a numpy array.
 pub fn maybe_out<'py>(py: Python<'py>, v: &[Option<f64>]) -> Bound<'py, PyArray1<f64>> {
     array_out(py, v.iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+}
+
+/// An integer argument `name` in `min..=max`: a `TypeError` naming it for what is not an integer
+/// (`operator.index` refuses it; a bool is refused too), a `ValueError` naming it and the range
+/// for an integer outside it (pyo3's own conversion raises an `OverflowError` that names
+/// nothing).
+pub fn integer(obj: &Bound<'_, PyAny>, name: &str, min: u64, max: u64) -> PyResult<u64> {
+    let not_an_integer =
+        || PyTypeError::new_err(format!("{name} must be an integer, got {}", type_name(obj)));
+    if obj.is_instance_of::<PyBool>() {
+        return Err(not_an_integer());
+    }
+    let index = obj
+        .py()
+        .import("operator")?
+        .call_method1("index", (obj,))
+        .map_err(|_| not_an_integer())?;
+    match index.extract::<i128>() {
+        Ok(v) if (i128::from(min)..=i128::from(max)).contains(&v) => Ok(v as u64),
+        _ => Err(PyValueError::new_err(format!(
+            "{name} must be an integer from {min} to {max}, got {}",
+            short_repr(&index)
+        ))),
+    }
+}
+
+/// A real-number argument `name` (a float, an int, anything with `__float__`): a `TypeError`
+/// naming it for what is not a number, a `ValueError` naming it for an int too large for a
+/// float. Whether the value is admissible (finite, positive) is the library's check.
+pub fn real(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+    obj.extract::<f64>().map_err(|e| {
+        if e.is_instance_of::<PyOverflowError>(obj.py()) {
+            PyValueError::new_err(format!(
+                "{name} must be a number a float can hold, got {}",
+                short_repr(obj)
+            ))
+        } else {
+            PyTypeError::new_err(format!(
+                "{name} must be a real number, got {}",
+                type_name(obj)
+            ))
+        }
+    })
+}
+
+/// An array argument `name` ([`ArrayIn`]): what numpy cannot make a 1-D float64 array of is a
+/// `TypeError` (a wrong type or shape) or a `ValueError` (values a float cannot hold, ragged
+/// lists), each naming the argument.
+pub fn array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<ArrayIn<'py>> {
+    obj.extract::<ArrayIn<'py>>()
+        .map_err(|e| named_array_error(obj, name, "a 1-D array of numbers", e))
+}
+
+/// numpy's refusal `e` of `obj` as argument `name` (which must be `what`): a `TypeError` stays
+/// one, anything else (values a float cannot hold, ragged lists) is a `ValueError`.
+pub fn named_array_error(obj: &Bound<'_, PyAny>, name: &str, what: &str, e: PyErr) -> PyErr {
+    let py = obj.py();
+    let why = e
+        .value(py)
+        .str()
+        .map_or_else(|_| "?".to_string(), |s| s.to_string().replace('\n', " "));
+    if e.is_instance_of::<PyTypeError>(py) {
+        PyTypeError::new_err(format!(
+            "{name} must be {what}, got {} ({why})",
+            type_name(obj)
+        ))
+    } else {
+        PyValueError::new_err(format!("{name} must be {what}: {why}"))
+    }
+}
+
+/// `repr(obj)`, cut to 40 characters (an int of a thousand digits stays one line).
+fn short_repr(obj: &Bound<'_, PyAny>) -> String {
+    let text = obj
+        .repr()
+        .map_or_else(|_| "?".to_string(), |r| r.to_string());
+    if text.chars().count() > 40 {
+        format!("{}...", text.chars().take(40).collect::<String>())
+    } else {
+        text
+    }
 }
 
 /// A library error as the `ValueError` of its one-line message.

@@ -164,11 +164,11 @@ pub fn sweep_runs<'py>(
     py: Python<'py>,
     params: &Bound<'py, PyAny>,
     names: Vec<String>,
-    values: PyArrayLike2<'py, f64, AllowTypeChange>,
-    time: ArrayIn<'py>,
-    road_height: ArrayIn<'py>,
-    road_velocity: Option<ArrayIn<'py>>,
-    actuator_force: Option<ArrayIn<'py>>,
+    #[pyo3(from_py_with = crate::args::table)] values: PyArrayLike2<'py, f64, AllowTypeChange>,
+    #[pyo3(from_py_with = crate::args::time)] time: ArrayIn<'py>,
+    #[pyo3(from_py_with = crate::args::road_height)] road_height: ArrayIn<'py>,
+    #[pyo3(from_py_with = crate::args::road_velocity_opt)] road_velocity: Option<ArrayIn<'py>>,
+    #[pyo3(from_py_with = crate::args::actuator_force_opt)] actuator_force: Option<ArrayIn<'py>>,
     outputs: Vec<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let base = params_of(params, "params")?;

@@ -6,6 +6,7 @@
 
 // The notebook API (simulate, road, metrics, modes, spectra, diagnose; stubs in qcar.pyi).
 mod api;
+mod args;
 mod convert;
 // The fleet engine of scripts/sweep.py (sweep_runs).
 mod fleet;

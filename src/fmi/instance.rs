@@ -22,10 +22,10 @@ use super::{refuse, Base, Category, Failure, Guarded, Log, Outcome, Status};
 pub const N_STATES: usize = crate::model::forces::N_STATES;
 /// Number of event indicators: all forces are continuous in the state.
 pub const N_EVENT_INDICATORS: usize = 0;
-/// Most RK4 substeps one `DoStep` takes: a 1 s step at the declared minimum `solver.step`
-/// (1e-6 s), about 0.25 s of CPU on the project's machine. A longer step is refused, so that no
-/// call of a legal communication step size (h = 1e10 s, 1e300 s) hangs the importer.
-pub const MAX_SUBSTEPS_PER_STEP: usize = 1_000_000;
+/// Most RK4 substeps one `DoStep` takes (the core's limit for one communication step): a
+/// longer step is refused, so that no call of a legal communication step size (h = 1e10 s,
+/// 1e300 s) hangs the importer.
+pub use crate::model::integrator::MAX_SUBSTEPS_PER_STEP;
 
 pub use qcar_fmi_plumbing::{Interface, Mode, Modes, Version};
 

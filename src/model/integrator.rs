@@ -22,6 +22,12 @@ pub const MAX_VELOCITY: f64 = 1.0e3;
 pub const MAX_APPLIED_FORCE: f64 =
     crate::variables::MAX_ACTUATOR_GAIN * crate::variables::MAX_ACTUATOR_COMMAND;
 
+/// Most RK4 substeps one communication step takes: a 1 s step at the declared minimum
+/// `solver.step` (1e-6 s), about 0.25 s of CPU on the project's machine. A longer step is refused
+/// (by the FMUs' `DoStep`, and for a sample interval of a simulated series), so that no step
+/// size (h = 1e10 s, a road file's gap of a day) hangs the caller.
+pub const MAX_SUBSTEPS_PER_STEP: usize = 1_000_000;
+
 /// Number of equal substeps for a communication step `h`: `max(1, ceil(h / solver_step - 1e-6))`.
 /// The tolerance keeps `h = 0.0010000000000000002` with a 1 ms solver step one substep. The
 /// simulation passes [`Prepared::substep`]: `solver.step`, or less where the stiffness needs it.

@@ -7,7 +7,9 @@ use super::forces::{
     static_mount_deflection, strut_forces, AnyEffects, BaseModel, Effects, Equilibrium, Evaluation,
     Inputs, Prepared, State, ACTUATOR_FORCE, MOUNT_DEFLECTION,
 };
-use super::integrator::{advance_as, advance_in, check_state, substep_count, Interval};
+use super::integrator::{
+    advance_as, advance_in, check_state, substep_count, Interval, MAX_SUBSTEPS_PER_STEP,
+};
 use super::params::{Params, TanhMode};
 use super::stiffness::check_stiffness;
 use super::ModelError;
@@ -283,6 +285,7 @@ impl Model {
         mut observe: impl FnMut(&State),
     ) -> Result<(), ModelError> {
         check_step_size(h)?;
+        check_substeps(h, self.prepared.substep())?;
         let prepared = &self.prepared;
         let p = prepared.params();
         let watch_cubic = !self.cubic_range_warned && p.tanh_mode == TanhMode::Cubic;
@@ -479,16 +482,22 @@ impl SeriesScan {
         // Below this an interval is one substep: h / solver_step - 1e-6 stays below 1 with a
         // margin of half the tolerance over the rounding ([`substep_count`]).
         let one_substep_limit = solver_step * (1.0 + 0.5e-6);
+        // Above this an interval needs more than MAX_SUBSTEPS_PER_STEP substeps (the same
+        // tolerance as the FMUs' DoStep): refused before it runs.
+        let substeps_limit = longest_interval(solver_step);
         // The quick tests are `&`-ed booleans with no early exit: straight-line code, no chain
         // through a floating-point maximum. The messages only if some sample fails.
         let (mut all_admitted, mut one_substep) = (true, true);
         for (length, held) in samples() {
-            all_admitted &= ranges.admit(held) & (length > 0.0) & (length <= f64::MAX);
+            all_admitted &= ranges.admit(held) & (length > 0.0) & (length <= substeps_limit);
             one_substep &= length <= one_substep_limit;
         }
         if !all_admitted {
             for (k, (length, held)) in samples().enumerate() {
-                if let Err(e) = check_inputs(held).and_then(|()| check_step_size(length)) {
+                let checked = check_inputs(held)
+                    .and_then(|()| check_step_size(length))
+                    .and_then(|()| check_substeps(length, solver_step));
+                if let Err(e) = checked {
                     return Self {
                         steps: k,
                         refused: Some(e),
@@ -560,6 +569,24 @@ fn check_step_size(h: f64) -> Result<(), ModelError> {
     }
 }
 
+/// The longest sample interval that takes at most [`MAX_SUBSTEPS_PER_STEP`] RK4 substeps of
+/// `substep` ([`substep_count`]'s rounding included).
+pub fn longest_interval(substep: f64) -> f64 {
+    substep * (MAX_SUBSTEPS_PER_STEP as f64 + 1e-6)
+}
+
+/// Refuses a sample interval of `length` that needs more than [`MAX_SUBSTEPS_PER_STEP`] RK4
+/// substeps of `substep`.
+pub fn check_substeps(length: f64, substep: f64) -> Result<(), ModelError> {
+    if length <= longest_interval(substep) {
+        return Ok(());
+    }
+    Err(ModelError::BadInput(format!(
+        "a sample interval of {length} s needs {:.0} RK4 substeps of {substep} s, more than the {MAX_SUBSTEPS_PER_STEP} one step may take: resample the series",
+        (length / substep).ceil()
+    )))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -623,6 +650,26 @@ mod tests {
         assert!(errors[0].contains("road_velocity"), "{}", errors[0]);
         assert!(errors[1].contains("step size 0"), "{}", errors[1]);
         assert!(errors[2].contains("diverged"), "{}", errors[2]);
+    }
+
+    #[test]
+    fn an_interval_of_more_substeps_than_one_step_may_take_is_refused_where_it_is() {
+        // At the limit (10^6 substeps of solver.step) the interval runs; past it, the series is
+        // refused at that sample, by the fast loop and by a step-by-step run alike.
+        let params = Params::plausible();
+        let step = params.solver_step;
+        let at_limit = MAX_SUBSTEPS_PER_STEP as f64 * step;
+        let fits = road_series(vec![0.0, 0.01, 0.01 + at_limit]);
+        let past = road_series(vec![0.0, 0.01, 0.02, 0.02 + 1.001 * at_limit, 1e12]);
+        assert!(simulate(&params, &fits).is_ok());
+        let refused = simulate(&params, &past);
+        assert_eq!(refused, stepped(&params, &past));
+        let message = refused.unwrap_err().to_string();
+        assert!(
+            message.contains("substeps") && message.contains("1000000"),
+            "{message}"
+        );
+        assert_eq!(longest_interval(step), step * (1e6 + 1e-6));
     }
 
     #[test]

@@ -120,7 +120,7 @@ fn benchmark(opts: &SpectraOptions, repeats: usize) -> anyhow::Result<String> {
     let mut checksum = 0.0;
     for _ in 0..repeats {
         let start = Instant::now();
-        let spectra = Welch::new(opts.settings(), s.rate_hz)?.cross(x, y)?;
+        let spectra = Welch::for_series(opts.settings(), s.rate_hz, x.len())?.cross(x, y)?;
         let coherence = estimates::coherence(&spectra);
         let h1 = estimates::h1_magnitude(&spectra);
         let phase = estimates::h1_phase_deg(&spectra);

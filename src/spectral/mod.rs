@@ -26,7 +26,7 @@ pub mod welch;
 pub mod xcorr;
 
 pub use report::{run, SpectraOptions, SpectraSummary};
-pub use welch::{CrossSpectra, Welch, WelchSettings};
+pub use welch::{CrossSpectra, Welch, WelchSettings, MAX_NPERSEG};
 
 /// Everything that can go wrong in the spectral post-processing. Each message is one line and,
 /// for input files, names the file, the line and the column.

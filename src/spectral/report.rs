@@ -165,7 +165,7 @@ pub fn analyse(
     max_lag_s: f64,
 ) -> Result<Analysis, SpectraError> {
     let max_lag = xcorr::max_lag_samples(max_lag_s, rate_hz, x.len())?;
-    let spectra = Welch::new(settings, rate_hz)?.cross(x, y)?;
+    let spectra = Welch::for_series(settings, rate_hz, x.len())?.cross(x, y)?;
     let coherence = estimates::coherence(&spectra);
     let h1_magnitude = estimates::h1_magnitude(&spectra);
     let noise_bandwidth_hz = estimates::hann_noise_bandwidth(rate_hz, settings.nperseg);

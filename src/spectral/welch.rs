@@ -110,11 +110,17 @@ impl WelchSettings {
         Ok(settings)
     }
 
-    /// Checks `nperseg >= 2` and `0 <= overlap < 1`.
+    /// Checks `2 <= nperseg <=` [`MAX_NPERSEG`] and `0 <= overlap < 1`.
     pub fn validate(&self) -> Result<(), SpectraError> {
         if self.nperseg < 2 {
             return Err(SpectraError::Settings(format!(
                 "nperseg must be at least 2, got {}",
+                self.nperseg
+            )));
+        }
+        if self.nperseg > MAX_NPERSEG {
+            return Err(SpectraError::Settings(format!(
+                "nperseg must be at most {MAX_NPERSEG} (2^22 samples), got {}",
                 self.nperseg
             )));
         }
@@ -127,6 +133,21 @@ impl WelchSettings {
         Ok(())
     }
 }
+
+/// The error of a series of `samples` samples shorter than one segment of `nperseg`.
+fn shorter_than_a_segment(samples: usize, nperseg: usize) -> Result<(), SpectraError> {
+    if samples < nperseg {
+        return Err(SpectraError::Settings(format!(
+            "the series has {samples} samples, fewer than one segment (nperseg = {nperseg})"
+        )));
+    }
+    Ok(())
+}
+
+/// The longest segment the core plans an FFT for: 2^22 samples (35 minutes at 2 kHz), whose
+/// window, buffers and spectra take about 200 MB. A longer one is refused before anything is
+/// allocated.
+pub const MAX_NPERSEG: usize = 1 << 22;
 
 /// Averaged one-sided auto and cross spectral densities of an input `x` and an output `y`.
 #[derive(Debug, Clone, PartialEq)]
@@ -170,6 +191,18 @@ pub struct Welch {
 }
 
 impl Welch {
+    /// [`Welch::new`] for a series of `samples` samples: refused, before the FFT is planned and
+    /// the buffers allocated, when the series is shorter than one segment.
+    pub fn for_series(
+        settings: WelchSettings,
+        rate_hz: f64,
+        samples: usize,
+    ) -> Result<Self, SpectraError> {
+        settings.validate()?;
+        shorter_than_a_segment(samples, settings.nperseg)?;
+        Self::new(settings, rate_hz)
+    }
+
     /// Plans the FFT and allocates the buffers for `settings` at `rate_hz` samples per second.
     pub fn new(settings: WelchSettings, rate_hz: f64) -> Result<Self, SpectraError> {
         settings.validate()?;
@@ -272,14 +305,8 @@ impl Welch {
         gxx: &mut [f64],
     ) -> Result<usize, SpectraError> {
         let s = self.settings;
+        shorter_than_a_segment(x.len(), s.nperseg)?;
         let nd = s.segments(x.len());
-        if nd == 0 {
-            return Err(SpectraError::Settings(format!(
-                "the series has {} samples, fewer than one segment (nperseg = {})",
-                x.len(),
-                s.nperseg
-            )));
-        }
         let fft = self.fft.as_ref();
         for seg in 0..nd {
             let range = seg * s.step()..seg * s.step() + s.nperseg;
@@ -376,6 +403,21 @@ mod tests {
             let s2: f64 = hann_periodic(n).iter().map(|w| w * w).sum();
             assert!((s2 - 3.0 * n as f64 / 8.0).abs() < 1e-9, "{n}: {s2}");
         }
+    }
+
+    #[test]
+    fn a_segment_past_the_limit_or_the_series_is_refused_before_the_fft_is_planned() {
+        let at = WelchSettings::scipy(MAX_NPERSEG, None, WINDOW).unwrap();
+        assert_eq!(at.nperseg, MAX_NPERSEG);
+        let past = WelchSettings::scipy(MAX_NPERSEG + 1, None, WINDOW).unwrap_err();
+        assert!(past.to_string().contains("at most 4194304"), "{past}");
+        let s = WelchSettings::scipy(64, None, WINDOW).unwrap();
+        let short = Welch::for_series(s, 100.0, 63).err().unwrap().to_string();
+        assert!(
+            short.contains("63 samples, fewer than one segment"),
+            "{short}"
+        );
+        assert!(Welch::for_series(s, 100.0, 64).is_ok());
     }
 
     #[test]

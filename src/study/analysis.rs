@@ -307,10 +307,11 @@ fn analyse_mileage(
 }
 
 /// `f` over `items` on a pool of `threads` threads (rayon's, work-stealing), results in item
-/// order; in the calling thread if no pool can be started.
+/// order; in the calling thread if no pool can be started. No more threads are started than
+/// there are items (`--threads 1000000000` starts as many as the runs).
 fn par_map<T: Sync, R: Send>(items: &[T], threads: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
     match rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.max(1))
+        .num_threads(threads.clamp(1, items.len().max(1)))
         .build()
     {
         Ok(pool) => pool.install(|| items.par_iter().map(&f).collect()),

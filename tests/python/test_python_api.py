@@ -332,7 +332,19 @@ def test_bad_spectral_settings_are_value_errors_naming_the_parameter():
     refused(r"200 samples, fewer than one segment \(nperseg = 256\)", qcar.welch, x, 100.0)
     refused(r"^window: unknown window 'hamming'", qcar.welch, x, 100.0, 64, None, "hamming")
     refused(r"noverlap must be less than nperseg", qcar.csd, x, x, 100.0, nperseg=64, noverlap=64)
-    refused(r"nperseg must be at least 2", qcar.coherence, x, x, 100.0, nperseg=1)
+    refused(r"^nperseg must be an integer from 2 to 4194304, got 1", qcar.coherence, x, x, 100.0,
+            nperseg=1)
+    # Sizes pyo3 would refuse with a nameless OverflowError: a ValueError naming the argument.
+    refused(r"^nperseg must be an integer from 2 to 4194304, got -1", qcar.welch, x, 100.0,
+            nperseg=-1)
+    refused(r"^noverlap must be an integer from 0 to 4194303, got -1", qcar.welch, x, 100.0,
+            noverlap=-1)
+    refused(r"^nperseg must be an integer from 2 to 4194304, got 1180591620717411303424",
+            qcar.transfer, x, x, 100.0, nperseg=2**70)
+    refused(r"^seed must be an integer from 0 to 18446744073709551615, got -1", qcar.road,
+            seed=-1)
+    with pytest.raises(TypeError, match=r"^nperseg must be an integer, got float"):
+        qcar.welch(x, 100.0, nperseg=64.0)
     refused(r"differ in length", qcar.coherence, x, x[:-1], 100.0, nperseg=64)
     refused(r"sampling rate must be positive", qcar.welch, x, 0.0, nperseg=64)
     bad = x.copy()
