@@ -387,22 +387,25 @@ def native_module_path():
 
 
 def existing_result(out, run, tools=None):
-    """The stored record of `run`, or None (missing, or made by another build than `tools`); a file
-    of other inputs means another sweep's output."""
+    """The stored record of `run` and None, or None and why there is none to reuse: "missing",
+    "unreadable" (a file a power cut left empty or cut short: redone) or "rebuilt" (made by
+    another build than `tools`: redone). A file of other inputs means another sweep's output."""
     path = result_path(out, run["run_id"])
     if not os.path.exists(path):
-        return None
+        return None, "missing"
     try:
         with open(path) as f:
             record = json.load(f)
     except (OSError, ValueError):
-        return None  # unreadable (a file a power cut left empty): redo it
+        return None, "unreadable"
+    if not isinstance(record, dict):
+        return None, "unreadable"
     if record.get("inputs") != run_inputs(run):
         raise UsageError(f"{path} was made with other settings (seed, parameters, road or record): "
                          "resume with the same options, or use another --out")
     if tools is not None and record.get("tools") != tools:
-        return None
-    return record
+        return None, "rebuilt"
+    return record, None
 
 
 # ------------------------------------------------------------------------------ aggregation
@@ -813,14 +816,14 @@ def main(argv=None):
         raise UsageError(f"{out} already holds a sweep: pass --resume to continue it, or use another --out")
     records = {}
     tools = tool_fingerprint(args.fmu, args.qcar, args.engine)
-    rebuilt = 0
+    redone = {"rebuilt": 0, "unreadable": 0}
     if args.resume and os.path.isdir(runs_dir):
         for run in plan:
-            rec = existing_result(out, run, tools)
+            rec, why = existing_result(out, run, tools)
             if rec is not None:
                 records[run["run_id"]] = rec
-            elif os.path.exists(result_path(out, run["run_id"])):
-                rebuilt += 1
+            elif why in redone:
+                redone[why] += 1
     for folder in ("runs", "roads", "plots"):
         os.makedirs(os.path.join(out, folder), exist_ok=True)
     phases.done("plan")
@@ -830,7 +833,9 @@ def main(argv=None):
     reused = len(records)
     print(f"sweep.py: {len(plan)} runs ({args.vehicles} vehicles x {len(args.kms)} mileages x "
           f"{len(args.scenarios)} scenarios), {reused} already done, {len(todo)} to run"
-          + (f" ({rebuilt} made by another FMU or qcar build, redone)" if rebuilt else ""), flush=True)
+          + "".join(f" ({n} {what}, redone)" for what, n in (
+              ("made by another FMU or qcar build", redone["rebuilt"]),
+              ("unreadable (cut short or empty)", redone["unreadable"])) if n), flush=True)
 
     cluster_name = "no cluster (nothing to run)"
     if todo:

@@ -16,6 +16,12 @@
 //!   standard's tables leave room (FMI 3 getters in Instantiated, ...) any status is accepted.
 //!   Which Errors fail the instance is the standard's too ([`fails_instance`]), decided from the
 //!   call and the arguments the test generated, never from the FMU's messages;
+//! - a DoStep the standard's text makes illegal ([`StepRule`]: a step of 0 or less or not a
+//!   number, one past the stop time the test set up, more substeps than the FMU declares one call
+//!   may take) returns Error. What is legal is decided from what the importer knows: the
+//!   communication time the test's own calls advanced (the start time, each accepted step, a time
+//!   set, a state restored), the stop time it set and `solver.step` as its getter reads; never
+//!   from the instance's own time or substep;
 //! - a refused set changes nothing: after a setter (values, continuous states, time) returns
 //!   Error, every variable of the table, and the continuous states and derivatives where the
 //!   mode allows reading them, read back bit for bit as before the call.
@@ -232,7 +238,9 @@ fn fails_instance(op: &Op, step: &StepContext) -> bool {
         Op::Setup { start, stop } => legal_experiment(*start, *stop),
         // FMI 2's EnterInitializationMode has no arguments (its experiment is SetupExperiment's).
         Op::EnterInit { start, stop } => !step.v3 || legal_experiment(*start, *stop),
-        Op::DoStep { t, h } => step.legal(t.unwrap_or(step.time), *h),
+        // A step whose substeps may exceed the FMU's declared per-call limit (the stiffness
+        // decides) is refused as an illegal argument, like one that surely does.
+        Op::DoStep { t, h } => step.rule(t.unwrap_or(step.time), *h) == StepRule::Legal,
         // Co-Simulation without eventModeUsed has no Event Mode to enter, and Event Mode is
         // entered from Continuous-Time or Step Mode (from Event Mode itself the table above only
         // leaves room): refused.
@@ -273,37 +281,71 @@ fn legal_experiment(start: f64, stop: Option<f64>) -> bool {
     start.is_finite() && stop.is_none_or(|stop| stop >= start)
 }
 
-/// What decides whether a call's arguments are legal, besides the arguments: the instance.
+/// The declared minimum of `solver.step` (its `min` in modelDescription.xml).
+fn least_solver_step() -> f64 {
+    VARIABLES
+        .iter()
+        .find(|v| v.name == "solver.step")
+        .and_then(|v| v.min)
+        .expect("solver.step declares a minimum")
+}
+
+/// What the standard and the FMU's declared limit make of a DoStep's arguments.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum StepRule {
+    /// Within every rule: an Error fails the instance.
+    Legal,
+    /// Against the standard's text: FMI 3.0 4.2.1, "`communicationStepSize` must be > 0.0", a
+    /// communication point and an end that are numbers, and FMI 2.0 4.2.2 / FMI 3.0 2.3.4 on
+    /// `stopTime`: "if the environment tries to compute past stopTime the FMU has to return
+    /// fmi2Error" (FMI 3.0: "can", and this FMU does). Or more substeps than the FMU declares one
+    /// call may take at the declared minimum `solver.step`. The FMU must return Error.
+    Illegal,
+    /// Within the standard, but whether its substeps stay within the per-call limit depends on
+    /// the parameters' stiffness (substeps between the declared minimum `solver.step` and the
+    /// one set): OK, or Error as a refused argument.
+    Room,
+}
+
+/// What decides whether a call's arguments are legal, besides the arguments: what the importer
+/// knows (the communication time it advanced, the stop time and `solver.step` it set).
 struct StepContext {
     v3: bool,
     /// The mode the standard's state machine says the instance is in.
     mode: Mode,
     me: bool,
     event_mode_used: bool,
-    /// The instance's time (the default communication point).
+    /// The communication time by the calls the test made (the start time, each accepted step's
+    /// end, a time set, a state restored): the default communication point.
     time: f64,
     /// The stop time the test set up, if any.
     stop: Option<f64>,
-    /// The model's RK4 substep, if initialized.
-    substep: Option<f64>,
+    /// `solver.step` as the importer reads it (fmi2GetReal / fmi3GetFloat64), if it can.
+    solver_step: Option<f64>,
 }
 
 impl StepContext {
-    /// A finite point, a finite positive step ending at a finite time not beyond the stop time,
-    /// and within the per-call limit the FMU declares (`MAX_SUBSTEPS_PER_STEP` RK4 substeps).
-    fn legal(&self, t: f64, h: f64) -> bool {
+    /// A finite point, a finite positive step ending at a finite time not beyond the stop time
+    /// (the standard), within the per-call limit the FMU declares: `MAX_SUBSTEPS_PER_STEP` RK4
+    /// substeps, each at least the declared minimum of `solver.step` and at most the one set.
+    fn rule(&self, t: f64, h: f64) -> StepRule {
         let within_stop = self
             .stop
             .is_none_or(|stop| t + h <= stop + 1e-9 * stop.abs().max(1.0));
-        let within_limit = self
-            .substep
-            .is_none_or(|step| h / step <= MAX_SUBSTEPS_PER_STEP as f64 + 1e-6);
-        t.is_finite()
-            && h > 0.0
-            && h.is_finite()
-            && (t + h).is_finite()
-            && within_stop
-            && within_limit
+        let standard =
+            t.is_finite() && h > 0.0 && h.is_finite() && (t + h).is_finite() && within_stop;
+        if !standard {
+            return StepRule::Illegal;
+        }
+        let limit = MAX_SUBSTEPS_PER_STEP as f64 + 1e-6;
+        // A substep is never shorter than the least solver.step nor longer than the one set.
+        if h / least_solver_step() <= limit {
+            return StepRule::Legal;
+        }
+        match self.solver_step {
+            Some(s) if h / s > limit => StepRule::Illegal,
+            _ => StepRule::Room,
+        }
     }
 }
 
@@ -345,6 +387,10 @@ struct Harness {
     saved_mode: Mode,
     /// The stop time of the last accepted SetupExperiment / EnterInitializationMode.
     stop: Option<f64>,
+    /// The communication time as the test's own calls set it (never read from the instance).
+    clock: f64,
+    /// The clock when the saved FMU state was taken.
+    saved_clock: f64,
     /// Whether an Error of the call being made fails the instance ([`fails_instance`]).
     fails_on_error: bool,
     coverage: Coverage,
@@ -411,6 +457,8 @@ impl Harness {
             mode: Mode::Instantiated,
             saved: ptr::null_mut(),
             saved_mode: Mode::Instantiated,
+            clock: 0.0,
+            saved_clock: 0.0,
             stop: None,
             fails_on_error: false,
             coverage: Coverage::default(),
@@ -531,10 +579,25 @@ impl Harness {
             mode: self.mode,
             me: self.me,
             event_mode_used: self.event_mode_used,
-            time: self.instance().time(),
+            time: self.clock,
             stop: self.stop,
-            substep: self.instance().model().map(|m| m.prepared().substep()),
+            solver_step: self.solver_step(),
         }
+    }
+
+    /// `solver.step` read through the getter, as an importer reads it (not a call of the
+    /// sequence: a getter changes nothing); `None` where the getter refuses.
+    fn solver_step(&self) -> Option<f64> {
+        let vr = VARIABLES.iter().find(|v| v.name == "solver.step")?.vr;
+        let mut x = f64::NAN;
+        let status = unsafe {
+            if self.version == Version::Fmi3 {
+                fmi3GetFloat64(self.c, &vr, 1, &mut x, 1)
+            } else {
+                fmi2GetReal(self.c, &vr, 1, &mut x)
+            }
+        };
+        (status == OK && x.is_finite() && x > 0.0).then_some(x)
     }
 
     fn run(&mut self, op: &Op) -> Result<(), TestCaseError> {
@@ -637,6 +700,7 @@ impl Harness {
                     })?;
                     if status == OK {
                         self.stop = *stop;
+                        self.clock = *start;
                     }
                 }
             }
@@ -652,6 +716,7 @@ impl Harness {
                 // FMI 2 takes the stop time from SetupExperiment.
                 if v3 && status == OK {
                     self.stop = *stop;
+                    self.clock = *start;
                 }
             }
             Op::ExitInit => {
@@ -682,6 +747,7 @@ impl Harness {
                 })?;
                 if status == OK {
                     self.stop = None;
+                    self.clock = 0.0;
                 }
             }
             Op::SetReal(pairs) => {
@@ -752,7 +818,8 @@ impl Harness {
                 })?;
             }
             Op::DoStep { t, h } => {
-                let t = t.unwrap_or_else(|| self.instance().time());
+                let t = t.unwrap_or(self.clock);
+                let rule = self.step_context().rule(t, *h);
                 let mut last = f64::NAN;
                 let status = self.call(
                     &format!("DoStep t = {t} h = {h}"),
@@ -769,8 +836,20 @@ impl Harness {
                 if v3 {
                     self.finite("DoStep lastSuccessfulTime", status, &[last])?;
                 }
+                if rule == StepRule::Illegal {
+                    prop_assert_eq!(
+                        status,
+                        ERROR,
+                        "DoStep t = {} h = {} is illegal (stop time {:?}); {}",
+                        t,
+                        h,
+                        self.stop,
+                        self.context()
+                    );
+                }
                 if status == OK || status == WARNING {
                     self.coverage.ok_steps += 1;
+                    self.clock = t + h;
                 }
             }
             Op::EnterEvent => {
@@ -834,14 +913,17 @@ impl Harness {
                 }
             }
             Op::SetTime(t) => {
-                let t = t.unwrap_or_else(|| self.instance().time() + 1e-3);
-                self.call(&format!("SetTime {t}"), Kind::SetTime, |c| unsafe {
+                let t = t.unwrap_or(self.clock + 1e-3);
+                let status = self.call(&format!("SetTime {t}"), Kind::SetTime, |c| unsafe {
                     if v3 {
                         fmi3SetTime(c, t)
                     } else {
                         fmi2SetTime(c, t)
                     }
                 })?;
+                if status == OK {
+                    self.clock = t;
+                }
             }
             Op::SetStates(x, n) => {
                 let mut buffer = vec![0.0; (*n).max(6)];
@@ -963,17 +1045,21 @@ impl Harness {
                     prop_assert!(!slot.is_null());
                     self.saved = slot;
                     self.saved_mode = mode;
+                    self.saved_clock = self.clock;
                 }
             }
             Op::SetFmuState => {
                 let slot = self.saved;
-                self.call("SetFMUState", Kind::SetFmuState, |c| unsafe {
+                let status = self.call("SetFMUState", Kind::SetFmuState, |c| unsafe {
                     if v3 {
                         fmi3SetFMUState(c, slot)
                     } else {
                         fmi2SetFMUstate(c, slot)
                     }
                 })?;
+                if status == OK {
+                    self.clock = self.saved_clock;
+                }
             }
             Op::FreeFmuState => {
                 let mut slot = self.saved;
@@ -1053,7 +1139,7 @@ impl Harness {
         if status != OK {
             return Ok(());
         }
-        self.call(
+        let status = self.call(
             "SetFMUState (deserialized)",
             Kind::SetFmuState,
             |c| unsafe {
@@ -1064,6 +1150,9 @@ impl Harness {
                 }
             },
         )?;
+        if status == OK {
+            self.clock = self.saved_clock;
+        }
         let status = self.call("FreeFMUState (deserialized)", Kind::FmuState, |c| unsafe {
             if v3 {
                 fmi3FreeFMUState(c, &mut fresh)

@@ -307,7 +307,9 @@ COMMANDS = {
     # command: (header, columns after time, rows, arguments after the file, output directory)
     "spectra": ("time,x,y", ["x", "y"], 400,
                 lambda f, out: ["spectra", f, "--input", "x", "--output", "y", "--nperseg", 64, "--out", out]),
-    "simulate": ("time,road_height", ["road_height"], 400,
+    # road_velocity and actuator_force are optional columns: read, and checked, when present.
+    "simulate": ("time,road_height,road_velocity,actuator_force",
+                 ["road_height", "road_velocity", "actuator_force"], 400,
                  lambda f, out: ["simulate", "--params", "plausible", "--road", f, "--out", out / "run.csv"]),
     "metrics": ("time,body_accel,susp_travel,tire_force", ["body_accel", "susp_travel", "tire_force"], 400,
                 lambda f, out: ["metrics", f, "--params", "plausible"]),
@@ -335,3 +337,41 @@ def test_a_huge_finite_value_is_refused_in_every_column(qcar_bin, tmp_path, comm
         proc = run(qcar_bin, *args(path, out))
         # the header is line 1, row k is line k + 2
         check_refused(proc, out, f"{path}:{k + 2}:", f"column '{column}'", max_len=300 + len(str(path)))
+
+
+@pytest.mark.parametrize("value", ["1.7e308", "1e101"])
+def test_a_huge_finite_value_in_the_second_recording_of_diagnose_is_refused(qcar_bin, tmp_path,
+                                                                           value):
+    """`qcar diagnose A --validate-with B`: B is read with A's checks, a value beyond ±1e100 in
+    any of its columns refused naming B, its line and its column, before anything runs."""
+    header, columns, n, args = COMMANDS["diagnose"]
+    _, rows = _series(header, columns, n)
+    good = tmp_path / "first.csv"
+    good.write_text(header + "\n" + "".join(",".join(r) + "\n" for r in rows))
+    for j, column in enumerate(columns, start=1):
+        bad = [list(r) for r in rows]
+        k = 100 + 13 * j
+        bad[k][j] = value
+        second = tmp_path / f"second-{column}.csv"
+        second.write_text(header + "\n" + "".join(",".join(r) + "\n" for r in bad))
+        out = tmp_path / f"out-{column}"
+        out.mkdir()
+        proc = run(qcar_bin, *args(good, out), "--validate-with", second)
+        check_refused(proc, out, f"{second}:{k + 2}:", f"column '{column}'",
+                      max_len=300 + len(str(second)))
+
+
+@pytest.mark.parametrize("value", ["1e100", "-1e100"])
+def test_the_largest_magnitude_itself_is_read(qcar_bin, tmp_path, value):
+    """±1e100 is the largest magnitude a column may hold (`timeseries::MAX_MAGNITUDE`), not
+    beyond it: `qcar spectra` and `qcar metrics` read it and finish."""
+    for command in ("spectra", "metrics"):
+        header, columns, n, args = COMMANDS[command]
+        _, rows = _series(header, columns, n)
+        rows[50][1] = value
+        path = tmp_path / f"{command}.csv"
+        path.write_text(header + "\n" + "".join(",".join(r) + "\n" for r in rows))
+        out = tmp_path / f"out-{command}"
+        out.mkdir()
+        proc = run(qcar_bin, *args(path, out))
+        assert proc.returncode == 0, f"{command}: {proc.stderr[:500]}"

@@ -249,24 +249,77 @@ def test_both_checkers_find_a_schema_error(fmu3_path, tmp_path):
     assert any("bogusAttribute" in p for p in validate_fmu(str(bad)))
 
 
-def test_the_fmus_carry_the_licenses_of_the_linked_crates(fmu2_path, fmu3_path):
-    """documentation/licenses/ as fmu-build writes it: an index and one file per crate it lists,
-    each with a license text."""
-    for fmu in (fmu2_path, fmu3_path):
+# What the standard texts of the licenses crates name say (one phrase each), to tell a license
+# text from a file that is only named like one.
+LICENSE_PHRASES = {
+    "MIT": "Permission is hereby granted",
+    "Apache-2.0": "Apache License",
+    "BSD-2-Clause": "Redistribution and use",
+    "BSD-3-Clause": "Redistribution and use",
+    "ISC": "Permission to use, copy, modify",
+    "Zlib": "provided 'as-is'",
+    "Unicode-3.0": "UNICODE",
+    "Unicode-DFS-2016": "UNICODE",
+    "BSL-1.0": "Boost Software License",
+    "CC0-1.0": "CC0",
+    "MPL-2.0": "Mozilla Public License",
+    "0BSD": "Permission to use, copy, modify",
+}
+
+
+def linked_crates(package):
+    """The crates linked into `package`'s library by `cargo tree` (normal edges, no procedural
+    macros, the FMUs' platform), a listing made apart from fmu-build's `cargo metadata` walk:
+    {(name, version)} without the workspace's own (path) packages."""
+    args = ["cargo", "tree", "--offline", "-e", "normal,no-proc-macro", "--target",
+            "x86_64-unknown-linux-gnu", "-p", package, "--prefix", "none", "-f", "{p}"]
+    proc = subprocess.run(args, capture_output=True, text=True, cwd=REPO)
+    if proc.returncode != 0:  # an index not cached yet: the registry is reachable on CI
+        proc = subprocess.run([a for a in args if a != "--offline"], capture_output=True,
+                              text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    crates = set()
+    for line in proc.stdout.splitlines():
+        parts = line.split()
+        if len(parts) >= 2 and parts[1].startswith("v"):
+            if not (len(parts) > 2 and parts[2].startswith("(/")):
+                crates.add((parts[0], parts[1][1:]))
+    return crates
+
+
+@pytest.mark.parametrize("fmu_name, package", [("QuarterCar", "qcar"),
+                                               ("SkyhookController", "qcar-controller-fmu")])
+def test_the_fmus_carry_the_licenses_of_the_linked_crates(fmu_name, package):
+    """documentation/licenses/ of the QuarterCar and the SkyhookController FMUs (FMI 2.0 and
+    3.0): the index lists exactly the crates `cargo tree` says the library links, each crate's
+    file holds a text of a license its expression names (that license's characteristic phrase),
+    and the project's own licence texts are the repository's root files."""
+    linked = linked_crates(package)
+    assert len(linked) > (20 if package == "qcar" else 3), linked
+    for version in (2, 3):
+        fmu = REPO / "target" / "fmu" / f"{fmu_name}-fmi{version}.fmu"
+        if not fmu.exists():
+            pytest.fail(f"{fmu} not found: run `bash scripts/test.sh` (it builds it)")
         with zipfile.ZipFile(fmu) as z:
             names = set(z.namelist())
             index = z.read("documentation/licenses/README.txt").decode()
-            files = [line.split()[-1] for line in index.splitlines() if line.endswith(".txt")]
-            assert len(files) > 20, index
-            for f in files:
-                path = f"documentation/licenses/{f}"
+            listed = {}
+            for line in index.splitlines():
+                parts = line.split()
+                if len(parts) >= 3 and parts[-1] == f"{parts[0]}-{parts[1]}.txt":
+                    listed[(parts[0], parts[1])] = (" ".join(parts[2:-1]), parts[-1])
+            assert set(listed) == linked, (
+                f"{fmu.name}: listed but not linked {sorted(set(listed) - linked)}, "
+                f"linked but not listed {sorted(linked - set(listed))}")
+            for (name, crate_version), (expression, file) in listed.items():
+                path = f"documentation/licenses/{file}"
                 assert path in names, f"{fmu.name}: {path} listed but missing"
-                text = z.read(path).decode()
-                assert "license:" in text and len(text) > 500, f"{fmu.name}: {path}"
-            # ... e.g. the FFT and the JSON crates the library links
-            assert any(f.startswith("rustfft-") for f in files)
-            assert any(f.startswith("serde_json-") for f in files)
-            # and the project's own licence, the repository's root files
+                text = z.read(path).decode().lower()
+                words = expression.replace("(", " ").replace(")", " ").replace("/", " ").split()
+                named = [lic for lic in LICENSE_PHRASES if lic in words]
+                assert named, f"{fmu.name}: {name} {crate_version}: no known license in {expression!r}"
+                assert any(LICENSE_PHRASES[lic].lower() in text for lic in named), \
+                    f"{fmu.name}: {path} holds no text of {expression}"
             for own in ("LICENSE-MIT", "LICENSE-APACHE"):
                 text = z.read(f"documentation/licenses/{own}.txt").decode()
                 assert text == (REPO / own).read_text(), f"{fmu.name}: {own}"

@@ -137,3 +137,32 @@ def test_a_broken_manifest_fails_in_one_line_and_writes_nothing(study, tmp_path)
     assert len(r.stderr.strip().splitlines()) == 1
     assert "manifest.json" in r.stderr and "no run of set plausible" in r.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("value", ["1e101", "-1.7e308"])
+def test_a_huge_finite_value_in_a_run_or_road_file_is_refused_naming_its_line(study, tmp_path,
+                                                                             value):
+    """Values beyond ±1e100 (`qcar::timeseries::MAX_MAGNITUDE`) in a run file's `body_accel` and
+    in a road file's `road_height`: `qcar study-report` refuses each naming the file, its line and
+    its column, and writes nothing."""
+    runs, _ = study
+    manifest = json.loads((runs / "manifest.json").read_text())
+    targets = [(manifest["runs"][0]["file"], "body_accel"),
+               (next(iter(manifest["roads"].values()))["file"], "road_height")]
+    for k, (name, column) in enumerate(targets):
+        broken = tmp_path / f"runs{k}"
+        shutil.copytree(runs, broken)
+        lines = (broken / name).read_text().split("\n")
+        header_line = next(i for i, line in enumerate(lines) if not line.startswith("#"))
+        j = lines[header_line].split(",").index(column)
+        row = header_line + 40
+        fields = lines[row].split(",")
+        fields[j] = value
+        lines[row] = ",".join(fields)
+        (broken / name).write_text("\n".join(lines))
+        out = tmp_path / f"out{k}"
+        r = report(broken, out)
+        assert r.returncode == 2, r.stdout
+        assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert f"{name}:{row + 1}:" in r.stderr and f"column '{column}'" in r.stderr, r.stderr
+        assert not out.exists()

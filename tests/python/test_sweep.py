@@ -190,18 +190,23 @@ def assert_same_metrics(fmu, native, what):
 
 
 def test_native_engine_equals_the_fmu_engine_in_a_sweep(small_sweep, tmp_path):
-    out = tmp_path / "native"
-    proc = sweep(out, "--engine", "native")
+    """`sweep.py --engine fmu` end to end (the FMU stepped by fmpy in the Dask workers) against
+    the module's sweep, made by the default engine, native: every metric of every run."""
+    native_record = json.loads(next(iter(run_files(small_sweep))).read_text())
+    assert native_record["tools"]["engine"] == "native"
+    out = tmp_path / "fmu"
+    proc = sweep(out, "--engine", "fmu")
     assert proc.returncode == 0, proc.stderr
-    fmu_rows, native_rows = results(small_sweep), results(out)
+    fmu_rows, native_rows = results(out), results(small_sweep)
     assert [r["run_id"] for r in native_rows] == [r["run_id"] for r in fmu_rows]
-    assert {r["status"] for r in native_rows} == {"ok"}
+    assert {r["status"] for r in native_rows} == {r["status"] for r in fmu_rows} == {"ok"}
     for fmu, native in zip(fmu_rows, native_rows):
         assert float(fmu["weighted_rms_body_accel"]) > 0.1 and float(fmu["rms_susp_travel"]) > 1e-4
         assert_same_metrics(fmu, native, fmu["run_id"])
-    assert "engine `native`" in (out / "summary.md").read_text()
+    assert "engine `fmu`" in (out / "summary.md").read_text()
     record = json.loads(next(iter(run_files(out))).read_text())
-    assert record["tools"]["engine"] == "native" and 0 < record["model_seconds"] < record["seconds"]
+    assert record["tools"]["engine"] == "fmu" and len(record["tools"]["fmu_sha256"]) == 64
+    assert 0 < record["model_seconds"] < record["seconds"]
 
 
 OUTPUTS = ["body_accel", "wheel_accel", "body_pos", "wheel_pos", "body_vel", "wheel_vel", "susp_travel",
@@ -365,6 +370,25 @@ def test_resume_redoes_nothing_and_only_what_is_missing(small_sweep, tmp_path):
     # Without --resume an existing sweep is not overwritten.
     proc = sweep(out)
     assert proc.returncode != 0 and "--resume" in proc.stderr
+
+
+def test_resume_redoes_a_run_file_cut_short_and_counts_it_as_unreadable(small_sweep, tmp_path):
+    """A run file a power cut left half written (or empty) does not parse: --resume redoes that
+    run alone, says it was unreadable (not "made by another build") and writes the same result."""
+    out = tmp_path / "out"
+    shutil.copytree(small_sweep, out)
+    cut, empty = out / "runs" / "D30_v0000_km300000.json", out / "runs" / "D30_v0001_km0.json"
+    whole = {p: json.loads(p.read_text()) for p in (cut, empty)}
+    cut.write_text(cut.read_text()[: len(cut.read_text()) // 2])
+    empty.write_text("")
+    proc = sweep(out, "--resume", "--workers", "1")
+    assert proc.returncode == 0, proc.stderr
+    assert f"{RUNS - 2} already done, 2 to run (2 unreadable (cut short or empty), redone)" \
+        in proc.stdout, proc.stdout
+    assert "another FMU" not in proc.stdout
+    for path, record in whole.items():
+        assert json.loads(path.read_text())["metrics"] == record["metrics"], path.name
+    assert results(out) == results(small_sweep)
 
 
 def test_resume_redoes_the_runs_of_another_build(small_sweep, tmp_path, fmu3_path):

@@ -297,10 +297,17 @@ def test_a_damper_table_sampled_from_eq5_is_eq5_and_its_lag_is_first_order():
     base = run(eq5, road)
     tabled = run(truth.Model(params, outside={"damper.table": table}), road)
     assert rms(tabled["body_accel"] - base["body_accel"]) < 1e-3 * rms(base["body_accel"])
-    # a lag much shorter than the motion: the same (0.1 ms: 0.5 % of the force; 0.01 ms, as stiff
-    # for the explicit integrator as it is short, took ten times as long); 4 ms: the force trails
-    quick = run(truth.Model(params, outside={"damper.table": table, "damper.lag": 1e-4}), road)
-    assert rms(quick["damper_force"] - base["damper_force"]) < 0.01 * rms(base["damper_force"])
+    # a lag short against the motion (1 ms; 0.1 ms is as stiff for the explicit integrator as it
+    # is short and took 40 s): the force is the curve's a lag earlier, to first order in the lag
+    # (h = F(v(t - lag)) + O(lag^2)), much closer to it than to the curve now; 4 ms: it trails
+    short_model = truth.Model(params, outside={"damper.table": table, "damper.lag": 1e-3})
+    short = run(short_model, road, every=1)
+    now = short_model.table_force(short["wheel_vel"] - short["body_vel"])
+    shift = int(round(1e-3 / road.dt))
+    assert shift * road.dt == pytest.approx(1e-3)
+    h, earlier = short["damper_force"][shift:], now[:-shift]
+    assert rms(h - now[shift:]) < 0.1 * rms(now)
+    assert rms(h - earlier) < 0.2 * rms(h - now[shift:])
     lagged_model = truth.Model(params, outside={"damper.table": table, "damper.lag": 0.004})
     lagged = run(lagged_model, road, every=1)
     curve = lagged_model.table_force(lagged["wheel_vel"] - lagged["body_vel"])
