@@ -393,6 +393,10 @@ struct Harness {
     saved_clock: f64,
     /// Whether an Error of the call being made fails the instance ([`fails_instance`]).
     fails_on_error: bool,
+    /// Whether an Error of the call being made may either fail the instance or refuse the call
+    /// (a DoStep in the standard's room, [`StepRule::Room`]: refused for its substeps, or
+    /// diverged); then the instance's mode says which.
+    either_on_error: bool,
     coverage: Coverage,
     /// Every call so far, for failure messages.
     trace: Vec<String>,
@@ -461,6 +465,7 @@ impl Harness {
             saved_clock: 0.0,
             stop: None,
             fails_on_error: false,
+            either_on_error: false,
             coverage: Coverage::default(),
             trace: Vec::new(),
         }
@@ -527,7 +532,10 @@ impl Harness {
                 self.context()
             );
         }
-        let failed = status == ERROR && legal && self.fails_on_error;
+        let failed = status == ERROR
+            && legal
+            && (self.fails_on_error
+                || (self.either_on_error && self.instance().mode() == Mode::Error));
         let next = if status == OK || status == WARNING {
             match kind {
                 Kind::EnterInit => Mode::InitializationMode,
@@ -588,6 +596,10 @@ impl Harness {
     /// `solver.step` read through the getter, as an importer reads it (not a call of the
     /// sequence: a getter changes nothing); `None` where the getter refuses.
     fn solver_step(&self) -> Option<f64> {
+        // Only where a DoStep may be legal (and a getter is allowed in both versions).
+        if self.mode != Mode::StepMode {
+            return None;
+        }
         let vr = VARIABLES.iter().find(|v| v.name == "solver.step")?.vr;
         let mut x = f64::NAN;
         let status = unsafe {
@@ -601,7 +613,10 @@ impl Harness {
     }
 
     fn run(&mut self, op: &Op) -> Result<(), TestCaseError> {
-        self.fails_on_error = fails_instance(op, &self.step_context());
+        let context = self.step_context();
+        self.fails_on_error = fails_instance(op, &context);
+        self.either_on_error = matches!(op, Op::DoStep { t, h }
+            if context.rule(t.unwrap_or(context.time), *h) == StepRule::Room);
         let setter = matches!(
             op,
             Op::SetReal(_) | Op::SetInt(..) | Op::SetBool(..) | Op::SetStates(..) | Op::SetTime(_)
