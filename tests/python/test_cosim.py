@@ -290,7 +290,7 @@ def test_the_container_made_from_the_ssp_itself_is_the_generated_one(road, work)
     (["--c-sky", "100"], "--c-sky needs --controller skyhook"),
     (["--controller", "skyhook", "--c-sky", "-1"], "--c-sky -1 must be finite and >= 0"),
     (["--controller", "skyhook", "--force-max", "inf"], "--force-max inf must be finite and >= 0"),
-    (["--controller", "skyhook", "--control-substeps", "0"], "--control-substeps must be >= 1"),
+    (["--controller", "skyhook", "--control-substeps", "0"], "--control-substeps must be from 1 to 10000"),
     (["--controller", "groundhook"], "invalid value 'groundhook'"),
     (["--controller", "skyhook", "--coupling", "sideways"], "invalid value 'sideways'"),
 ])

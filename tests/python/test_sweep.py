@@ -205,8 +205,9 @@ def test_native_engine_equals_the_fmu_engine_in_a_sweep(small_sweep, tmp_path):
         assert_same_metrics(fmu, native, fmu["run_id"])
     assert "engine `fmu`" in (out / "summary.md").read_text()
     record = json.loads(next(iter(run_files(out))).read_text())
-    assert record["tools"]["engine"] == "fmu" and len(record["tools"]["fmu_sha256"]) == 64
-    assert 0 < record["model_seconds"] < record["seconds"]
+    # The FMU engine's fingerprint: the FMU and the binary, no engine key (that is the native's).
+    assert "engine" not in record["tools"] and len(record["tools"]["fmu_sha256"]) == 64
+    assert 0 < record["seconds"] and record["samples"] == round(20.48 * 100)
 
 
 OUTPUTS = ["body_accel", "wheel_accel", "body_pos", "wheel_pos", "body_vel", "wheel_vel", "susp_travel",
@@ -377,7 +378,7 @@ def test_resume_redoes_a_run_file_cut_short_and_counts_it_as_unreadable(small_sw
     run alone, says it was unreadable (not "made by another build") and writes the same result."""
     out = tmp_path / "out"
     shutil.copytree(small_sweep, out)
-    cut, empty = out / "runs" / "D30_v0000_km300000.json", out / "runs" / "D30_v0001_km0.json"
+    cut, empty = out / "runs" / "D30_v0000_km300000.json", out / "runs" / "D30_v0001_km000000.json"
     whole = {p: json.loads(p.read_text()) for p in (cut, empty)}
     cut.write_text(cut.read_text()[: len(cut.read_text()) // 2])
     empty.write_text("")
