@@ -382,9 +382,9 @@ fn ends_off(effect: &dyn Effect, values: &[(&'static str, f64)]) -> bool {
         })
 }
 
-/// `state`, a refit with `effect` whose fitted `values` switch it off, as the model without it:
-/// the effect's parameters no longer free, its off values fixed (the parameters are those
-/// already).
+/// `state` as the model without `effect` (whose parameters there are `values`): the effect's
+/// parameters no longer free and its off values fixed, the rest as it is (not refitted). For a
+/// refit whose fitted values switch the effect off, that is the same model.
 fn switched_off(effect: &dyn Effect, values: &[(&'static str, f64)], state: &State) -> State {
     let names: Vec<&str> = values.iter().map(|(n, _)| *n).collect();
     let off = effect.off();
@@ -639,21 +639,7 @@ pub fn without_all(
 /// `state` with the finding `f` (of `effect`) switched off and the rest refitted on the
 /// estimation blocks; `None` if that cannot be simulated.
 fn without(data: &Data, effect: &dyn Effect, f: &Finding, state: &State) -> Option<State> {
-    let names: Vec<&str> = f.parameters.iter().map(|(n, _)| *n).collect();
-    let off = effect.off();
-    let specs: Vec<Spec> = state
-        .specs
-        .iter()
-        .filter(|s| !matches!(s.target, super::fit::Target::Param(n) if names.contains(&n)))
-        .cloned()
-        .collect();
-    let mut fixed: Vec<(&'static str, f64)> = state
-        .fixed
-        .iter()
-        .filter(|(n, _)| !off.iter().any(|(o, _)| o == n))
-        .copied()
-        .collect();
-    fixed.extend(off);
+    let State { specs, fixed, .. } = switched_off(effect, &f.parameters, state);
     let (params, sensors, result) = super::calibrate::run(
         data,
         Part::Estimation,
