@@ -73,21 +73,23 @@ def modes(params: Params | None = None) -> dict[str, Any]:
 def welch(
     x: ArrayLike,
     fs: float,
-    nperseg: int = 256,
+    nperseg: int | None = 256,
     noverlap: int | None = None,
     window: str = "hann",
 ) -> Tuple[FloatArray, FloatArray]:
     """scipy.signal.welch with its defaults: (f, Pxx), the one-sided PSD [unit^2/Hz].
 
-    `noverlap` None is nperseg // 2; the only window is "hann" (periodic). Unlike scipy, a
-    signal shorter than `nperseg` is a ValueError, not a shorter segment.
+    `nperseg` None is 256 (scipy's default), at most 2**22; `noverlap` None is nperseg // 2;
+    the only window is "hann" (periodic). Unlike scipy, a signal shorter than `nperseg` is a
+    ValueError, not a shorter segment. A size out of range is a ValueError naming it, a float
+    for a size a TypeError.
     """
 
 def csd(
     x: ArrayLike,
     y: ArrayLike,
     fs: float,
-    nperseg: int = 256,
+    nperseg: int | None = 256,
     noverlap: int | None = None,
     window: str = "hann",
 ) -> Tuple[FloatArray, npt.NDArray[np.complex128]]:
@@ -97,7 +99,7 @@ def coherence(
     x: ArrayLike,
     y: ArrayLike,
     fs: float,
-    nperseg: int = 256,
+    nperseg: int | None = 256,
     noverlap: int | None = None,
     window: str = "hann",
 ) -> Tuple[FloatArray, FloatArray]:
@@ -107,7 +109,7 @@ def transfer(
     x: ArrayLike,
     y: ArrayLike,
     fs: float,
-    nperseg: int = 256,
+    nperseg: int | None = 256,
     noverlap: int | None = None,
     window: str = "hann",
 ) -> dict[str, Any]:
@@ -123,7 +125,7 @@ def spectra(
     x: ArrayLike,
     y: ArrayLike,
     fs: float,
-    nperseg: int = 256,
+    nperseg: int | None = 256,
     noverlap: int | None = None,
     window: str = "hann",
     max_lag: float = 5.0,
