@@ -17,8 +17,8 @@
 //!   Which Errors fail the instance is the standard's too ([`fails_instance`]), decided from the
 //!   call and the arguments the test generated, never from the FMU's messages;
 //! - a DoStep the standard's text makes illegal ([`StepRule`]: a step of 0 or less or not a
-//!   number, one past the stop time the test set up, more substeps than the FMU declares one call
-//!   may take) returns Error. What is legal is decided from what the importer knows: the
+//!   number, one past the stop time the test set up, FMI 3's first step from another point than
+//!   the start time, more substeps than the FMU declares one call may take) returns Error. What is legal is decided from what the importer knows: the
 //!   communication time the test's own calls advanced (the start time, each accepted step, a time
 //!   set, a state restored), the stop time it set and `solver.step` as its getter reads; never
 //!   from the instance's own time or substep;
@@ -320,6 +320,8 @@ struct StepContext {
     time: f64,
     /// The stop time the test set up, if any.
     stop: Option<f64>,
+    /// The start time the test set up (FMI 3's first DoStep must start there).
+    start: f64,
     /// `solver.step` as the importer reads it (fmi2GetReal / fmi3GetFloat64), if it can.
     solver_step: Option<f64>,
 }
@@ -334,7 +336,12 @@ impl StepContext {
             .is_none_or(|stop| t + h <= stop + 1e-9 * stop.abs().max(1.0));
         let standard =
             t.is_finite() && h > 0.0 && h.is_finite() && (t + h).is_finite() && within_stop;
-        if !standard {
+        // FMI 3.0 4.2.1: "At the first call of fmi3DoStep, currentCommunicationPoint must be
+        // equal to the argument startTime" (the first from the start time: nothing stepped from
+        // it, or a state restored there; equal up to 1e-9 relative).
+        let first = self.v3 && self.time == self.start;
+        let from_start = (t - self.start).abs() <= 1e-9 * self.start.abs().max(1.0);
+        if !standard || (first && !from_start) {
             return StepRule::Illegal;
         }
         let limit = MAX_SUBSTEPS_PER_STEP as f64 + 1e-6;
@@ -391,6 +398,10 @@ struct Harness {
     clock: f64,
     /// The clock when the saved FMU state was taken.
     saved_clock: f64,
+    /// The start time the test's calls set (SetupExperiment / EnterInitializationMode), and
+    /// the one when the saved state was taken.
+    start: f64,
+    saved_start: f64,
     /// Whether an Error of the call being made fails the instance ([`fails_instance`]).
     fails_on_error: bool,
     /// Whether an Error of the call being made may either fail the instance or refuse the call
@@ -463,6 +474,8 @@ impl Harness {
             saved_mode: Mode::Instantiated,
             clock: 0.0,
             saved_clock: 0.0,
+            start: 0.0,
+            saved_start: 0.0,
             stop: None,
             fails_on_error: false,
             either_on_error: false,
@@ -589,6 +602,7 @@ impl Harness {
             event_mode_used: self.event_mode_used,
             time: self.clock,
             stop: self.stop,
+            start: self.start,
             solver_step: self.solver_step(),
         }
     }
@@ -716,6 +730,7 @@ impl Harness {
                     if status == OK {
                         self.stop = *stop;
                         self.clock = *start;
+                        self.start = *start;
                     }
                 }
             }
@@ -732,6 +747,7 @@ impl Harness {
                 if v3 && status == OK {
                     self.stop = *stop;
                     self.clock = *start;
+                    self.start = *start;
                 }
             }
             Op::ExitInit => {
@@ -763,6 +779,7 @@ impl Harness {
                 if status == OK {
                     self.stop = None;
                     self.clock = 0.0;
+                    self.start = 0.0;
                 }
             }
             Op::SetReal(pairs) => {
@@ -1061,6 +1078,7 @@ impl Harness {
                     self.saved = slot;
                     self.saved_mode = mode;
                     self.saved_clock = self.clock;
+                    self.saved_start = self.start;
                 }
             }
             Op::SetFmuState => {
@@ -1074,6 +1092,7 @@ impl Harness {
                 })?;
                 if status == OK {
                     self.clock = self.saved_clock;
+                    self.start = self.saved_start;
                 }
             }
             Op::FreeFmuState => {
@@ -1167,6 +1186,7 @@ impl Harness {
         )?;
         if status == OK {
             self.clock = self.saved_clock;
+            self.start = self.saved_start;
         }
         let status = self.call("FreeFMUState (deserialized)", Kind::FmuState, |c| unsafe {
             if v3 {

@@ -48,6 +48,11 @@ impl Core {
     }
 }
 
+/// Two communication points the same up to the rounding of a sum of steps (1e-9 relative).
+pub fn same_time(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * b.abs().max(1.0)
+}
+
 /// One FMU instance (see the module documentation).
 pub struct Instance {
     /// Live mark, version, interface, mode and log (the plumbing's guard checks them).
@@ -400,6 +405,16 @@ impl Instance {
         }
         if !(h > 0.0 && h.is_finite()) {
             return refuse(format!("communicationStepSize {h} must be finite and > 0"));
+        }
+        // FMI 3.0 (fmi3DoStep): "At the first call of fmi3DoStep, currentCommunicationPoint must
+        // be equal to the argument startTime of fmi3EnterInitializationMode". The first call is
+        // the one from the start time itself (nothing stepped from it, or a state restored there).
+        let at_start = self.model().is_some_and(|m| m.time() == self.start_time);
+        if self.version() == Version::Fmi3 && at_start && !same_time(t, self.start_time) {
+            return refuse(format!(
+                "the first fmi3DoStep's currentCommunicationPoint {t} s must be the start time {} s",
+                self.start_time
+            ));
         }
         if !(t + h).is_finite() {
             return refuse(format!(
