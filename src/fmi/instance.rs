@@ -406,16 +406,6 @@ impl Instance {
         if !(h > 0.0 && h.is_finite()) {
             return refuse(format!("communicationStepSize {h} must be finite and > 0"));
         }
-        // FMI 3.0 (fmi3DoStep): "At the first call of fmi3DoStep, currentCommunicationPoint must
-        // be equal to the argument startTime of fmi3EnterInitializationMode". The first call is
-        // the one from the start time itself (nothing stepped from it, or a state restored there).
-        let at_start = self.model().is_some_and(|m| m.time() == self.start_time);
-        if self.version() == Version::Fmi3 && at_start && !same_time(t, self.start_time) {
-            return refuse(format!(
-                "the first fmi3DoStep's currentCommunicationPoint {t} s must be the start time {} s",
-                self.start_time
-            ));
-        }
         if !(t + h).is_finite() {
             return refuse(format!(
                 "the step from t = {t} s over h = {h} s ends at a time that is not finite"
@@ -456,6 +446,16 @@ impl Instance {
                     "the step from t = {t} s over h = {h} s ends beyond the stop time {stop} s"
                 ));
             }
+        }
+        // FMI 3.0 (fmi3DoStep): "At the first call of fmi3DoStep, currentCommunicationPoint must
+        // be equal to the argument startTime of fmi3EnterInitializationMode". The first call is
+        // the one from the start time itself (nothing stepped from it, or a state restored there).
+        let at_start = self.model().is_some_and(|m| m.time() == self.start_time);
+        if self.version() == Version::Fmi3 && at_start && !same_time(t, self.start_time) {
+            return refuse(format!(
+                "the first fmi3DoStep's currentCommunicationPoint {t} s must be the start time {} s",
+                self.start_time
+            ));
         }
         let model = self.model_mut()?;
         model.set_time(t);
