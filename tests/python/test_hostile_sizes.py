@@ -3,9 +3,9 @@ takes a size (a segment length, an overlap, a lag range, a road's duration times
 sample interval's substeps, control steps) is run in a child process whose address space is
 limited to 2 GB (`RLIMIT_AS`, as `ulimit -v`), with sizes far past the data or the stated limits.
 Each must give its one-line error naming the argument, with a non-zero exit status (a command)
-or a `ValueError` (a function), write nothing, and take well under the time an allocation of
-the asked size would: the child is given 10 s, the refusals take milliseconds (measured and
-printed, not asserted: the machines are noisy)."""
+or a `ValueError` (a function), write nothing, and stay under 500 MB of resident memory (the
+children's peak, `getrusage`); the child is given 10 s, the refusals take milliseconds
+(measured and printed, not asserted: the machines are noisy)."""
 
 from __future__ import annotations
 
@@ -16,10 +16,12 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import pytest
 
 LIMIT_BYTES = 2 * 1024**3
+PEAK_LIMIT_MB = 500
 TIMEOUT_S = 10
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", RAYON_NUM_THREADS="1", OMP_NUM_THREADS="1")
 
@@ -28,11 +30,28 @@ def limited():
     resource.setrlimit(resource.RLIMIT_AS, (LIMIT_BYTES, LIMIT_BYTES))
 
 
+# Runs the command as its only child and writes that child's peak resident set [MB] to the file
+# named by QCAR_PEAK_FILE (getrusage of its own children: nothing else is counted).
+PEAK_WRAPPER = """
+import os, resource, subprocess, sys
+code = subprocess.run(sys.argv[1:]).returncode
+peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+open(os.environ["QCAR_PEAK_FILE"], "w").write(repr(peak))
+sys.exit(code if code >= 0 else 128 - code)
+"""
+
+
 def run_limited(args, cwd):
+    """`args` under the address-space limit: (the process, seconds, its peak resident set [MB])."""
+    peak_file = Path(cwd) / ".peak"
     start = time.perf_counter()
-    proc = subprocess.run([str(a) for a in args], capture_output=True, text=True, cwd=cwd,
-                          preexec_fn=limited, timeout=TIMEOUT_S, env=ENV)
-    return proc, time.perf_counter() - start
+    proc = subprocess.run([sys.executable, "-c", PEAK_WRAPPER, *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, preexec_fn=limited,
+                          timeout=TIMEOUT_S, env=dict(ENV, QCAR_PEAK_FILE=str(peak_file)))
+    seconds = time.perf_counter() - start
+    peak = float(peak_file.read_text())
+    peak_file.unlink()
+    return proc, seconds, peak
 
 
 def write_series(path, n, columns=("x", "y"), dt=0.01):
@@ -78,12 +97,13 @@ def _cli_cases(tmp):
 
 def test_commands_refuse_hostile_sizes_under_a_memory_limit(qcar_bin, tmp_path):
     for label, args, needle, output in _cli_cases(tmp_path):
-        proc, seconds = run_limited([qcar_bin, *args], tmp_path)
+        proc, seconds, peak = run_limited([qcar_bin, *args], tmp_path)
         assert proc.returncode != 0, f"{label}: exit status 0\n{proc.stdout[:500]}"
         line = one_line(proc.stderr)
         assert needle in line, f"{label}: {line!r} does not name {needle!r}"
         assert not output.exists(), f"{label}: {output} was written"
-        print(f"{label}: refused in {seconds * 1000:.0f} ms: {line[:120]}")
+        assert peak < PEAK_LIMIT_MB, f"{label}: {peak:.0f} MB"
+        print(f"{label}: refused in {seconds * 1000:.0f} ms, {peak:.0f} MB: {line[:100]}")
 
 
 def test_a_lag_range_past_the_data_is_the_data_s_under_a_memory_limit(qcar_bin, tmp_path):
@@ -92,12 +112,13 @@ def test_a_lag_range_past_the_data_is_the_data_s_under_a_memory_limit(qcar_bin, 
     short = tmp_path / "short.csv"
     write_series(short, 10)
     out = tmp_path / "spectra_out"
-    proc, seconds = run_limited([qcar_bin, "spectra", short, "--input", "x", "--output", "y",
+    proc, seconds, peak = run_limited([qcar_bin, "spectra", short, "--input", "x", "--output", "y",
                                  "--nperseg", 8, "--max-lag", "1e300", "--out", out], tmp_path)
     assert proc.returncode == 0, proc.stderr
     lags = json.loads((out / "spectra.json").read_text())["xcorr_lag_s"]
     assert len(lags) == 2 * 10 - 1
-    print(f"--max-lag 1e300 on 10 samples: {len(lags)} lags in {seconds * 1000:.0f} ms")
+    assert peak < PEAK_LIMIT_MB, f"{peak:.0f} MB"
+    print(f"--max-lag 1e300 on 10 samples: {len(lags)} lags in {seconds * 1000:.0f} ms, {peak:.0f} MB")
 
 
 API = textwrap.dedent(r'''
@@ -145,10 +166,12 @@ def test_api_functions_refuse_hostile_sizes_under_a_memory_limit(tmp_path):
     pytest.importorskip("qcar")
     script = tmp_path / "api.py"
     script.write_text(API)
-    proc, seconds = run_limited([sys.executable, script], tmp_path)
+    proc, seconds, peak = run_limited([sys.executable, script], tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     lines = proc.stdout.strip().split("\n")
     assert len(lines) == 9, proc.stdout
     bad = [line for line in lines if not line.startswith("ok\t")]
     assert not bad, "\n".join(bad)
+    # numpy and the module loaded, every refusal made: the process's peak.
+    assert peak < PEAK_LIMIT_MB, f"{peak:.0f} MB"
     print(proc.stdout)
