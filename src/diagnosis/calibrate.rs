@@ -19,6 +19,7 @@ use crate::model::Params;
 use crate::variables::{by_name, Slot, VarType};
 
 use super::compare::{Data, Sensors};
+use super::error::DiagnosisError;
 use super::fit::{
     apply_sensors, fit, weakest_direction, Bound, FitResult, Prior, Problem, Spec, Target,
     Transform,
@@ -26,7 +27,6 @@ use super::fit::{
 use super::priors::{priors, Overrides, SensorPrior};
 use super::recording::Recording;
 use super::split::Part;
-use super::DiagnosisError;
 
 /// Iterations of the calibration's Levenberg-Marquardt.
 pub const ITERATIONS: usize = 30;

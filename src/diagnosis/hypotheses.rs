@@ -22,13 +22,13 @@
 use super::calibrate::{self, After, Calibration, Escalation, Estimate};
 use super::compare::{Comparison, Data};
 use super::confirm::{self, State};
+use super::error::DiagnosisError;
 use super::fit::Target;
 use super::library::library;
 use super::locate::context;
 use super::priors::Overrides;
 use super::search::{final_findings, search, unsearched, Searched};
 use super::split::Part;
-use super::DiagnosisError;
 use crate::model::Params;
 
 /// One hypothesis as weighed.

@@ -32,6 +32,7 @@ pub mod cli;
 pub mod compare;
 pub mod confirm;
 pub mod correct;
+pub mod error;
 pub mod fit;
 pub mod hypotheses;
 pub mod library;
@@ -51,19 +52,7 @@ pub mod suspect;
 #[cfg(test)]
 pub mod synthetic;
 
-/// Why a diagnosis failed. One line each; input errors name the file, the line and the column.
-#[derive(Debug, thiserror::Error)]
-pub enum DiagnosisError {
-    /// A bad recording, baseline or option.
-    #[error("{0}")]
-    Input(String),
-    /// The baseline cannot be simulated with the recorded road.
-    #[error("{0}")]
-    Model(String),
-    /// Rendering or writing the outputs failed.
-    #[error("{0}")]
-    Output(String),
-}
+pub use error::DiagnosisError;
 
 use crate::model::Params;
 

@@ -17,9 +17,9 @@
 //! repeatable) override a channel's prior; `free` is the wide range of a sensor the engineer knows
 //! nothing about ([`FREE_GAIN`], [`FREE_DELAY_S`]).
 
+use super::error::DiagnosisError;
 use super::fit::{Spec, Target, Transform};
 use super::recording::{Channel, Recording};
-use super::DiagnosisError;
 
 /// An accelerometer's gain is within this share of 1.
 pub const ACCELEROMETER_GAIN: f64 = 0.10;

@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use super::DiagnosisError;
+use super::error::DiagnosisError;
 use crate::timeseries::{self, Sampling};
 
 /// Lowest accepted sampling rate \[Hz\].

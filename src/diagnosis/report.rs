@@ -14,6 +14,7 @@ use crate::timeseries::format_number;
 
 use super::calibrate::Estimate;
 use super::compare::Comparison;
+use super::error::DiagnosisError;
 use super::fit::Bound;
 use super::locate::{frfs, located_range, measured_travel, residual_forces, Mismatch};
 use super::plot::{render_png, Panel, Series, COLORS, LIGHT_GREY};
@@ -21,7 +22,7 @@ use super::recording::Recording;
 use super::signal::derivation_description;
 use super::spectra::{psd, Frf};
 use super::stats::{rms, round6};
-use super::{Diagnosis, DiagnosisError};
+use super::Diagnosis;
 use crate::spectral::estimates::unwrap_radians;
 use crate::spectral::welch::Complex64;
 

@@ -8,13 +8,13 @@ use super::calibrate::{self, Calibration, Estimate};
 use super::compare::{Comparison, Data};
 use super::confirm::{self, Finding, Outcome, State};
 use super::correct;
+use super::error::DiagnosisError;
 use super::fit::{FitResult, Spec};
 use super::library::{library, Context, Effect};
 use super::locate::context;
 use super::rank::{self, Ranked};
 use super::recording::Recording;
 use super::split::Part;
-use super::DiagnosisError;
 use crate::model::Params;
 
 /// What a search from one calibration found.

@@ -11,9 +11,9 @@
 //! - a **warm-up** at the start of each simulated file (the simulation starts at rest, the
 //!   recorded car may not), left out of every residual.
 
+use super::error::DiagnosisError;
 use super::recording::Recording;
 use super::spectra::welch_settings;
-use super::DiagnosisError;
 use crate::spectral::Welch;
 
 /// Warm-up excluded from the residuals \[s\] (at most a tenth of the fit segment).
