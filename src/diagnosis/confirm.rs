@@ -33,7 +33,7 @@
 use crate::model::Params;
 
 use super::compare::{Comparison, Data, Sensors};
-use super::fit::Spec;
+use super::fit::{FitResult, Spec};
 use super::library::{Context, Effect};
 use super::rank::Ranked;
 use super::split::Part;
@@ -128,6 +128,53 @@ pub struct State {
     pub specs: Vec<Spec>,
     pub fixed: Vec<(&'static str, f64)>,
     pub comparison: Comparison,
+}
+
+impl State {
+    /// The model a refit leads to: `params` and `sensors` as the refit of `specs` (with `fixed`
+    /// held) ended at `x`, seen through its sensors, its free variables restarted at `x`.
+    pub fn of_refit(
+        data: &Data,
+        params: Params,
+        sensors: Sensors,
+        specs: &[Spec],
+        x: &[f64],
+        fixed: Vec<(&'static str, f64)>,
+    ) -> Result<Self, crate::model::ModelError> {
+        Ok(Self {
+            comparison: Comparison::new(&params, &sensors, data)?,
+            params,
+            sensors,
+            specs: super::calibrate::restarted(specs, x),
+            fixed,
+        })
+    }
+
+    /// Everything of this model refitted together on the whole fit data (the final model's
+    /// fit, [`super::calibrate::ITERATIONS`]); `None` where it cannot be simulated.
+    pub fn final_fit(&self, data: &Data) -> Option<(Params, Sensors, FitResult)> {
+        super::calibrate::run(
+            data,
+            Part::Fit,
+            &self.params,
+            &self.sensors,
+            self.fixed.clone(),
+            self.specs.clone(),
+            super::calibrate::ITERATIONS,
+        )
+    }
+}
+
+/// The model parameters among `specs` with their fitted values `x` (sensor variables left out).
+pub fn fitted_values(specs: &[Spec], x: &[f64]) -> Vec<(&'static str, f64)> {
+    specs
+        .iter()
+        .zip(x)
+        .filter_map(|(s, &v)| match s.target {
+            super::fit::Target::Param(n) => Some((n, v)),
+            _ => None,
+        })
+        .collect()
 }
 
 /// The findings, the trials and the model they lead to (fitted on the estimation blocks).
@@ -257,27 +304,10 @@ fn refit_with(
         specs.clone(),
         REFIT_ITERATIONS,
     )?;
-    let comparison = Comparison::new(&params, &sensors, data).ok()?;
+    let state = State::of_refit(data, params, sensors, &specs, &result.x, fixed).ok()?;
     let mut values = effect_fixed;
-    values.extend(
-        effect_specs
-            .iter()
-            .zip(&result.x)
-            .filter_map(|(s, &v)| match s.target {
-                super::fit::Target::Param(n) => Some((n, v)),
-                _ => None,
-            }),
-    );
-    Some((
-        State {
-            params,
-            sensors,
-            specs: super::calibrate::restarted(&specs, &result.x),
-            fixed,
-            comparison,
-        },
-        values,
-    ))
+    values.extend(fitted_values(effect_specs, &result.x));
+    Some((state, values))
 }
 
 fn refit(
@@ -649,14 +679,7 @@ fn without(data: &Data, effect: &dyn Effect, f: &Finding, state: &State) -> Opti
         specs.clone(),
         REFIT_ITERATIONS,
     )?;
-    let comparison = Comparison::new(&params, &sensors, data).ok()?;
-    Some(State {
-        params,
-        sensors,
-        specs: super::calibrate::restarted(&specs, &result.x),
-        fixed,
-        comparison,
-    })
+    State::of_refit(data, params, sensors, &specs, &result.x, fixed).ok()
 }
 
 /// Every kept finding checked again once the others are in (diagnosis.md: several effects at

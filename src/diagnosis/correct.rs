@@ -13,8 +13,8 @@
 //! is reported as the finding `generic_correction`, with where it acts.
 
 use super::compare::Data;
-use super::confirm::{judge, Candidate, State, Trial, REFIT_ITERATIONS};
-use super::fit::{Spec, Target, Transform};
+use super::confirm::{fitted_values, judge, Candidate, State, Trial, REFIT_ITERATIONS};
+use super::fit::{Spec, Transform};
 use super::library::Context;
 use super::rank::T_MIN;
 use super::split::Part;
@@ -258,15 +258,16 @@ pub fn correct(
             None,
         ));
     };
-    let comparison = super::compare::Comparison::new(&params, &sensors, data).ok()?;
-    let values: Vec<(&'static str, f64)> = effect_specs
-        .iter()
-        .zip(&result.x)
-        .filter_map(|(s, &v)| match s.target {
-            Target::Param(n) => Some((n, v)),
-            _ => None,
-        })
-        .collect();
+    let state = State::of_refit(
+        data,
+        params,
+        sensors,
+        &specs,
+        &result.x,
+        current.fixed.clone(),
+    )
+    .ok()?;
+    let values = fitted_values(&effect_specs, &result.x);
     let mut trial = judge(
         data,
         round,
@@ -275,7 +276,7 @@ pub fn correct(
         Candidate {
             effect: NAME,
             parameters: values.clone(),
-            comparison: &comparison,
+            comparison: &state.comparison,
             free: values.len(),
         },
     );
@@ -288,13 +289,6 @@ pub fn correct(
         .zip(&values)
         .map(|(&(j, _, _), &(_, v))| (j, v))
         .collect();
-    let state = State {
-        params,
-        sensors,
-        specs: super::calibrate::restarted(&specs, &result.x),
-        fixed: current.fixed.clone(),
-        comparison,
-    };
     Some((
         trial,
         Some(Kept {

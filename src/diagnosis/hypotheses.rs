@@ -194,15 +194,8 @@ fn both(
     ) else {
         return Ok(None);
     };
-    let Ok(comparison) = Comparison::new(&p, &s, data) else {
+    let Ok(state) = State::of_refit(data, p, s, &c.specs, &r.x, vec![]) else {
         return Ok(None);
-    };
-    let state = State {
-        params: p,
-        sensors: s,
-        specs: calibrate::restarted(&c.specs, &r.x),
-        fixed: vec![],
-        comparison,
     };
     let round = outcome.trials.iter().map(|t| t.round).max().unwrap_or(0) + 1;
     let found = outcome.findings.len();
@@ -216,15 +209,7 @@ fn both(
     );
     if findings.len() < found {
         // What is left refitted on the whole fit data.
-        let Some((p, s, r)) = calibrate::run(
-            data,
-            Part::Fit,
-            &state.params,
-            &state.sensors,
-            state.fixed.clone(),
-            state.specs.clone(),
-            calibrate::ITERATIONS,
-        ) else {
+        let Some((p, s, r)) = state.final_fit(data) else {
             return Ok(None);
         };
         c.estimates = Estimate::all(data.rec, &state.specs, &r);

@@ -96,13 +96,8 @@ pub fn search(
         confirm::REFIT_ITERATIONS,
     )
     .ok_or_else(failed)?;
-    let mut start = State {
-        comparison: Comparison::new(&p, &s, data).map_err(model_error(rec))?,
-        specs: calibrate::restarted(&calibration.specs, &r.x),
-        params: p,
-        sensors: s,
-        fixed: vec![],
-    };
+    let mut start =
+        State::of_refit(data, p, s, &calibration.specs, &r.x, vec![]).map_err(model_error(rec))?;
     // Ranked on the calibrated model's residual forces; from a better calibration the search
     // found on its way (confirm::Outcome::restart), ranked and searched again.
     let mut ranked_on = calibrated.clone();
@@ -146,16 +141,7 @@ pub fn search(
         )
     } else {
         let last = &outcome.last;
-        let (p, s, r) = calibrate::run(
-            data,
-            Part::Fit,
-            &last.params,
-            &last.sensors,
-            last.fixed.clone(),
-            last.specs.clone(),
-            calibrate::ITERATIONS,
-        )
-        .ok_or_else(failed)?;
+        let (p, s, r) = last.final_fit(data).ok_or_else(failed)?;
         let estimates = Estimate::all(rec, &last.specs, &r);
         let specs = calibrate::restarted(&last.specs, &r.x);
         (
